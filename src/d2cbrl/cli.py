@@ -1,0 +1,189 @@
+"""The ``d2cbrl`` command.
+
+``d2cbrl train``   one training run (flags for every field of :class:`~d2cbrl.config.TrainConfig`)
+``d2cbrl render``  a GIF of an episode: a random policy, or the final policy of a trained run
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, get_args, get_origin, get_type_hints
+
+from d2cbrl.config import TrainConfig, leaf_fields
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _typed(kind: type, text: str) -> Any:
+    try:
+        return kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {kind.__name__}, got {text!r}") from None
+
+
+def _field_type(owner: type, name: str) -> Any:
+    hint = get_type_hints(owner)[name]
+    if get_origin(hint) is not None and type(None) in get_args(hint):
+        hint = next(a for a in get_args(hint) if a is not type(None))
+    return hint
+
+
+def add_config_arguments(parser: argparse.ArgumentParser) -> None:
+    """One flag per leaf field of TrainConfig, generated from the config schema itself."""
+    owners = _owners()
+    groups: dict[str, argparse._ArgumentGroup] = {}
+    for dotted, f in leaf_fields():
+        section = dotted.rpartition(".")[0] or "run"
+        group = groups.setdefault(section, parser.add_argument_group(section))
+        meta = f.metadata
+        kind = _field_type(owners[section], f.name)
+        default_text = "" if f.default is None else f" (default: {f.default})"
+        if kind is bool:
+            action = "store_false" if meta.get("negate") else "store_true"
+            group.add_argument(
+                meta["flag"], dest=dotted, action=action, default=None, help=meta["help"]
+            )
+            continue
+        kwargs: dict[str, Any] = {"dest": dotted, "default": None, "help": meta["help"] + default_text}
+        if "choices" in meta:
+            kwargs["choices"] = meta["choices"]
+        elif kind in (int, float):
+            kwargs["type"] = lambda text, k=kind: _typed(k, text)
+            kwargs["metavar"] = kind.__name__.upper()
+        group.add_argument(meta["flag"], **kwargs)
+
+
+def _owners() -> dict[str, type]:
+    hints = get_type_hints(TrainConfig)
+    owners: dict[str, type] = {"run": TrainConfig}
+    for dotted, _ in leaf_fields():
+        section = dotted.rpartition(".")[0]
+        if section:
+            owners[section] = hints[section]
+    return owners
+
+
+def config_from_args(args: argparse.Namespace) -> TrainConfig:
+    """Build (and validate) the config from parsed flags; unset flags keep the defaults."""
+    changes = {
+        dotted: getattr(args, dotted)
+        for dotted, _ in leaf_fields()
+        if getattr(args, dotted) is not None
+    }
+    return TrainConfig().replace(**changes)
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="d2cbrl",
+        description="D²CBRL-DQN: distributed case-based reasoning + DQN for decentralized MARL.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    train = sub.add_parser(
+        "train",
+        help="train one run (IDQN, DQN_Sh(CBR) or D²CBRL-DQN)",
+        description="Train one run and write <out>/<run_id>/{config.json, episodes.csv, "
+        "summary.json}. A finished run is not redone; --resume continues a killed one.",
+    )
+    add_config_arguments(train)
+    out = train.add_argument_group("output")
+    out.add_argument("--out", type=Path, default=Path("runs"), help="results folder (default: runs)")
+    out.add_argument(
+        "--checkpoint-every", type=_positive_int, default=None, metavar="K",
+        help="save a resumable checkpoint every K episodes",
+    )
+    out.add_argument(
+        "--resume", action="store_true", help="continue from the run's last checkpoint"
+    )
+    out.add_argument(
+        "--threads", type=_positive_int, default=1, help="torch threads (default: 1)"
+    )
+    out.add_argument("--gif", type=Path, default=None, help="also render the final policy to GIF")
+    out.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+    render = sub.add_parser(
+        "render",
+        help="write a GIF of an episode",
+        description="Render episodes to a GIF: a random policy on a fresh ShiftGrid, or, with "
+        "--run, the final (greedy: case, else argmax Q) policy of a finished training run.",
+    )
+    render.add_argument("--run", type=Path, default=None, help="a finished run folder")
+    render.add_argument("--episodes", type=_positive_int, default=1, help="episodes to render")
+    render.add_argument("--out", type=Path, default=Path("episode.gif"), help="GIF path")
+    render.add_argument("--seed", type=int, default=0, help="seed (random policy only)")
+    render.add_argument("--grid", type=_positive_int, default=30, help="grid side (random only)")
+    render.add_argument("--agents", type=_positive_int, default=2, help="agents (random only)")
+    render.add_argument("--fps", type=_positive_int, default=8, help="frames per second")
+    return parser
+
+
+def _cmd_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    try:
+        config = config_from_args(args)
+    except ValueError as error:
+        parser.error(str(error))
+    from d2cbrl.train import train
+
+    result = train(
+        config,
+        out_dir=args.out,
+        checkpoint_every=args.checkpoint_every,
+        resume=args.resume,
+        progress=not args.no_progress,
+        threads=args.threads,
+    )
+    print(f"run folder: {result.run_dir}")
+    print(json.dumps(result.summary, indent=2, sort_keys=True))
+    if args.gif is not None:
+        from d2cbrl.render import render_run
+
+        render_run(result.run_dir, args.gif, episodes=1)
+        print(f"wrote {args.gif}")
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from d2cbrl.render import render_random, render_run
+
+    try:
+        if args.run is not None:
+            render_run(args.run, args.out, episodes=args.episodes, fps=args.fps)
+        else:
+            render_random(
+                args.out,
+                episodes=args.episodes,
+                seed=args.seed,
+                grid_size=args.grid,
+                n_agents=args.agents,
+                fps=args.fps,
+            )
+    except ValueError as error:
+        parser.error(str(error))
+    print(f"wrote {args.out}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``d2cbrl`` console script."""
+    parser = _build_parser()
+    args = parser.parse_args(argv)
+    if args.command == "train":
+        return _cmd_train(args, parser)
+    return _cmd_render(args, parser)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

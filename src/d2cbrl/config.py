@@ -1,0 +1,301 @@
+"""The one validated configuration tree of a training run.
+
+A run is fully defined by a frozen :class:`TrainConfig`: the CLI builds it from flags, the
+experiment grids build it from data, and ``config.json`` stores it. Every field carries its CLI
+flag and help text, so the schema lives in exactly one place. Construction validates every value
+and raises a ``ValueError`` that names the field, before anything runs.
+
+The defaults are the paper's (Section VI-A) and DESIGN §1–2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from typing import Any, Literal, get_args, get_origin, get_type_hints
+
+ALGORITHMS = ("idqn", "dqn_sh_cbr", "d2cbrl")
+Algorithm = Literal["idqn", "dqn_sh_cbr", "d2cbrl"]
+
+
+def _param(default: Any, flag: str, help: str, **extra: Any) -> Any:
+    """A config field with its CLI flag and help text (the schema's single source)."""
+    return field(default=default, metadata={"flag": flag, "help": help, **extra})
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_number(value: Any) -> bool:
+    return (_is_int(value) or isinstance(value, float)) and math.isfinite(value)
+
+
+class _Validated:
+    """Mixin: type-check every field against its annotation, then run ``_check``."""
+
+    def __post_init__(self) -> None:
+        hints = get_type_hints(type(self))
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]  # mixin used on dataclasses only
+            value = getattr(self, f.name)
+            _check_type(self._path(f.name), value, hints[f.name])
+            if isinstance(value, float | int) and not isinstance(value, bool):
+                if hints[f.name] in (float, float | None) and _is_int(value):
+                    object.__setattr__(self, f.name, float(value))  # 1 → 1.0: one canonical form
+        self._check()
+
+    def _path(self, name: str) -> str:
+        prefix = getattr(self, "_prefix", "")
+        return f"{prefix}{name}"
+
+    def _check(self) -> None:  # overridden where ranges apply
+        pass
+
+    def _require(self, name: str, ok: bool, expectation: str) -> None:
+        if not ok:
+            raise ValueError(
+                f"{self._path(name)} must be {expectation}, got {getattr(self, name)!r}"
+            )
+
+
+def _check_type(path: str, value: Any, hint: Any) -> None:
+    origin = get_origin(hint)
+    if origin is Literal:
+        if value not in get_args(hint):
+            choices = ", ".join(map(str, get_args(hint)))
+            raise ValueError(f"{path} must be one of {choices}, got {value!r}")
+        return
+    if origin in (types.UnionType, typing.Union):
+        options = [a for a in get_args(hint) if a is not type(None)]
+        if value is None:
+            return
+        hint = options[0]
+    if dataclasses.is_dataclass(hint):
+        if not isinstance(value, hint):
+            raise ValueError(f"{path} must be a {hint.__name__}, got {type(value).__name__}")
+        return
+    ok = {
+        int: _is_int(value),
+        float: _is_number(value),
+        bool: isinstance(value, bool),
+        str: isinstance(value, str),
+    }.get(hint, True)
+    if not ok:
+        raise ValueError(f"{path} must be of type {hint.__name__}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class EnvConfig(_Validated):
+    """ShiftGrid parameters (DESIGN §1)."""
+
+    _prefix = "env."
+    grid_size: int = _param(30, "--grid", "grid side G (G×G cells)")
+    n_agents: int = _param(2, "--agents", "number of agents N")
+    view_size: int = _param(9, "--view", "odd side F of the egocentric field of view")
+    n_obstacles: int = _param(20, "--obstacles", "obstacles per layout")
+    shift_every: int = _param(100, "--shift-every", "episodes per layout (n)")
+    max_steps: int = _param(500, "--max-steps", "truncation horizon in steps")
+    global_coords: bool = _param(
+        False, "--global-coords", "add (row, col) to observations and case problems"
+    )
+
+    def _check(self) -> None:
+        # The environment owns its own rules (odd view, free cells, …): ask it, so the two
+        # never disagree. Constructing a ShiftGrid is cheap and draws nothing.
+        from d2cbrl.env import ShiftGrid
+
+        try:
+            ShiftGrid(**dataclasses.asdict(self))
+        except ValueError as error:
+            raise ValueError(f"env: {error}") from None
+
+
+@dataclass(frozen=True)
+class DQNConfig(_Validated):
+    """Per-agent DQN hyper-parameters (DESIGN §2)."""
+
+    _prefix = "dqn."
+    lr: float = _param(1e-3, "--lr", "Adam learning rate α")
+    gamma: float = _param(0.9, "--gamma", "discount factor γ")
+    batch_size: int = _param(32, "--batch-size", "minibatch size B")
+    replay_capacity: int = _param(20_000, "--replay-capacity", "replay transitions per agent")
+    learning_starts: int = _param(
+        500, "--learning-starts", "transitions every agent must hold before updates start"
+    )
+    target_update_every: int = _param(
+        500, "--target-update-every", "updates between hard target-network copies"
+    )
+    w_cbr: float = _param(2.0, "--w-cbr", "Eq. 10 weight of samples whose action came from a case")
+
+    def _check(self) -> None:
+        self._require("lr", self.lr > 0, "> 0")
+        self._require("gamma", 0 <= self.gamma <= 1, "in [0, 1]")
+        self._require("batch_size", self.batch_size >= 1, "≥ 1")
+        self._require("replay_capacity", self.replay_capacity >= 1, "≥ 1")
+        self._require(
+            "replay_capacity", self.replay_capacity >= self.batch_size, "≥ dqn.batch_size"
+        )
+        self._require("learning_starts", self.learning_starts >= 1, "≥ 1")
+        self._require(
+            "learning_starts",
+            self.learning_starts <= self.replay_capacity,
+            "≤ dqn.replay_capacity",
+        )
+        self._require("target_update_every", self.target_update_every >= 1, "≥ 1")
+        self._require("w_cbr", self.w_cbr >= 0, "≥ 0")
+
+
+@dataclass(frozen=True)
+class ExplorationConfig(_Validated):
+    """ε1 (random vs. consult the case base) and ε2 (random vs. argmax Q), Fig. 2."""
+
+    _prefix = "exploration."
+    epsilon_case: float = _param(0.9, "--epsilon-case", "initial ε1 (Fig. 2, first branch)")
+    epsilon_dqn: float = _param(0.9, "--epsilon-dqn", "initial ε2 (Fig. 2, DQN fallback)")
+    decay: float = _param(0.95, "--epsilon-decay", "multiplicative decay of ε1, ε2 per episode")
+    floor: float = _param(0.01, "--epsilon-min", "lower bound of ε1 and ε2")
+
+    def _check(self) -> None:
+        for name in ("epsilon_case", "epsilon_dqn", "floor"):
+            self._require(name, 0 <= getattr(self, name) <= 1, "in [0, 1]")
+        self._require("decay", 0 < self.decay <= 1, "in (0, 1]")
+
+
+@dataclass(frozen=True)
+class CBRConfig(_Validated):
+    """Case-base parameters: trust (Eq. 6), retention (Eq. 7) and retrieval (Eq. 4)."""
+
+    _prefix = "cbr."
+    t_init: float = _param(0.5, "--t-init", "trust of a newly retained case")
+    delta_plus: float = _param(0.1, "--delta-plus", "δ⁺: trust gain, reused & success")
+    delta_minus: float = _param(0.1, "--delta-minus", "δ⁻: trust loss, reused & failure")
+    delta_zero: float = _param(0.1, "--delta-zero", "δ⁰: trust decay, not reused & success")
+    theta_min: float = _param(0.1, "--theta-min", "θ_min: minimum trust to retrieve / keep")
+    epsilon_d: float = _param(1.5, "--epsilon-d", "ε_d: nearest-neighbour distance threshold")
+
+    def _check(self) -> None:
+        for name in ("t_init", "delta_plus", "delta_minus", "delta_zero", "theta_min"):
+            self._require(name, 0 <= getattr(self, name) <= 1, "in [0, 1]")
+        self._require("epsilon_d", self.epsilon_d > 0, "> 0")
+
+
+@dataclass(frozen=True)
+class ChannelConfig(_Validated):
+    """Fault model of the broadcast channel (defaults: the paper's perfect broadcast)."""
+
+    _prefix = "channel."
+    drop_prob: float = _param(0.0, "--drop-prob", "probability a message is lost per receiver")
+    delay: int = _param(0, "--delay", "extra steps before a message arrives (0: next step)")
+    range_limit: float | None = _param(
+        None, "--range-limit", "max sender–receiver distance in cells (default: unlimited)"
+    )
+    case_budget: int | None = _param(
+        None, "--case-budget", "max cases per message (default: unlimited)"
+    )
+
+    def _check(self) -> None:
+        self._require("drop_prob", 0 <= self.drop_prob <= 1, "in [0, 1]")
+        self._require("delay", self.delay >= 0, "≥ 0")
+        self._require("range_limit", self.range_limit is None or self.range_limit > 0, "> 0")
+        self._require("case_budget", self.case_budget is None or self.case_budget >= 1, "≥ 1")
+
+
+@dataclass(frozen=True)
+class TrainConfig(_Validated):
+    """Everything that defines one training run; its hash is the run id."""
+
+    algo: Algorithm = _param(
+        "d2cbrl", "--algo", "learner: idqn, dqn_sh_cbr or d2cbrl", choices=ALGORITHMS
+    )
+    sharing: bool = _param(
+        True, "--no-sharing", "d2cbrl only: turn the broadcast channel off", negate=True
+    )
+    episodes: int = _param(300, "--episodes", "training episodes")
+    seed: int = _param(0, "--seed", "run seed: the root of every random stream")
+    env: EnvConfig = field(default_factory=EnvConfig)
+    dqn: DQNConfig = field(default_factory=DQNConfig)
+    exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
+    cbr: CBRConfig = field(default_factory=CBRConfig)
+    channel: ChannelConfig = field(default_factory=ChannelConfig)
+
+    def _check(self) -> None:
+        self._require("episodes", self.episodes >= 1, "≥ 1")
+        self._require("seed", 0 <= self.seed < 2**63, "in [0, 2**63)")
+        if not self.sharing and self.algo != "d2cbrl":
+            raise ValueError(
+                f"sharing=False (--no-sharing) applies to d2cbrl only, not {self.algo}"
+            )
+
+    # -- serialisation ---------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain, JSON-ready nested dict."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
+        """Inverse of :meth:`to_dict`; unknown or misspelt keys are errors, missing keys default."""
+        return _from_dict(cls, data, "")
+
+    def run_id(self) -> str:
+        """Stable hash of the canonical config (12 hex digits)."""
+        canonical = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(canonical.encode()).hexdigest()[:12]
+
+    def replace(self, **changes: Any) -> TrainConfig:
+        """A copy with top-level or dotted (``"env.grid_size"``) fields changed, re-validated."""
+        nested: dict[str, dict[str, Any]] = {}
+        top: dict[str, Any] = {}
+        for key, value in changes.items():
+            section, _, name = key.partition(".")
+            if name:
+                nested.setdefault(section, {})[name] = value
+            else:
+                top[key] = value
+        for section, values in nested.items():
+            if not hasattr(self, section) or not dataclasses.is_dataclass(getattr(self, section)):
+                raise ValueError(f"unknown config section {section!r}")
+            top[section] = _replace_checked(getattr(self, section), values, f"{section}.")
+        return _replace_checked(self, top, "")
+
+
+def _replace_checked(obj: Any, values: dict[str, Any], prefix: str) -> Any:
+    names = {f.name for f in dataclasses.fields(obj)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise ValueError(f"unknown config field {prefix}{unknown[0]}")
+    return dataclasses.replace(obj, **values)
+
+
+def _from_dict(cls: type, data: Any, prefix: str) -> Any:
+    if not isinstance(data, dict):
+        raise ValueError(f"config {prefix or 'root'} must be a mapping, got {type(data).__name__}")
+    hints = get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ValueError(f"unknown config field {prefix}{unknown[0]}")
+    kwargs = {}
+    for name, value in data.items():
+        hint = hints[name]
+        if dataclasses.is_dataclass(hint):
+            value = _from_dict(hint, value, f"{prefix}{name}.")  # type: ignore[arg-type]
+        kwargs[name] = value
+    return cls(**kwargs)
+
+
+def leaf_fields(cls: type = TrainConfig, prefix: str = "") -> list[tuple[str, dataclasses.Field]]:
+    """All leaf fields of the tree as (dotted name, field), in declaration order (for the CLI)."""
+    hints = get_type_hints(cls)
+    out: list[tuple[str, dataclasses.Field]] = []
+    for f in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(hints[f.name]):
+            out.extend(leaf_fields(hints[f.name], f"{prefix}{f.name}."))
+        else:
+            out.append((f"{prefix}{f.name}", f))
+    return out

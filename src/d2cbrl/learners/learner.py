@@ -1,0 +1,245 @@
+"""A team of N decentralised agents: per-agent DQN + case memory + (optional) channel.
+
+The three algorithms are compositions, not subclasses (see :func:`make_learner`):
+
+=============  =======================  =========================
+algorithm      case memory              channel
+=============  =======================  =========================
+``idqn``       :class:`NoCaseMemory`    none
+``dqn_sh_cbr`` :class:`SharedCaseMemory`  none
+``d2cbrl``     :class:`DistributedCaseMemory`  broadcast (``sharing=False``: none)
+=============  =======================  =========================
+
+Every agent keeps its own weights, replay, ``own_tcb`` and ``others_tcb``; the N networks are
+evaluated and trained as one batched computation (:class:`~d2cbrl.rl.BatchedDQN`), which is
+numerically the same as N separate networks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+import torch
+
+from d2cbrl.cbr import Case, OthersTCB, OwnTCB
+from d2cbrl.comm import Channel
+from d2cbrl.config import TrainConfig
+from d2cbrl.learners.case_memory import (
+    CaseMemory,
+    DistributedCaseMemory,
+    NoCaseMemory,
+    SharedCaseMemory,
+)
+from d2cbrl.learners.selection import Branch, Choice, decay_epsilon, select_action
+from d2cbrl.rl import BatchedDQN, DQNHyper
+
+N_ACTIONS = 4
+
+
+def problem_size(view_size: int, global_coords: bool) -> int:
+    """Length in bytes of a case problem: the view, plus two int64 coordinates if used."""
+    return 4 * view_size * view_size + (16 if global_coords else 0)
+
+
+def make_case_memory(config: TrainConfig) -> CaseMemory:
+    """The case memory of ``config.algo``; exact retrieval with global coordinates."""
+    env = config.env
+    size = problem_size(env.view_size, env.global_coords)
+    if config.algo == "idqn":
+        return NoCaseMemory()
+    if config.algo == "dqn_sh_cbr":
+        return SharedCaseMemory(size, exact=env.global_coords, cbr=config.cbr)
+    return DistributedCaseMemory(env.n_agents, size, exact=env.global_coords, cbr=config.cbr)
+
+
+def _generator_state(rng: np.random.Generator) -> dict[str, Any]:
+    return dict(rng.bit_generator.state)
+
+
+class Learner:
+    """All N agents of one run. The training loop (``d2cbrl.train``) drives it step by step."""
+
+    def __init__(self, config: TrainConfig, seeds: np.random.SeedSequence) -> None:
+        env = config.env
+        self.config = config
+        self.n_agents = env.n_agents
+        init_seed, replay_seed, action_seed, channel_seed = seeds.spawn(4)
+        torch_generator = torch.Generator().manual_seed(
+            int(init_seed.generate_state(1, np.uint64)[0])
+        )
+        self.dqn = BatchedDQN(
+            env.n_agents,
+            env.view_size,
+            env.grid_size,
+            global_coords=env.global_coords,
+            hyper=DQNHyper(**dataclasses.asdict(config.dqn)),
+            torch_generator=torch_generator,
+            rng=np.random.default_rng(replay_seed),
+        )
+        self.memory = make_case_memory(config)
+        self.channel: Channel | None = None
+        self._channel_rng = np.random.default_rng(channel_seed)
+        if config.algo == "d2cbrl" and config.sharing:
+            c = config.channel
+            self.channel = Channel(
+                env.n_agents,
+                rng=self._channel_rng,
+                drop_prob=c.drop_prob,
+                delay=c.delay,
+                range_limit=c.range_limit,
+                case_budget=c.case_budget,
+            )
+        self.rng = np.random.default_rng(action_seed)
+        self.own_tcbs = [OwnTCB() for _ in range(env.n_agents)]
+        self.others_tcbs = [OthersTCB() for _ in range(env.n_agents)]
+        self.reused: list[set[bytes]] = [set() for _ in range(env.n_agents)]
+        self.epsilon_case = config.exploration.epsilon_case
+        self.epsilon_dqn = config.exploration.epsilon_dqn
+        self.episode = 0
+
+    # -- Algorithm 1, line 5: a new episode ------------------------------------------------
+
+    def begin_episode(self, episode: int) -> None:
+        """Clear the temporary memories and anything still in flight."""
+        self.episode = episode
+        for own, others, reused in zip(self.own_tcbs, self.others_tcbs, self.reused, strict=True):
+            own.clear()
+            others.clear()
+            reused.clear()
+        if self.channel is not None:
+            self.channel.clear()
+            self.channel.reset_counters()
+
+    # -- Eq. 9: communication observation ---------------------------------------------------
+
+    def receive(self, step: int) -> None:
+        """Messages due at ``step`` enter the receivers' ``others_tcb`` (Eq. 5, second line)."""
+        if self.channel is None:
+            return
+        for receiver, cases in self.channel.deliver(step).items():
+            self.others_tcbs[receiver].receive(cases)
+
+    # -- Fig. 2: action selection -----------------------------------------------------------
+
+    def select_actions(
+        self,
+        problems: list[bytes | None],
+        views: np.ndarray,
+        positions: np.ndarray | None,
+        *,
+        explore: bool = True,
+    ) -> list[Choice | None]:
+        """Fig. 2 for every active agent (``problems[i] is None`` ⇒ agent i is done).
+
+        ``views`` (N, 4, F, F) uint8 and ``positions`` (N, 2) feed one batched forward pass for
+        all agents that reach the DQN leaf. ``explore=False`` sets ε1 = ε2 = 0 (evaluation).
+        """
+        epsilon_case = self.epsilon_case if explore else 0.0
+        epsilon_dqn = self.epsilon_dqn if explore else 0.0
+        choices: list[Choice | None] = []
+        for agent, problem in enumerate(problems):
+            if problem is None:
+                choices.append(None)
+                continue
+            retrieve = None
+            if self.memory.uses_cases:
+                retrieve = lambda a=agent, p=problem: self.memory.retrieve(a, p)  # noqa: E731
+            choices.append(
+                select_action(
+                    self.rng,
+                    epsilon_case=epsilon_case,
+                    epsilon_dqn=epsilon_dqn,
+                    retrieve=retrieve,
+                    n_actions=N_ACTIONS,
+                )
+            )
+        if any(c is not None and c.branch is Branch.DQN for c in choices):
+            greedy = self.dqn.greedy_actions(views, positions)  # (N,)
+            choices = [
+                dataclasses.replace(c, action=int(greedy[i]))
+                if c is not None and c.branch is Branch.DQN
+                else c
+                for i, c in enumerate(choices)
+            ]
+        return choices
+
+    # -- Eq. 5: Reuse -------------------------------------------------------------------------
+
+    def reuse(self, agent: int, problem: bytes, choice: Choice) -> None:
+        """Record the executed (problem, action) in ``own_tcb``; remember a reused case."""
+        assert choice.action is not None
+        self.own_tcbs[agent].add(problem, choice.action)
+        if choice.case is not None:
+            self.reused[agent].add(choice.case.problem)
+
+    # -- Eq. 8: communication action ----------------------------------------------------------
+
+    def communicate(self, step: int, agent: int, positions: np.ndarray) -> None:
+        """``agent`` reached the target at ``step``: broadcast its ``own_tcb`` once."""
+        if self.channel is None:
+            return
+        cases = self.own_tcbs[agent].to_cases(
+            trust=self.config.cbr.t_init, source=agent, episode=self.episode
+        )
+        self.channel.broadcast(step, agent, cases, positions)
+
+    # -- Algorithm 1, lines 29–33 -----------------------------------------------------------
+
+    def end_episode(self, success: list[bool]) -> None:
+        """Revise and Retain (Eqs. 6–7), then decay ε1 and ε2."""
+        self.memory.end_episode(self.episode, self.own_tcbs, self.others_tcbs, self.reused, success)
+        schedule = self.config.exploration
+        self.epsilon_case = decay_epsilon(
+            self.epsilon_case, decay=schedule.decay, floor=schedule.floor
+        )
+        self.epsilon_dqn = decay_epsilon(
+            self.epsilon_dqn, decay=schedule.decay, floor=schedule.floor
+        )
+
+    # -- statistics ---------------------------------------------------------------------------
+
+    def case_base_size(self, agent: int) -> int:
+        """Cases ``agent`` can retrieve from."""
+        return self.memory.size(agent)
+
+    def messages(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-agent messages sent and received this episode."""
+        if self.channel is None:
+            zeros = np.zeros(self.n_agents, dtype=np.int64)
+            return zeros, zeros.copy()
+        return self.channel.messages_sent.copy(), self.channel.messages_received.copy()
+
+    # -- checkpoints --------------------------------------------------------------------------
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue bit-identically, at an episode boundary."""
+        return {
+            "dqn": self.dqn.state_dict(),
+            "memory": self.memory.state_dict(),
+            "action_rng": _generator_state(self.rng),
+            "channel_rng": _generator_state(self._channel_rng),
+            "epsilon_case": self.epsilon_case,
+            "epsilon_dqn": self.epsilon_dqn,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`state_dict`; validates before changing anything it can."""
+        expected = {"dqn", "memory", "action_rng", "channel_rng", "epsilon_case", "epsilon_dqn"}
+        if set(state) != expected:
+            raise ValueError(f"learner checkpoint keys {sorted(state)} != {sorted(expected)}")
+        self.dqn.load_state_dict(state["dqn"])
+        self.memory.load_state_dict(state["memory"])
+        self.rng.bit_generator.state = state["action_rng"]
+        self._channel_rng.bit_generator.state = state["channel_rng"]
+        self.epsilon_case = float(state["epsilon_case"])
+        self.epsilon_dqn = float(state["epsilon_dqn"])
+
+
+def make_learner(config: TrainConfig, seeds: np.random.SeedSequence) -> Learner:
+    """The learner of ``config.algo`` with all its random streams spawned from ``seeds``."""
+    return Learner(config, seeds)
+
+
+__all__ = ["Case", "Learner", "make_learner", "problem_size"]

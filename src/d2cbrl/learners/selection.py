@@ -1,0 +1,68 @@
+"""Action selection (the paper's Fig. 2) and the ε1/ε2 schedule.
+
+Fig. 2 is a tree: with probability ε1 act at random; otherwise consult the case base and reuse
+a retrieved case's action; with no case, act at random with probability ε2, else take argmax Q.
+IDQN (no case base) is plain ε-greedy with the ε2 schedule.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from d2cbrl.cbr import Case
+
+
+class Branch(IntEnum):
+    """Which leaf of Fig. 2 chose an action."""
+
+    RANDOM_CASE = 0  # ε1 branch: random instead of consulting the case base
+    CASE = 1  # a retrieved case's action (f = 1 in Eq. 10)
+    RANDOM_DQN = 2  # ε2 branch: random instead of argmax Q
+    DQN = 3  # argmax Q (the action is filled in by the batched forward pass)
+
+    @property
+    def is_random(self) -> bool:
+        """True for both random leaves."""
+        return self in (Branch.RANDOM_CASE, Branch.RANDOM_DQN)
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One agent's decision: the branch, and the action unless the branch is DQN."""
+
+    branch: Branch
+    action: int | None
+    case: Case | None = None
+
+
+def select_action(
+    rng: np.random.Generator,
+    *,
+    epsilon_case: float,
+    epsilon_dqn: float,
+    retrieve: Callable[[], Case | None] | None,
+    n_actions: int = 4,
+) -> Choice:
+    """Fig. 2 for one agent. ``retrieve=None`` (no case base) is plain ε2-greedy (IDQN).
+
+    The DQN leaf returns ``action=None``: the caller evaluates all agents that reached it in one
+    batched forward pass.
+    """
+    if retrieve is not None:
+        if rng.random() < epsilon_case:
+            return Choice(Branch.RANDOM_CASE, int(rng.integers(n_actions)))
+        case = retrieve()
+        if case is not None:
+            return Choice(Branch.CASE, case.action, case)
+    if rng.random() < epsilon_dqn:
+        return Choice(Branch.RANDOM_DQN, int(rng.integers(n_actions)))
+    return Choice(Branch.DQN, None)
+
+
+def decay_epsilon(epsilon: float, *, decay: float, floor: float) -> float:
+    """One episode's exploration decay: ε ← max(floor, ε · decay) (Algorithm 1, line 32)."""
+    return max(floor, epsilon * decay)

@@ -1,0 +1,42 @@
+"""GIFs of episodes: a random policy on a fresh ShiftGrid, or a trained run's final policy."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from d2cbrl.env import ShiftGrid
+from d2cbrl.env.render import random_policy, rollout_frames, write_gif
+from d2cbrl.train import load_learner, make_env, run_episode, run_streams
+
+
+def render_random(
+    out: Path, *, episodes: int = 1, seed: int = 0, grid_size: int = 30, n_agents: int = 2,
+    fps: int = 8,
+) -> None:
+    """A GIF of ``episodes`` random-policy episodes of a default ShiftGrid."""
+    env = ShiftGrid(grid_size=grid_size, n_agents=n_agents, render_mode="rgb_array")
+    rng = np.random.default_rng(seed)
+    frames: list[np.ndarray] = []
+    for episode in range(episodes):
+        frames += rollout_frames(env, random_policy(env, rng), seed=seed, episode=episode)
+    write_gif(frames, out, fps=fps)
+
+
+def render_run(run_dir: Path | None, out: Path, *, episodes: int = 1, fps: int = 8) -> None:
+    """A GIF of the trained policy (ε1 = ε2 = 0: a case if retrieved, else argmax Q) on the
+    run's last ``episodes`` episodes, i.e. its final layout(s)."""
+    if run_dir is None:
+        raise ValueError("render_run needs a run folder")
+    config, learner = load_learner(run_dir)
+    env = make_env(config, render_mode="rgb_array")
+    env_seed, _ = run_streams(config.seed)
+    first = max(0, config.episodes - episodes)
+    frames: list[np.ndarray] = []
+    for episode in range(first, config.episodes):
+        run_episode(
+            env, learner, episode, learn=False,
+            reset_seed=env_seed if episode == first else None, frames=frames,
+        )
+    write_gif(frames, out, fps=fps)

@@ -1,0 +1,427 @@
+"""Algorithm 1 of the paper: the one place where the environment meets the learners.
+
+``train(config) -> TrainResult`` is a pure function of the config (one seed → bit-identical
+episodes and weights), so a sweep maps it over many configs. With ``out_dir`` it writes the run
+folder of DESIGN §5::
+
+    <out_dir>/<run_id>/config.json     validated config + package versions (written first)
+    <out_dir>/<run_id>/episodes.csv    one row per agent and episode (grows as the run goes)
+    <out_dir>/<run_id>/checkpoint.pt   everything needed to continue (every K episodes)
+    <out_dir>/<run_id>/model.pt        the final learner state (for ``d2cbrl render``)
+    <out_dir>/<run_id>/summary.json    the paper's metrics, written last: its presence = finished
+
+A finished run is never redone: calling ``train`` again returns the stored result. With
+``resume=True`` an interrupted run continues from its last checkpoint, and its final
+``episodes.csv`` and ``summary.json`` are byte-identical to an uninterrupted run's.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+from collections import deque
+import platform
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from d2cbrl import metrics
+from d2cbrl.cbr import make_problem
+from d2cbrl.config import TrainConfig
+from d2cbrl.env import ShiftGrid
+from d2cbrl.io import atomic_write_json, load_checkpoint, read_json, save_checkpoint
+from d2cbrl.learners import Branch, Learner, make_learner
+
+CHECKPOINT_FORMAT = 1
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """What one run produced."""
+
+    config: TrainConfig
+    run_id: str
+    episodes: list[
+        dict[str, int | float]
+    ]  # one row per agent and episode (metrics.EPISODE_COLUMNS)
+    summary: dict[str, Any]  # metrics.summarize(episodes)
+    run_dir: Path | None = None
+
+
+@dataclass
+class _EpisodeStats:
+    """Per-agent counters of one episode, (N,) arrays."""
+
+    n_agents: int
+
+    def __post_init__(self) -> None:
+        n = self.n_agents
+        self.ret = np.zeros(n, dtype=np.float64)
+        self.length = np.zeros(n, dtype=np.int64)
+        self.success = np.zeros(n, dtype=bool)
+        self.collisions = np.zeros(n, dtype=np.int64)
+        self.branch_counts = np.zeros((n, len(Branch)), dtype=np.int64)
+
+
+# -- seeding ------------------------------------------------------------------------------
+
+
+def run_streams(seed: int) -> tuple[int, np.random.SeedSequence]:
+    """One ``SeedSequence`` per run → (environment seed, learner seed sequence).
+
+    The environment seed depends on ``seed`` alone, so every algorithm run with one seed meets
+    the same layouts (paired comparisons).
+    """
+    env_seeds, learner_seeds = np.random.SeedSequence(seed).spawn(2)
+    return int(env_seeds.generate_state(1, np.uint32)[0]), learner_seeds
+
+
+def make_env(config: TrainConfig, render_mode: str | None = None) -> ShiftGrid:
+    """The ShiftGrid of ``config.env``."""
+    e = config.env
+    return ShiftGrid(
+        grid_size=e.grid_size,
+        n_agents=e.n_agents,
+        view_size=e.view_size,
+        n_obstacles=e.n_obstacles,
+        shift_every=e.shift_every,
+        max_steps=e.max_steps,
+        global_coords=e.global_coords,
+        render_mode=render_mode,
+    )
+
+
+# -- Algorithm 1 --------------------------------------------------------------------------
+
+
+def _stack(
+    observations: dict[str, dict[str, np.ndarray]],
+    names: list[str],
+    mask: np.ndarray,
+    view_size: int,
+    global_coords: bool,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Observations of the agents in ``mask`` → views (N,4,F,F) uint8, positions (N,2) or None.
+
+    Rows of agents outside ``mask`` stay zero (they are neither acted for nor stored)."""
+    n = len(names)
+    views = np.zeros((n, 4, view_size, view_size), dtype=np.uint8)
+    positions = np.zeros((n, 2), dtype=np.int64) if global_coords else None
+    for i in np.flatnonzero(mask):
+        obs = observations[names[i]]
+        views[i] = obs["view"]
+        if positions is not None:
+            positions[i] = obs["position"]
+    return views, positions
+
+
+def run_episode(
+    env: ShiftGrid,
+    learner: Learner,
+    episode: int,
+    *,
+    learn: bool = True,
+    reset_seed: int | None = None,
+    frames: list[np.ndarray] | None = None,
+) -> list[dict[str, int | float]]:
+    """One episode of Algorithm 1 (lines 5–33); returns one row per agent.
+
+    ``reset_seed`` starts the environment's run at ``episode`` (first episode or a resume);
+    otherwise the environment advances to its next episode. ``learn=False`` acts greedily
+    (ε1 = ε2 = 0) and leaves the learner's memories and weights untouched (evaluation).
+    ``frames`` (env in ``rgb_array`` mode) collects a picture after the reset and every step.
+    """
+    config = learner.config.env
+    if reset_seed is not None:
+        observations, infos = env.reset(seed=reset_seed, options={"episode": episode})
+    else:
+        observations, infos = env.reset()
+    if env.episode != episode:
+        raise RuntimeError(f"environment is at episode {env.episode}, expected {episode}")
+    n = learner.n_agents
+    names = list(env.possible_agents)
+    shortest_path = [int(infos[a]["shortest_path"]) for a in names]
+    positions_now = np.array([infos[a]["position"] for a in names], dtype=np.int64)  # (N, 2)
+    epsilons = (learner.epsilon_case, learner.epsilon_dqn)
+    stats = _EpisodeStats(n)
+    learner.begin_episode(episode)  # line 5: clear the temporary case bases
+    if frames is not None:
+        frames.append(env.render())
+    step = 0
+    while env.agents:  # line 6: not all agents done and step ≤ max_steps
+        learner.receive(step)  # Eq. 9: CommO_j(t) = CommA_i(t − 1)
+        active = np.array([a in env.agents for a in names])  # (N,)
+        views, positions = _stack(
+            observations, names, active, config.view_size, config.global_coords
+        )
+        problems: list[bytes | None] = [
+            make_problem(views[i], None if positions is None else positions[i])
+            if active[i]
+            else None
+            for i in range(n)
+        ]
+        choices = learner.select_actions(problems, views, positions, explore=learn)  # 7–21
+        actions = {names[i]: c.action for i, c in enumerate(choices) if c is not None}
+        observations, rewards, terminations, _, infos = env.step(actions)  # line 22
+
+        action_arr = np.zeros(n, dtype=np.int64)
+        reward_arr = np.zeros(n, dtype=np.float32)
+        terminated_arr = np.zeros(n, dtype=bool)
+        from_case = np.zeros(n, dtype=bool)
+        reached: list[int] = []
+        for i, choice in enumerate(choices):  # lines 23–27, bookkeeping per agent
+            if choice is None:
+                continue
+            assert choice.action is not None
+            agent, info = names[i], infos[names[i]]
+            action_arr[i] = choice.action
+            reward_arr[i] = rewards[agent]
+            terminated_arr[i] = terminations[agent]
+            from_case[i] = choice.branch is Branch.CASE
+            positions_now[i] = info["position"]
+            stats.ret[i] += rewards[agent]
+            stats.length[i] += 1
+            stats.collisions[i] += bool(info["collision"])
+            stats.branch_counts[i, choice.branch] += 1
+            if info["reached_target"]:
+                stats.success[i] = True
+                reached.append(i)
+        if learn:
+            for i, choice in enumerate(choices):
+                if choice is not None:
+                    learner.reuse(i, problems[i], choice)  # type: ignore[arg-type]  # line 24, Eq. 5
+            next_views, next_positions = _stack(
+                observations, names, active, config.view_size, config.global_coords
+            )
+            learner.dqn.store(
+                active,
+                views,
+                positions,
+                action_arr,
+                reward_arr,
+                next_views,
+                next_positions,
+                terminated_arr,
+                from_case,
+            )  # line 25
+            for i in reached:  # Eq. 8: CommA_i(t) = OwnTCB_i(t) when the objective is reached
+                learner.communicate(step, i, positions_now)
+            if learner.dqn.ready():
+                learner.dqn.update()  # line 26, Eq. 10
+        step += 1
+        if frames is not None:
+            frames.append(env.render())
+
+    success = [bool(s) for s in stats.success]
+    if learn:
+        learner.end_episode(success)  # lines 29–33: Revise, Retain, decay ε1 and ε2
+    sent, received = learner.messages()
+    uses_cases = learner.memory.uses_cases
+    rows: list[dict[str, int | float]] = []
+    for i in range(n):
+        counts = stats.branch_counts[i]
+        rows.append(
+            {
+                "episode": episode,
+                "agent": i,
+                "return": float(stats.ret[i]),
+                "length": int(stats.length[i]),
+                "success": int(stats.success[i]),
+                "collisions": int(stats.collisions[i]),
+                "n_random": int(counts[Branch.RANDOM_CASE] + counts[Branch.RANDOM_DQN]),
+                "n_case": int(counts[Branch.CASE]),
+                "n_dqn": int(counts[Branch.DQN]),
+                "cases_reused": len(learner.reused[i]),
+                "case_base_size": learner.case_base_size(i),
+                "messages_sent": int(sent[i]),
+                "messages_received": int(received[i]),
+                "epsilon_case": float(epsilons[0]) if uses_cases else 0.0,
+                "epsilon_dqn": float(epsilons[1]),
+                "layout": int(env.layout_index),
+                "shortest_path": shortest_path[i],
+            }
+        )
+    return rows
+
+
+# -- the run ------------------------------------------------------------------------------
+
+
+def package_versions() -> dict[str, str]:
+    """Versions that matter for reproducing a run."""
+    versions = {"python": platform.python_version()}
+    for name in ("d2cbrl", "torch", "numpy", "pettingzoo", "gymnasium"):
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = "unknown"
+    return versions
+
+
+class _Progress:
+    """A tqdm bar showing episode, recent success rate and case-base size (or nothing)."""
+
+    def __init__(self, enabled: bool, start: int, total: int, label: str) -> None:
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=start, desc=label, unit="ep", dynamic_ncols=True)
+        self.recent: deque[float] = deque(maxlen=10)
+
+    def update(self, rows: list[dict[str, int | float]]) -> None:
+        self.recent.append(float(np.mean([r["success"] for r in rows])))
+        if self.bar is not None:
+            self.bar.set_postfix(
+                success=f"{np.mean(self.recent):.2f}",
+                cases=int(max(r["case_base_size"] for r in rows)),
+                refresh=False,
+            )
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def train(
+    config: TrainConfig,
+    *,
+    out_dir: Path | str | None = None,
+    checkpoint_every: int | None = None,
+    resume: bool = False,
+    progress: bool = False,
+    threads: int | None = None,
+) -> TrainResult:
+    """Run Algorithm 1 for ``config.episodes`` episodes; see the module docstring.
+
+    ``threads`` sets ``torch.set_num_threads`` (1 is fastest per process on these CPUs; results
+    are bit-identical only for equal thread counts).
+    """
+    if not isinstance(config, TrainConfig):
+        raise ValueError(f"config must be a TrainConfig, got {type(config).__name__}")
+    if checkpoint_every is not None and (
+        isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, int)
+    ):
+        raise ValueError(f"checkpoint_every must be a positive integer, got {checkpoint_every!r}")
+    if checkpoint_every is not None and checkpoint_every < 1:
+        raise ValueError(f"checkpoint_every must be ≥ 1, got {checkpoint_every}")
+    if checkpoint_every is not None and out_dir is None:
+        raise ValueError("checkpoint_every needs out_dir (checkpoints live in the run folder)")
+    if resume and out_dir is None:
+        raise ValueError("resume needs out_dir (the run folder to resume)")
+    if threads is not None:
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ValueError(f"threads must be a positive integer, got {threads!r}")
+        torch.set_num_threads(threads)
+
+    run_id = config.run_id()
+    run_dir = None if out_dir is None else Path(out_dir) / run_id
+    if run_dir is not None and (run_dir / "summary.json").exists():
+        return load_result(run_dir)
+
+    env_seed, learner_seeds = run_streams(config.seed)
+    env = make_env(config)
+    learner = make_learner(config, learner_seeds)
+    rows: list[dict[str, int | float]] = []
+    start = 0
+    if run_dir is not None:
+        checkpoint = run_dir / "checkpoint.pt"
+        if resume and checkpoint.exists():
+            start, rows = _restore(checkpoint, config, learner)
+        atomic_write_json(
+            run_dir / "config.json",
+            {"run_id": run_id, "config": config.to_dict(), "versions": package_versions()},
+        )
+        metrics.write_episodes_csv(rows, run_dir / "episodes.csv")
+
+    bar = _Progress(progress, start, config.episodes, f"{config.algo} {run_id}")
+    for episode in range(start, config.episodes):
+        episode_rows = run_episode(
+            env, learner, episode, reset_seed=env_seed if episode == start else None
+        )
+        rows += episode_rows
+        if run_dir is not None:
+            metrics.append_episode_rows(episode_rows, run_dir / "episodes.csv")
+            done = episode + 1
+            if (
+                checkpoint_every is not None
+                and done % checkpoint_every == 0
+                and done < config.episodes
+            ):
+                _save(run_dir / "checkpoint.pt", config, learner, done, rows)
+        bar.update(episode_rows)
+    bar.close()
+
+    summary = metrics.summarize(rows)
+    if run_dir is not None:
+        save_checkpoint(run_dir / "model.pt", _state(config, learner, config.episodes, []))
+        metrics.write_episodes_csv(rows, run_dir / "episodes.csv")
+        atomic_write_json(run_dir / "summary.json", summary)  # last: marks the run finished
+        (run_dir / "checkpoint.pt").unlink(missing_ok=True)
+    return TrainResult(config, run_id, rows, summary, run_dir)
+
+
+def _state(
+    config: TrainConfig, learner: Learner, next_episode: int, rows: list[dict[str, int | float]]
+) -> dict[str, Any]:
+    return {
+        "format": CHECKPOINT_FORMAT,
+        "run_id": config.run_id(),
+        "next_episode": next_episode,
+        "learner": learner.state_dict(),
+        "rows": [[row[c] for c in metrics.EPISODE_COLUMNS] for row in rows],
+    }
+
+
+def _save(
+    path: Path,
+    config: TrainConfig,
+    learner: Learner,
+    next_episode: int,
+    rows: list[dict[str, int | float]],
+) -> None:
+    save_checkpoint(path, _state(config, learner, next_episode, rows))
+
+
+def _restore(
+    path: Path, config: TrainConfig, learner: Learner
+) -> tuple[int, list[dict[str, int | float]]]:
+    state = load_checkpoint(path)
+    if state.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{path}: unsupported checkpoint format {state.get('format')!r}")
+    if state.get("run_id") != config.run_id():
+        raise ValueError(f"{path} belongs to run {state.get('run_id')!r}, not {config.run_id()!r}")
+    next_episode = state["next_episode"]
+    if not isinstance(next_episode, int) or not 0 <= next_episode <= config.episodes:
+        raise ValueError(f"{path}: invalid next_episode {next_episode!r}")
+    learner.load_state_dict(state["learner"])
+    rows = [dict(zip(metrics.EPISODE_COLUMNS, values, strict=True)) for values in state["rows"]]
+    return next_episode, rows
+
+
+def load_result(run_dir: Path | str) -> TrainResult:
+    """The stored result of a finished run folder."""
+    run_dir = Path(run_dir)
+    stored = read_json(run_dir / "config.json")
+    config = TrainConfig.from_dict(stored["config"])
+    rows = metrics.read_episodes_csv(run_dir / "episodes.csv")
+    summary = read_json(run_dir / "summary.json")
+    return TrainResult(config, config.run_id(), rows, summary, run_dir)
+
+
+def load_learner(run_dir: Path | str) -> tuple[TrainConfig, Learner]:
+    """The final learner of a finished run (for rendering its policy)."""
+    run_dir = Path(run_dir)
+    stored = read_json(run_dir / "config.json")
+    config = TrainConfig.from_dict(stored["config"])
+    model = run_dir / "model.pt"
+    if not model.exists():
+        raise ValueError(f"{run_dir} has no model.pt: the run has not finished")
+    state = load_checkpoint(model)
+    _, learner_seeds = run_streams(config.seed)
+    learner = make_learner(config, learner_seeds)
+    learner.load_state_dict(state["learner"])
+    return config, learner
