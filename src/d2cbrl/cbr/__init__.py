@@ -1,0 +1,37 @@
+"""Case-based reasoning (paper Section V-A): cases, temporary memories, the case base.
+
+numpy only. The paper's rules are the pure functions of :mod:`d2cbrl.cbr.rules`
+(Eq. 4 Retrieve, Eq. 6 Revise, Eq. 7 and the Retain filter); :class:`CaseBase` is the
+storage that applies them quickly.
+"""
+
+from d2cbrl.cbr.case import Case, make_problem
+from d2cbrl.cbr.case_base import CaseBase
+from d2cbrl.cbr.rules import (
+    TRUST_DECIMALS,
+    exact_case_index,
+    merge_temporary,
+    nearest_case_index,
+    replaces_existing,
+    retained_mask,
+    revise_trust,
+    revise_trust_array,
+)
+from d2cbrl.cbr.temporary import OthersTCB, OwnTCB, loop_erased
+
+__all__ = [
+    "TRUST_DECIMALS",
+    "Case",
+    "CaseBase",
+    "OthersTCB",
+    "OwnTCB",
+    "exact_case_index",
+    "loop_erased",
+    "make_problem",
+    "merge_temporary",
+    "nearest_case_index",
+    "replaces_existing",
+    "retained_mask",
+    "revise_trust",
+    "revise_trust_array",
+]

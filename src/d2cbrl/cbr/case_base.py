@@ -1,0 +1,363 @@
+"""The persistent case base ``CB_i`` and its Retrieve / Revise / Retain (Section V-A).
+
+The rules themselves are the pure functions of :mod:`d2cbrl.cbr.rules`; this module is
+the storage that makes them fast:
+
+* cases live in parallel arrays in insertion order (row ``i`` = ``i``-th oldest case),
+  plus a dict ``problem bytes → row`` for O(1) exact match and "one case per problem";
+* without global coordinates, a contiguous float32 matrix of all problems and their
+  squared norms, grown by capacity doubling and appended to incrementally, so that
+  nearest-neighbour retrieval is one matrix–vector product;
+* removals compact every array in place, preserving insertion order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Iterable
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from d2cbrl.cbr._checks import as_bool, as_float, as_int
+from d2cbrl.cbr.case import Case
+from d2cbrl.cbr.rules import (
+    exact_case_index,
+    nearest_case_index,
+    replaces_existing,
+    retained_mask,
+    revise_trust_array,
+)
+
+__all__ = ["CaseBase"]
+
+_INITIAL_CAPACITY = 64
+_STATE_VERSION = 1
+_HYPERPARAMETERS = ("theta_min", "epsilon_d", "t_init", "delta_plus", "delta_minus", "delta_zero")
+# state_dict array entries: name -> dtype (all shaped (n_cases,) except problems).
+_STATE_ARRAYS: dict[str, type[np.generic]] = {
+    "problems": np.uint8,
+    "action": np.int64,
+    "trust": np.float64,
+    "steps_to_go": np.int64,
+    "source": np.int64,
+    "episode": np.int64,
+}
+
+
+def _sq_norms(problems: npt.NDArray[np.uint8]) -> npt.NDArray[np.float32]:
+    """``(n,)`` squared norms of uint8 problems, summed exactly in int64 (order-independent,
+    so incremental appends and a rebuild from a state_dict give identical values)."""
+    return (problems.astype(np.int64) ** 2).sum(axis=-1).astype(np.float32)
+
+
+class CaseBase:
+    """A persistent case base: at most one case per problem, in insertion order.
+
+    Args:
+        problem_size: length in bytes of every problem.
+        exact: True with global coordinates (Eq. 4 exact match), False for the
+            trust-filtered nearest neighbour within ``epsilon_d``.
+        theta_min: θ_min, minimum trust to be retrieved and to stay in the base.
+        epsilon_d: ε_d, retrieval radius (strict: distance < ε_d); on 0/1 views the
+            default 1.5 allows at most two differing cells.
+        t_init: trust given to every case that enters (or replaces one in) the base.
+        delta_plus, delta_minus, delta_zero: δ⁺, δ⁻, δ⁰ of Eq. 6.
+    """
+
+    def __init__(
+        self,
+        problem_size: int,
+        *,
+        exact: bool,
+        theta_min: float = 0.1,
+        epsilon_d: float = 1.5,
+        t_init: float = 0.5,
+        delta_plus: float = 0.1,
+        delta_minus: float = 0.1,
+        delta_zero: float = 0.1,
+    ) -> None:
+        self.problem_size: int = as_int(problem_size, "problem_size", minimum=1)
+        self.exact: bool = as_bool(exact, "exact")
+        self.theta_min: float = as_float(theta_min, "theta_min", low=0.0, high=1.0)
+        self.epsilon_d: float = as_float(epsilon_d, "epsilon_d", low=0.0, low_open=True)
+        self.t_init: float = as_float(t_init, "t_init", low=0.0, high=1.0)
+        self.delta_plus: float = as_float(delta_plus, "delta_plus", low=0.0)
+        self.delta_minus: float = as_float(delta_minus, "delta_minus", low=0.0)
+        self.delta_zero: float = as_float(delta_zero, "delta_zero", low=0.0)
+        self._allocate(_INITIAL_CAPACITY)
+
+    # ------------------------------------------------------------------ storage
+
+    def _allocate(self, capacity: int) -> None:
+        """Empty storage with room for ``capacity`` cases."""
+        self._n = 0
+        self._problems: list[bytes] = []  # row -> problem
+        self._rows: dict[bytes, int] = {}  # problem -> row
+        self._action = np.zeros(capacity, dtype=np.int64)
+        self._trust = np.zeros(capacity, dtype=np.float64)
+        self._steps_to_go = np.zeros(capacity, dtype=np.int64)
+        self._source = np.zeros(capacity, dtype=np.int64)
+        self._episode = np.zeros(capacity, dtype=np.int64)
+        # Only nearest-neighbour retrieval needs the problems as vectors.
+        matrix_rows = 0 if self.exact else capacity
+        self._matrix = np.zeros((matrix_rows, self.problem_size), dtype=np.float32)
+        self._sq_norms = np.zeros(matrix_rows, dtype=np.float32)
+
+    def _grow(self) -> None:
+        """Double the capacity (amortised O(1) appends)."""
+        capacity = 2 * len(self._action)
+
+        def grown(array: npt.NDArray[Any]) -> npt.NDArray[Any]:
+            if len(array) == 0:  # the exact-mode matrix stays empty
+                return array
+            bigger = np.zeros((capacity, *array.shape[1:]), dtype=array.dtype)
+            bigger[: self._n] = array[: self._n]
+            return bigger
+
+        self._action, self._trust = grown(self._action), grown(self._trust)
+        self._steps_to_go, self._source = grown(self._steps_to_go), grown(self._source)
+        self._episode = grown(self._episode)
+        self._matrix, self._sq_norms = grown(self._matrix), grown(self._sq_norms)
+
+    def _write(self, row: int, case: Case) -> None:
+        """Store ``case``'s solution and provenance in ``row``, with trust t_init."""
+        self._action[row] = case.action
+        self._trust[row] = self.t_init
+        self._steps_to_go[row] = case.steps_to_go
+        self._source[row] = case.source
+        self._episode[row] = case.episode
+
+    def _append(self, case: Case) -> None:
+        """Insert ``case`` as the newest row."""
+        if self._n == len(self._action):
+            self._grow()
+        row = self._n
+        self._write(row, case)
+        if not self.exact:
+            cells = np.frombuffer(case.problem, dtype=np.uint8)
+            self._matrix[row] = cells
+            self._sq_norms[row] = _sq_norms(cells)
+        self._problems.append(case.problem)
+        self._rows[case.problem] = row
+        self._n += 1
+
+    def _keep_rows(self, keep: npt.NDArray[np.bool_]) -> None:
+        """Drop the rows where ``keep`` is False, compacting in insertion order."""
+        kept = np.flatnonzero(keep)
+        n_kept = len(kept)
+        for array in (self._action, self._trust, self._steps_to_go, self._source, self._episode):
+            array[:n_kept] = array[kept]  # fancy indexing copies first: overlap is safe
+        if not self.exact:
+            self._matrix[:n_kept] = self._matrix[kept]
+            self._sq_norms[:n_kept] = self._sq_norms[kept]
+        self._problems = [self._problems[row] for row in kept]
+        self._rows = {problem: row for row, problem in enumerate(self._problems)}
+        self._n = n_kept
+
+    def _case_at(self, row: int) -> Case:
+        """The case stored in ``row``."""
+        return Case(
+            problem=self._problems[row],
+            action=int(self._action[row]),
+            trust=float(self._trust[row]),
+            steps_to_go=int(self._steps_to_go[row]),
+            source=int(self._source[row]),
+            episode=int(self._episode[row]),
+        )
+
+    def _check_problem(self, problem: object, name: str) -> None:
+        """ValueError unless ``problem`` is ``problem_size`` bytes."""
+        if not isinstance(problem, bytes):
+            raise ValueError(f"{name} must be bytes, got {type(problem).__name__}")
+        if len(problem) != self.problem_size:
+            raise ValueError(
+                f"{name} has {len(problem)} bytes, this case base stores {self.problem_size}"
+            )
+
+    # ------------------------------------------------------------------ the CBR cycle
+
+    def retrieve(self, problem: bytes) -> Case | None:
+        """Retrieve (Eq. 4): the case to reuse for ``problem``, or None.
+
+        Exact mode: the case with exactly this problem, if trusted (trust >= θ_min).
+        Nearest mode: among trusted cases, the nearest (Euclidean) to ``problem``, if
+        closer than ε_d; ties go to the earliest inserted case.
+        """
+        self._check_problem(problem, "problem")
+        n = self._n
+        # Also right in nearest mode: problems are unique, so an exact hit is the one
+        # case at distance 0 — the unique nearest — and the scan can be skipped.
+        row = exact_case_index(self._rows, self._trust, problem, self.theta_min)
+        if row is None and not self.exact:
+            query = np.frombuffer(problem, dtype=np.uint8).astype(np.float32)  # (problem_size,)
+            row = nearest_case_index(
+                self._matrix[:n],
+                self._sq_norms[:n],
+                self._trust[:n],
+                query,
+                self.theta_min,
+                self.epsilon_d,
+            )
+        return None if row is None else self._case_at(row)
+
+    def revise(self, reused: Collection[bytes], success: bool) -> None:
+        """Revise (Eq. 6) every stored case with one agent's episode outcome.
+
+        Args:
+            reused: problems (as stored, i.e. ``Case.problem`` of retrieved cases) whose
+                action was executed this episode. Problems no longer in the base (e.g.
+                removed by an earlier Retain of a shared base) are ignored.
+            success: whether that agent reached the target.
+        """
+        success = as_bool(success, "success")
+        reused = list(reused)
+        for problem in reused:
+            self._check_problem(problem, "reused problem")
+        n = self._n
+        was_reused = np.zeros(n, dtype=np.bool_)  # (n_cases,)
+        was_reused[[self._rows[p] for p in reused if p in self._rows]] = True
+        self._trust[:n] = revise_trust_array(
+            self._trust[:n],
+            reused=was_reused,
+            success=success,
+            delta_plus=self.delta_plus,
+            delta_minus=self.delta_minus,
+            delta_zero=self.delta_zero,
+        )
+
+    def retain(self, candidates: Iterable[Case]) -> None:
+        """Retain: store candidates (one case per problem), then drop untrusted cases.
+
+        Candidates are processed in order (build them with
+        :func:`~d2cbrl.cbr.rules.merge_temporary`, Eq. 7). A new problem enters with
+        trust t_init (the candidate's own trust is ignored). A stored problem is replaced
+        — action, steps_to_go, provenance, and trust reset to t_init, keeping its place
+        in insertion order — only by a candidate with strictly smaller steps_to_go.
+        Finally every case with trust < θ_min is removed.
+        """
+        candidates = list(candidates)
+        for candidate in candidates:  # validate all before changing anything
+            if not isinstance(candidate, Case):
+                raise ValueError(f"candidates must be Case objects, got {type(candidate).__name__}")
+            self._check_problem(candidate.problem, "candidate problem")
+        for candidate in candidates:
+            row = self._rows.get(candidate.problem)
+            if row is None:
+                self._append(candidate)
+            elif replaces_existing(candidate.steps_to_go, int(self._steps_to_go[row])):
+                self._write(row, candidate)
+        keep = retained_mask(self._trust[: self._n], self.theta_min)
+        if not keep.all():
+            self._keep_rows(keep)
+
+    # ------------------------------------------------------------------ inspection
+
+    def get(self, problem: bytes) -> Case | None:
+        """The stored case of exactly this problem, whatever its trust, or None."""
+        self._check_problem(problem, "problem")
+        row = self._rows.get(problem)
+        return None if row is None else self._case_at(row)
+
+    def cases(self) -> list[Case]:
+        """All stored cases, oldest first."""
+        return [self._case_at(row) for row in range(self._n)]
+
+    def __len__(self) -> int:
+        """Number of stored cases."""
+        return self._n
+
+    def __contains__(self, problem: object) -> bool:
+        """Whether a case with exactly this problem is stored."""
+        return problem in self._rows
+
+    def __repr__(self) -> str:
+        mode = "exact" if self.exact else f"nearest, epsilon_d={self.epsilon_d}"
+        return f"CaseBase(len={self._n}, problem_size={self.problem_size}, {mode})"
+
+    # ------------------------------------------------------------------ checkpoints
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to restore the base: numpy arrays and Python primitives only.
+
+        Arrays: ``problems`` ``(n_cases, problem_size)`` uint8; ``action``, ``steps_to_go``,
+        ``source``, ``episode`` ``(n_cases,)`` int64; ``trust`` ``(n_cases,)`` float64.
+        """
+        n = self._n
+        problems = np.frombuffer(b"".join(self._problems), dtype=np.uint8)
+        state: dict[str, Any] = {
+            "version": _STATE_VERSION,
+            "problem_size": self.problem_size,
+            "exact": self.exact,
+            **{name: getattr(self, name) for name in _HYPERPARAMETERS},
+            "problems": problems.reshape(n, self.problem_size).copy(),
+            "action": self._action[:n].copy(),
+            "trust": self._trust[:n].copy(),
+            "steps_to_go": self._steps_to_go[:n].copy(),
+            "source": self._source[:n].copy(),
+            "episode": self._episode[:n].copy(),
+        }
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore from :meth:`state_dict`; the base's configuration must match.
+
+        Raises ValueError (before changing anything) on missing or unknown keys, a
+        different configuration, or arrays of the wrong dtype, shape or values.
+        """
+        if not isinstance(state, dict):
+            raise ValueError(f"state must be a dict, got {type(state).__name__}")
+        expected = {"version", "problem_size", "exact", *_HYPERPARAMETERS, *_STATE_ARRAYS}
+        if missing := sorted(expected - state.keys()):
+            raise ValueError(f"state_dict is missing {missing}")
+        if unknown := sorted(state.keys() - expected):
+            raise ValueError(f"state_dict has unknown keys {unknown}")
+        if state["version"] != _STATE_VERSION:
+            raise ValueError(f"state_dict version {state['version']!r} is not {_STATE_VERSION}")
+        for name in ("problem_size", "exact", *_HYPERPARAMETERS):
+            if state[name] != getattr(self, name):
+                raise ValueError(
+                    f"state_dict has {name}={state[name]!r}, this case base has "
+                    f"{getattr(self, name)!r}"
+                )
+        for name, dtype in _STATE_ARRAYS.items():
+            array = state[name]
+            if not isinstance(array, np.ndarray) or array.dtype != dtype:
+                raise ValueError(
+                    f"state_dict[{name!r}] must be a numpy {np.dtype(dtype)} array, "
+                    f"got {getattr(array, 'dtype', type(array).__name__)}"
+                )
+        problems = state["problems"]
+        if problems.ndim != 2 or problems.shape[1] != self.problem_size:
+            raise ValueError(
+                f"state_dict['problems'] must have shape (n_cases, {self.problem_size}), "
+                f"got {problems.shape}"
+            )
+        n = problems.shape[0]
+        for name in ("action", "trust", "steps_to_go", "source", "episode"):
+            if state[name].shape != (n,):
+                raise ValueError(
+                    f"state_dict[{name!r}] must have shape ({n},), got {state[name].shape}"
+                )
+        trust = state["trust"]
+        if not np.all((trust >= 0.0) & (trust <= 1.0)):  # also rejects NaN
+            raise ValueError("state_dict['trust'] must lie in [0, 1]")
+        for name, minimum in (("action", 0), ("steps_to_go", 1), ("source", 0), ("episode", 0)):
+            if n and state[name].min() < minimum:
+                raise ValueError(f"state_dict[{name!r}] must be >= {minimum}")
+        problem_list = [row.tobytes() for row in problems]
+        if len(set(problem_list)) != n:
+            raise ValueError("state_dict['problems'] must not repeat a problem")
+
+        self._allocate(max(_INITIAL_CAPACITY, 1 << (n - 1).bit_length()))
+        self._action[:n] = state["action"]
+        self._trust[:n] = trust
+        self._steps_to_go[:n] = state["steps_to_go"]
+        self._source[:n] = state["source"]
+        self._episode[:n] = state["episode"]
+        if not self.exact:
+            self._matrix[:n] = problems  # cast to float32 on assignment
+            self._sq_norms[:n] = _sq_norms(problems)
+        self._problems = problem_list
+        self._rows = {problem: row for row, problem in enumerate(problem_list)}
+        self._n = n

@@ -1,0 +1,170 @@
+"""The paper's CBR rules (Section V-A, Eqs. 4, 6, 7) as short pure functions.
+
+:class:`~d2cbrl.cbr.case_base.CaseBase` is only storage around these functions; a
+reader can check each one against its equation.
+
+Numerical choice (not in the paper): trust values are rounded to
+:data:`TRUST_DECIMALS` decimals after every update, so that repeated ±δ steps land
+exactly on the decimal grid (0.5 − 4·0.1 is then exactly 0.1, not 0.09999…) and the
+comparisons with θ_min behave as in exact arithmetic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+import numpy.typing as npt
+
+from d2cbrl.cbr.case import Case
+
+__all__ = [
+    "TRUST_DECIMALS",
+    "exact_case_index",
+    "merge_temporary",
+    "nearest_case_index",
+    "replaces_existing",
+    "retained_mask",
+    "revise_trust",
+    "revise_trust_array",
+]
+
+TRUST_DECIMALS = 12
+"""Trust values are rounded to this many decimals after each Revise (see module doc)."""
+
+
+def _check_deltas(delta_plus: float, delta_minus: float, delta_zero: float) -> None:
+    """Raise ValueError unless every δ is a finite number >= 0."""
+    for name, value in (
+        ("delta_plus", delta_plus),
+        ("delta_minus", delta_minus),
+        ("delta_zero", delta_zero),
+    ):
+        if not (0.0 <= value < np.inf):
+            raise ValueError(f"{name} must be a finite number >= 0, got {value}")
+
+
+def revise_trust(
+    trust: float,
+    *,
+    reused: bool,
+    success: bool,
+    delta_plus: float,
+    delta_minus: float,
+    delta_zero: float,
+) -> float:
+    """Eq. 6, one case: its trust after an episode, clipped to [0, 1].
+
+    reused & success → +δ⁺; reused & failure → −δ⁻; not reused & success → −δ⁰
+    (the decay that removes rarely used cases); not reused & failure → unchanged.
+    """
+    _check_deltas(delta_plus, delta_minus, delta_zero)
+    if reused and success:
+        revised = trust + delta_plus
+    elif reused:
+        revised = trust - delta_minus
+    elif success:
+        revised = trust - delta_zero
+    else:
+        return trust
+    return float(np.round(np.clip(revised, 0.0, 1.0), TRUST_DECIMALS))
+
+
+def revise_trust_array(
+    trust: npt.NDArray[np.float64],
+    *,
+    reused: npt.NDArray[np.bool_],
+    success: bool,
+    delta_plus: float,
+    delta_minus: float,
+    delta_zero: float,
+) -> npt.NDArray[np.float64]:
+    """Eq. 6 for a whole case base: :func:`revise_trust` applied elementwise.
+
+    Args:
+        trust: ``(n_cases,)`` trust values.
+        reused: ``(n_cases,)`` whether each case's action was executed this episode.
+        success: whether the episode (of the agent whose outcome this is) succeeded.
+
+    Returns:
+        A new ``(n_cases,)`` float64 array; the input is not modified.
+    """
+    _check_deltas(delta_plus, delta_minus, delta_zero)
+    trust = np.asarray(trust, dtype=np.float64)
+    reused = np.asarray(reused, dtype=np.bool_)
+    if trust.shape != reused.shape:
+        raise ValueError(f"reused has shape {reused.shape}, trust has {trust.shape}")
+    if not success:
+        # Failed episode: reused cases lose δ⁻, the others are left exactly as they are.
+        revised = np.clip(trust - delta_minus, 0.0, 1.0)
+        return np.where(reused, np.round(revised, TRUST_DECIMALS), trust)
+    revised = np.clip(trust + np.where(reused, delta_plus, -delta_zero), 0.0, 1.0)
+    return np.round(revised, TRUST_DECIMALS)
+
+
+def merge_temporary(own_cases: Iterable[Case], others_cases: Iterable[Case]) -> list[Case]:
+    """Eq. 7: ``TCB_i = OwnTCB_i ∪ OthersTCB_i``, own cases first, then others in receipt order.
+
+    The union keeps duplicates; :meth:`CaseBase.retain` resolves them in this order
+    (one case per problem, the shorter ``steps_to_go`` wins, the earlier one on a tie).
+    """
+    return [*own_cases, *others_cases]
+
+
+def replaces_existing(candidate_steps_to_go: int, stored_steps_to_go: int) -> bool:
+    """Retain: a candidate replaces the stored case of its problem only if it "yields better
+    performance", i.e. strictly fewer steps to the target (a tie keeps the stored case)."""
+    return candidate_steps_to_go < stored_steps_to_go
+
+
+def retained_mask(trust: npt.NDArray[np.float64], theta_min: float) -> npt.NDArray[np.bool_]:
+    """Retain: which cases survive — "cases with trust below θ_min are discarded"."""
+    return np.asarray(trust) >= theta_min
+
+
+def exact_case_index(
+    rows: Mapping[bytes, int],
+    trust: npt.NDArray[np.float64],
+    problem: bytes,
+    theta_min: float,
+) -> int | None:
+    """Eq. 4 with global coordinates: the row of the case whose problem equals ``problem``
+    exactly, if its trust is >= θ_min; else None. O(1): ``rows`` maps problem → row."""
+    row = rows.get(problem)
+    if row is None or trust[row] < theta_min:
+        return None
+    return row
+
+
+def nearest_case_index(
+    matrix: npt.NDArray[np.float32],
+    sq_norms: npt.NDArray[np.float32],
+    trust: npt.NDArray[np.float64],
+    query: npt.NDArray[np.float32],
+    theta_min: float,
+    epsilon_d: float,
+) -> int | None:
+    """Eq. 4 without global coordinates: trust-filtered nearest neighbour within ε_d.
+
+    ``argmin_{c: tv_c >= θ_min} ‖query − p_c‖``, returned only if that distance is
+    strictly below ε_d; ties go to the lowest row (the earliest inserted case).
+
+    Args:
+        matrix: ``(n_cases, problem_size)`` float32 problems, one row per case.
+        sq_norms: ``(n_cases,)`` float32 ``‖p_c‖²`` of the rows.
+        trust: ``(n_cases,)`` trust values.
+        query: ``(problem_size,)`` float32 problem of the current observation.
+
+    The squared distances come from ``‖q‖² + ‖p‖² − 2·p·q`` (one matrix–vector product)
+    and are compared with ε_d² (no square root). On 0/1 views every term is a small
+    integer, exact in float32, so the comparison is exact.
+    """
+    if matrix.shape[0] == 0:
+        return None
+    sq_dist = sq_norms - 2.0 * (matrix @ query)  # (n_cases,)
+    sq_dist += np.float32(query @ query)
+    sq_dist[trust < theta_min] = np.inf
+    row = int(np.argmin(sq_dist))  # first minimum: the earliest inserted case wins ties
+    if not sq_dist[row] < epsilon_d * epsilon_d:
+        return None
+    return row

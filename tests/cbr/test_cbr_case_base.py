@@ -1,0 +1,437 @@
+"""CaseBase: Retrieve (Eq. 4), Revise (Eq. 6), Retain (Eq. 7 + filter), checkpoints."""
+
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from d2cbrl.cbr import Case, CaseBase, OwnTCB, merge_temporary
+
+SIZE = 8  # bytes per hand-made problem
+
+
+def cells(*ones: int, size: int = SIZE) -> bytes:
+    """A 0/1 problem with ones at the given cells."""
+    problem = bytearray(size)
+    for i in ones:
+        problem[i] = 1
+    return bytes(problem)
+
+
+def case(problem: bytes, action: int = 0, steps: int = 1, *, trust: float = 0.9, source: int = 0,
+         episode: int = 0) -> Case:  # fmt: skip
+    return Case(problem, action, trust, steps, source, episode)
+
+
+def nearest_base(**kwargs: float) -> CaseBase:
+    return CaseBase(SIZE, exact=False, **kwargs)
+
+
+def trusts(base: CaseBase) -> dict[bytes, float]:
+    return {c.problem: c.trust for c in base.cases()}
+
+
+# ---------------------------------------------------------------- construction
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"problem_size": 0}, "problem_size"),
+        ({"problem_size": 2.0}, "problem_size"),
+        ({"exact": 1}, "exact"),
+        ({"theta_min": -0.1}, "theta_min"),
+        ({"theta_min": 1.1}, "theta_min"),
+        ({"epsilon_d": 0.0}, "epsilon_d"),
+        ({"epsilon_d": math.inf}, "epsilon_d"),
+        ({"t_init": 1.5}, "t_init"),
+        ({"delta_plus": -0.1}, "delta_plus"),
+        ({"delta_minus": math.nan}, "delta_minus"),
+        ({"delta_zero": -1}, "delta_zero"),
+    ],
+)
+def test_constructor_rejects_bad_parameters(kwargs: dict[str, object], match: str) -> None:
+    arguments: dict[str, object] = {"problem_size": SIZE, "exact": False, **kwargs}
+    with pytest.raises(ValueError, match=match):
+        CaseBase(**arguments)  # type: ignore[arg-type]
+
+
+def test_problems_of_the_wrong_size_are_rejected_by_name() -> None:
+    base = nearest_base()
+    with pytest.raises(ValueError, match="problem has 3 bytes"):
+        base.retrieve(b"abc")
+    with pytest.raises(ValueError, match="problem must be bytes"):
+        base.retrieve(np.zeros(SIZE, np.uint8))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="candidate problem"):
+        base.retain([case(cells(0)), case(b"abc")])
+    assert len(base) == 0  # nothing retained: validation comes first
+    with pytest.raises(ValueError, match="reused problem"):
+        base.revise([b"abc"], True)
+    with pytest.raises(ValueError, match="success"):
+        base.revise([], "yes")  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------- Retrieve
+
+
+def test_exact_retrieval_needs_identical_problem_and_trust() -> None:
+    base = CaseBase(SIZE, exact=True)
+    base.retain([case(cells(0), action=2, steps=4, source=1, episode=3)])
+    found = base.retrieve(cells(0))
+    assert found == Case(cells(0), 2, 0.5, 4, 1, 3)  # entered with t_init
+    assert base.retrieve(cells(1)) is None  # one differing cell: no match in exact mode
+    for _ in range(4):  # 0.5 → 0.1: still retrievable at exactly θ_min
+        base.revise([], True)
+    assert base.retrieve(cells(0)) is not None
+    base.revise([], True)  # 0.0 < θ_min: filtered (and Retain would remove it)
+    assert base.retrieve(cells(0)) is None
+
+
+def test_nearest_retrieval_radius_is_strict() -> None:
+    base = nearest_base()
+    base.retain([case(cells(0, 1, 2))])
+    assert base.retrieve(cells(0, 1, 2)) is not None  # distance 0
+    assert base.retrieve(cells(0, 1)) is not None  # 1 cell
+    assert base.retrieve(cells(0)) is not None  # 2 cells: √2 < 1.5
+    assert base.retrieve(cells()) is None  # 3 cells: √3 > 1.5
+    assert base.retrieve(cells(0, 1, 2, 3, 4)) is not None  # 2 cells the other way
+    assert base.retrieve(cells(0, 1, 2, 3, 4, 5)) is None
+
+
+def test_nearest_retrieval_custom_radius() -> None:
+    base = nearest_base(epsilon_d=2.0)
+    base.retain([case(cells(0, 1, 2, 3))])
+    assert base.retrieve(cells(0)) is not None  # 3 cells: √3 < 2
+    assert base.retrieve(cells()) is None  # 4 cells: 2 is not < 2
+    small = nearest_base(epsilon_d=0.5)
+    small.retain([case(cells(0))])
+    assert small.retrieve(cells(0)) is not None
+    assert small.retrieve(cells()) is None  # 1 cell: 1 > 0.5
+
+
+def test_nearest_retrieval_picks_the_nearest_and_earliest_on_ties() -> None:
+    base = nearest_base()
+    base.retain(
+        [case(cells(0, 1), action=1), case(cells(2, 3), action=2), case(cells(4), action=3)]
+    )
+    # Query cells(4, 5): 1 from cells(4); 3 from cells(0, 1) and cells(2, 3).
+    assert base.retrieve(cells(4, 5)).action == 3  # type: ignore[union-attr]
+    # Query cells(0, 2): √2 from cells(0, 1) and from cells(2, 3) → the earlier one.
+    assert base.retrieve(cells(0, 2)).action == 1  # type: ignore[union-attr]
+    # An exact hit wins over an earlier case at distance 1.
+    base.retain([case(cells(0, 1, 2), action=0)])
+    assert base.retrieve(cells(0, 1, 2)).action == 0  # type: ignore[union-attr]
+
+
+def test_nearest_retrieval_skips_untrusted_cases() -> None:
+    base = nearest_base()
+    base.retain([case(cells(0), action=1), case(cells(0, 1, 2), action=2)])
+    # Query cells(0, 1): both at distance 1 → the earlier, cells(0).
+    assert base.retrieve(cells(0, 1)).action == 1  # type: ignore[union-attr]
+    base.revise([cells(0)], False)  # 0.5 → 0.4
+    base.revise([cells(0)], False)  # → 0.3
+    base.revise([cells(0)], False)  # → 0.2
+    base.revise([cells(0)], False)  # → 0.1 (kept)
+    assert base.retrieve(cells(0, 1)).action == 1  # type: ignore[union-attr]
+    base.revise([cells(0)], False)  # → 0.0: below θ_min
+    assert base.retrieve(cells(0, 1)).action == 2  # type: ignore[union-attr]
+    assert base.retrieve(cells(0)).action == 2  # type: ignore[union-attr]  # untrusted exact hit skipped
+
+
+def test_retrieval_after_removals_uses_compacted_rows() -> None:
+    base = nearest_base()
+    problems = [cells(i) for i in range(SIZE)]
+    base.retain([case(p, action=i % 4, steps=i + 1) for i, p in enumerate(problems)])
+    reused = problems[1::2]
+    base.revise(reused, False)  # the odd ones drop to 0.4 …
+    for _ in range(4):
+        base.revise(reused, False)  # … then to 0.0
+    base.retain([])
+    assert [c.problem for c in base.cases()] == problems[0::2]  # order preserved
+    for kept in problems[0::2]:
+        found = base.retrieve(kept)
+        assert found is not None and found.problem == kept
+    # cells(1) is √2 from every remaining case: the earliest remaining one wins.
+    assert base.retrieve(cells(1)).problem == cells(0)  # type: ignore[union-attr]
+    # cells(6, 7) is 1 from cells(6), √3 from the others (cells(7) was removed).
+    assert base.retrieve(cells(6, 7)).problem == cells(6)  # type: ignore[union-attr]
+
+
+def test_growth_beyond_initial_capacity_keeps_every_row() -> None:
+    size = 24
+    rng = np.random.default_rng(5)
+    problems = list(
+        dict.fromkeys(bytes(r) for r in (rng.random((300, size)) < 0.5).astype(np.uint8))
+    )
+    base = CaseBase(size, exact=False)
+    base.retain([case(p, action=i % 4, steps=i + 1) for i, p in enumerate(problems)])
+    assert len(base) == len(problems) > 256
+    for i, problem in enumerate(problems):
+        assert base.retrieve(problem).steps_to_go == i + 1  # type: ignore[union-attr]
+    for i, problem in enumerate(problems[::10]):  # one flipped cell: through the matrix scan
+        query = bytearray(problem)
+        query[i % size] ^= 1
+        assert base.retrieve(bytes(query)) == _reference_retrieve(base, bytes(query))
+        assert base.retrieve(bytes(query)) is not None
+    # A large state loads into a fresh base (capacity beyond the initial one) and grows on.
+    restored = CaseBase(size, exact=False)
+    restored.load_state_dict(base.state_dict())
+    extra = [case(bytes([1] * size), steps=1), case(bytes([0] * size), steps=1)]
+    for b in (base, restored):
+        b.retain(extra)
+    assert restored.cases() == base.cases()
+
+
+# ---------------------------------------------------------------- Revise
+
+
+def test_revise_all_four_branches_on_a_base() -> None:
+    base = CaseBase(SIZE, exact=True, delta_plus=0.1, delta_minus=0.2, delta_zero=0.05)
+    a, b = cells(0), cells(1)
+    base.retain([case(a), case(b)])
+    base.revise([a], True)
+    assert trusts(base) == {a: 0.6, b: 0.45}  # reused & success, not reused & success
+    base.revise([a], False)
+    assert trusts(base) == {a: 0.4, b: 0.45}  # reused & failure, not reused & failure
+
+
+def test_revise_clips_at_both_ends() -> None:
+    base = CaseBase(SIZE, exact=True, delta_plus=0.3, delta_minus=0.3)
+    base.retain([case(cells(0))])
+    for _ in range(3):
+        base.revise([cells(0)], True)
+    assert trusts(base)[cells(0)] == 1.0
+    for _ in range(5):
+        base.revise([cells(0)], False)
+    assert trusts(base)[cells(0)] == 0.0
+
+
+def test_shared_base_is_revised_once_per_agent_outcome() -> None:
+    # DQN_Sh(CBR): two agents succeed; agent 0 reused a, nobody reused b.
+    base = CaseBase(SIZE, exact=True)
+    a, b = cells(0), cells(1)
+    base.retain([case(a), case(b)])
+    base.revise({a}, True)  # agent 0
+    base.revise(set(), True)  # agent 1
+    assert trusts(base)[a] == pytest.approx(0.5 + 0.1 - 0.1)
+    assert trusts(base)[b] == pytest.approx(0.5 - 2 * 0.1)  # loses 2·δ⁰
+    base.revise(set(), False)  # a third agent failed without reusing: no change
+    assert trusts(base)[b] == pytest.approx(0.3)
+
+
+def test_revise_ignores_problems_no_longer_stored() -> None:
+    base = CaseBase(SIZE, exact=True)
+    base.retain([case(cells(0))])
+    base.revise([cells(5)], True)  # cells(5) is not stored: cells(0) counts as not reused
+    assert trusts(base) == {cells(0): 0.4}
+
+
+# ---------------------------------------------------------------- Retain
+
+
+def test_retain_inserts_with_t_init_ignoring_candidate_trust() -> None:
+    base = CaseBase(SIZE, exact=True, t_init=0.7)
+    base.retain([case(cells(0), trust=0.1), case(cells(1), trust=1.0)])
+    assert trusts(base) == {cells(0): 0.7, cells(1): 0.7}
+
+
+def test_retain_replaces_only_with_strictly_shorter_steps() -> None:
+    base = CaseBase(SIZE, exact=True)
+    base.retain([case(cells(0), action=1, steps=5, source=0, episode=0), case(cells(1), steps=2)])
+    base.revise([cells(0)], True)  # trust 0.6, to check the reset
+    base.retain([case(cells(0), action=2, steps=5, source=1, episode=1)])  # equal: kept
+    base.retain([case(cells(0), action=3, steps=9, source=1, episode=1)])  # longer: kept
+    assert base.get(cells(0)) == Case(cells(0), 1, 0.6, 5, 0, 0)
+    base.retain([case(cells(0), action=3, steps=4, source=1, episode=2)])  # shorter: replaces
+    assert base.get(cells(0)) == Case(cells(0), 3, 0.5, 4, 1, 2)  # trust reset to t_init
+    assert [c.problem for c in base.cases()] == [cells(0), cells(1)]  # keeps its place
+
+
+def test_retain_resolves_duplicates_in_candidate_order() -> None:
+    base = CaseBase(SIZE, exact=True)
+    own = [case(cells(0), action=1, steps=3), case(cells(1), action=1, steps=2)]
+    others = [case(cells(0), action=2, steps=2, source=1), case(cells(1), action=2, steps=2)]
+    base.retain(merge_temporary(own, others))
+    assert [(c.problem, c.action) for c in base.cases()] == [(cells(0), 2), (cells(1), 1)]
+
+
+def test_retain_removes_cases_below_theta_min_preserving_order() -> None:
+    base = CaseBase(SIZE, exact=True, theta_min=0.3, delta_minus=0.25)
+    problems = [cells(i) for i in range(5)]
+    base.retain([case(p) for p in problems])
+    base.revise([problems[1], problems[3]], False)  # 0.5 → 0.25 < 0.3
+    assert len(base) == 5  # Revise alone removes nothing
+    base.retain([case(cells(7))])
+    assert [c.problem for c in base.cases()] == [problems[0], problems[2], problems[4], cells(7)]
+    assert problems[1] not in base and problems[0] in base
+    # A removed problem can come back, as the newest case.
+    base.retain([case(problems[1], action=3)])
+    assert base.cases()[-1].problem == problems[1] and len(base) == 5
+
+
+def test_retain_with_t_init_below_theta_min_keeps_nothing_new() -> None:
+    base = CaseBase(SIZE, exact=True, t_init=0.05, theta_min=0.1)
+    base.retain([case(cells(0))])
+    assert len(base) == 0
+
+
+def test_retain_rejects_non_cases() -> None:
+    base = CaseBase(SIZE, exact=True)
+    with pytest.raises(ValueError, match="Case"):
+        base.retain([(cells(0), 1)])  # type: ignore[list-item]
+
+
+def test_one_episode_end_to_end_with_own_tcb() -> None:
+    base = CaseBase(SIZE, exact=False)
+    own = OwnTCB()
+    for problem, action in [(cells(0), 1), (cells(1), 2), (cells(2), 0), (cells(1), 3)]:
+        own.add(problem, action)
+    base.revise([], True)
+    base.retain(own.to_cases(trust=0.5, source=0, episode=0))
+    assert [(c.problem, c.action, c.steps_to_go) for c in base.cases()] == [
+        (cells(0), 1, 2),
+        (cells(1), 3, 1),
+    ]
+
+
+# ---------------------------------------------------------------- against a reference
+
+
+def _reference_retrieve(base: CaseBase, problem: bytes) -> Case | None:
+    """Eq. 4 read literally over ``cases()``, with exact integer arithmetic."""
+    best, best_sq = None, math.inf
+    for stored in base.cases():
+        if stored.trust < base.theta_min:
+            continue
+        sq = sum((a - b) ** 2 for a, b in zip(stored.problem, problem, strict=True))
+        if sq < best_sq:
+            best, best_sq = stored, sq
+    return best if math.sqrt(best_sq) < base.epsilon_d else None
+
+
+_problems = st.lists(st.integers(0, 1), min_size=SIZE, max_size=SIZE).map(bytes)
+_operations = st.lists(
+    st.one_of(
+        st.tuples(st.just("retain"), st.lists(st.tuples(_problems, st.integers(1, 6)), max_size=6)),
+        st.tuples(st.just("revise"), st.lists(_problems, max_size=3), st.booleans()),
+        st.tuples(st.just("retrieve"), _problems),
+    ),
+    max_size=25,
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(operations=_operations, epsilon_d=st.sampled_from([1.0, 1.5, 2.5]))
+def test_case_base_agrees_with_literal_reference(operations: list[tuple], epsilon_d: float) -> None:
+    base = CaseBase(SIZE, exact=False, epsilon_d=epsilon_d, delta_zero=0.2)
+    for operation in operations:
+        if operation[0] == "retain":
+            before = {c.problem: c for c in base.cases()}
+            base.retain([case(p, steps=s) for p, s in operation[1]])
+            stored = {c.problem: c for c in base.cases()}
+            assert len(stored) == len(base)  # one case per problem
+            for problem, old in before.items():
+                if problem in stored and old.trust >= base.theta_min:
+                    assert stored[problem].steps_to_go <= old.steps_to_go
+        elif operation[0] == "revise":
+            base.revise(operation[1], operation[2])
+        else:
+            assert base.retrieve(operation[1]) == _reference_retrieve(base, operation[1])
+        assert all(c.trust >= 0.0 for c in base.cases())
+
+
+# ---------------------------------------------------------------- state_dict
+
+
+def _used_base(exact: bool) -> CaseBase:
+    rng = np.random.default_rng(0)
+    base = CaseBase(SIZE, exact=exact, delta_zero=0.2)
+    for episode in range(6):
+        problems = [bytes(row) for row in (rng.random((5, SIZE)) < 0.3).astype(np.uint8)]
+        actions, steps = rng.integers(0, 4, size=5), rng.integers(1, 9, size=5)
+        base.revise(problems[:2], bool(episode % 2))
+        base.retain(
+            [
+                case(p, int(a), int(s), episode=episode)
+                for p, a, s in zip(problems, actions, steps, strict=True)
+            ]
+        )
+    return base
+
+
+def _through_files(state: dict) -> dict:
+    """Save as .npz (arrays) + JSON (primitives), as a checkpoint would, and load back."""
+    arrays = {k: v for k, v in state.items() if isinstance(v, np.ndarray)}
+    primitives = json.loads(json.dumps({k: v for k, v in state.items() if k not in arrays}))
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    buffer.seek(0)
+    with np.load(buffer, allow_pickle=False) as loaded:
+        return {**primitives, **{k: loaded[k] for k in loaded.files}}
+
+
+@pytest.mark.parametrize("exact", [True, False])
+def test_state_dict_round_trip_gives_identical_behaviour(exact: bool) -> None:
+    original = _used_base(exact)
+    state = original.state_dict()
+    assert all(
+        isinstance(v, np.ndarray | int | float | str | bool | type(None)) for v in state.values()
+    )
+    restored = CaseBase(SIZE, exact=exact, delta_zero=0.2)
+    restored.retain([case(cells(0))])  # whatever was there is replaced
+    restored.load_state_dict(_through_files(state))
+    assert restored.cases() == original.cases()
+    rng = np.random.default_rng(1)
+    for episode in range(4):  # and they keep behaving the same
+        queries = [bytes(row) for row in (rng.random((20, SIZE)) < 0.3).astype(np.uint8)]
+        assert [restored.retrieve(q) for q in queries] == [original.retrieve(q) for q in queries]
+        for b in (original, restored):
+            b.revise(queries[:3], episode % 2 == 0)
+            b.retain([case(q, steps=2, episode=10 + episode) for q in queries[3:8]])
+        assert restored.cases() == original.cases()
+    # The state is a snapshot: the changes above did not alter it.
+    again = CaseBase(SIZE, exact=exact, delta_zero=0.2)
+    again.load_state_dict(state)
+    assert again.cases() == _used_base(exact).cases()
+
+
+def test_empty_state_dict_round_trip() -> None:
+    state = CaseBase(SIZE, exact=False).state_dict()
+    assert state["problems"].shape == (0, SIZE)
+    restored = CaseBase(SIZE, exact=False)
+    restored.load_state_dict(state)
+    assert len(restored) == 0 and restored.retrieve(cells(0)) is None
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        (lambda s: s.pop("trust"), "missing"),
+        (lambda s: s.update(extra=1), "unknown"),
+        (lambda s: s.update(version=2), "version"),
+        (lambda s: s.update(problem_size=SIZE + 1), "problem_size"),
+        (lambda s: s.update(exact=True), "exact"),
+        (lambda s: s.update(theta_min=0.2), "theta_min"),
+        (lambda s: s.update(trust=s["trust"].astype(np.float32)), "trust"),
+        (lambda s: s.update(action=s["action"][:-1]), "action"),
+        (lambda s: s.update(problems=s["problems"][:, :-1]), "problems"),
+        (lambda s: s.update(trust=s["trust"] + 2.0), "trust"),
+        (lambda s: s.update(steps_to_go=s["steps_to_go"] * 0), "steps_to_go"),
+        (lambda s: s["problems"].__setitem__(1, s["problems"][0]), "repeat"),
+        (lambda s: s.update(source=[0] * len(s["source"])), "source"),
+    ],
+)
+def test_load_state_dict_rejects_mismatches_without_changing(change, match: str) -> None:
+    state = _used_base(exact=False).state_dict()
+    change(state)
+    base = nearest_base(delta_zero=0.2)
+    base.retain([case(cells(3))])
+    before = base.cases()
+    with pytest.raises(ValueError, match=match):
+        base.load_state_dict(state)
+    assert base.cases() == before
+    assert base.retrieve(cells(3)) is not None
