@@ -75,7 +75,7 @@ def _check_type(path: str, value: Any, hint: Any) -> None:
         if value is None:
             return
         hint = options[0]
-    if dataclasses.is_dataclass(hint):
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
         if not isinstance(value, hint):
             raise ValueError(f"{path} must be a {hint.__name__}, got {type(value).__name__}")
         return

@@ -32,7 +32,7 @@ from d2cbrl.cbr import make_problem
 from d2cbrl.config import TrainConfig
 from d2cbrl.env import ShiftGrid
 from d2cbrl.io import atomic_write_json, load_checkpoint, read_json, save_checkpoint
-from d2cbrl.learners import Branch, Learner, make_learner
+from d2cbrl.learners import Branch, Choice, Learner, make_learner
 
 CHECKPOINT_FORMAT = 1
 
@@ -117,6 +117,19 @@ def _stack(
     return views, positions
 
 
+def _action(choice: Choice) -> int:
+    if choice.action is None:  # select_actions fills in the DQN leaf; None here is a bug
+        raise RuntimeError(f"no action chosen on branch {choice.branch.name}")
+    return choice.action
+
+
+def _frame(env: ShiftGrid) -> np.ndarray:
+    frame = env.render()
+    if not isinstance(frame, np.ndarray):
+        raise ValueError("frames need an environment with render_mode='rgb_array'")
+    return frame
+
+
 def run_episode(
     env: ShiftGrid,
     learner: Learner,
@@ -148,7 +161,7 @@ def run_episode(
     stats = _EpisodeStats(n)
     learner.begin_episode(episode)  # line 5: clear the temporary case bases
     if frames is not None:
-        frames.append(env.render())
+        frames.append(_frame(env))
     step = 0
     while env.agents:  # line 6: not all agents done and step ≤ max_steps
         learner.receive(step)  # Eq. 9: CommO_j(t) = CommA_i(t − 1)
@@ -163,7 +176,7 @@ def run_episode(
             for i in range(n)
         ]
         choices = learner.select_actions(problems, views, positions, explore=learn)  # 7–21
-        actions = {names[i]: c.action for i, c in enumerate(choices) if c is not None}
+        actions = {names[i]: _action(c) for i, c in enumerate(choices) if c is not None}
         observations, rewards, terminations, _, infos = env.step(actions)  # line 22
 
         action_arr = np.zeros(n, dtype=np.int64)
@@ -212,7 +225,7 @@ def run_episode(
                 learner.dqn.update()  # line 26, Eq. 10
         step += 1
         if frames is not None:
-            frames.append(env.render())
+            frames.append(_frame(env))
 
     success = [bool(s) for s in stats.success]
     if learn:
