@@ -11,16 +11,29 @@ def test_defaults_are_the_papers() -> None:
     c = TrainConfig()
     assert (c.env.grid_size, c.env.n_agents, c.env.view_size, c.env.n_obstacles) == (30, 2, 9, 20)
     assert (c.env.shift_every, c.env.max_steps, c.env.global_coords) == (100, 500, False)
-    assert (c.dqn.lr, c.dqn.gamma, c.dqn.batch_size, c.dqn.replay_capacity) == (1e-3, 0.9, 32, 20_000)
+    assert (c.dqn.lr, c.dqn.gamma, c.dqn.batch_size, c.dqn.replay_capacity) == (
+        1e-3,
+        0.9,
+        32,
+        20_000,
+    )
     assert (c.dqn.learning_starts, c.dqn.target_update_every, c.dqn.w_cbr) == (500, 500, 2.0)
     e = c.exploration
     assert (e.epsilon_case, e.epsilon_dqn, e.decay, e.floor) == (0.9, 0.9, 0.95, 0.01)
     b = c.cbr
     assert (b.t_init, b.delta_plus, b.delta_minus, b.delta_zero, b.theta_min, b.epsilon_d) == (
-        0.5, 0.1, 0.1, 0.1, 0.1, 1.5,
+        0.5,
+        0.1,
+        0.1,
+        0.1,
+        0.1,
+        1.5,
     )
     assert (c.channel.drop_prob, c.channel.delay, c.channel.range_limit, c.channel.case_budget) == (
-        0.0, 0, None, None,
+        0.0,
+        0,
+        None,
+        None,
     )
 
 
@@ -70,7 +83,7 @@ def test_int_given_for_float_is_canonical() -> None:
 
 
 def test_from_dict_rejects_unknown_keys() -> None:
-    with pytest.raises(ValueError, match="env.gridsize"):
+    with pytest.raises(ValueError, match=r"env\.gridsize"):
         TrainConfig.from_dict({"env": {"gridsize": 3}})
     with pytest.raises(ValueError, match="mapping"):
         TrainConfig.from_dict({"env": 3})
@@ -79,5 +92,16 @@ def test_from_dict_rejects_unknown_keys() -> None:
 def test_every_leaf_has_a_unique_flag() -> None:
     flags = [f.metadata["flag"] for _, f in leaf_fields()]
     assert len(flags) == len(set(flags))
-    assert {"--algo", "--no-sharing", "--agents", "--grid", "--obstacles", "--view", "--episodes",
-            "--shift-every", "--max-steps", "--global-coords", "--seed"} <= set(flags)
+    assert {
+        "--algo",
+        "--no-sharing",
+        "--agents",
+        "--grid",
+        "--obstacles",
+        "--view",
+        "--episodes",
+        "--shift-every",
+        "--max-steps",
+        "--global-coords",
+        "--seed",
+    } <= set(flags)

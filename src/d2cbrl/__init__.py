@@ -9,6 +9,7 @@ never pulls in torch.
 
 from __future__ import annotations
 
+import importlib
 from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
@@ -16,16 +17,19 @@ __all__ = ["EnvConfig", "TrainConfig", "TrainResult", "__version__", "train"]
 
 if TYPE_CHECKING:
     from d2cbrl.config import EnvConfig, TrainConfig
-    from d2cbrl.train import TrainResult, train
+    from d2cbrl.training import TrainResult, train
+
+
+_LAZY = {
+    "TrainConfig": "config",
+    "EnvConfig": "config",
+    "train": "training",
+    "TrainResult": "training",
+}
 
 
 def __getattr__(name: str) -> Any:
-    if name in ("TrainConfig", "EnvConfig"):
-        from d2cbrl import config
-
-        return getattr(config, name)
-    if name in ("train", "TrainResult"):
-        from d2cbrl import train as train_module
-
-        return getattr(train_module, name)
+    if name in _LAZY:
+        module = importlib.import_module(f"d2cbrl.{_LAZY[name]}")
+        return getattr(module, name)
     raise AttributeError(f"module 'd2cbrl' has no attribute {name!r}")

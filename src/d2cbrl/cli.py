@@ -56,7 +56,11 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
                 meta["flag"], dest=dotted, action=action, default=None, help=meta["help"]
             )
             continue
-        kwargs: dict[str, Any] = {"dest": dotted, "default": None, "help": meta["help"] + default_text}
+        kwargs: dict[str, Any] = {
+            "dest": dotted,
+            "default": None,
+            "help": meta["help"] + default_text,
+        }
         if "choices" in meta:
             kwargs["choices"] = meta["choices"]
         elif kind in (int, float):
@@ -100,17 +104,20 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     add_config_arguments(train)
     out = train.add_argument_group("output")
-    out.add_argument("--out", type=Path, default=Path("runs"), help="results folder (default: runs)")
     out.add_argument(
-        "--checkpoint-every", type=_positive_int, default=None, metavar="K",
+        "--out", type=Path, default=Path("runs"), help="results folder (default: runs)"
+    )
+    out.add_argument(
+        "--checkpoint-every",
+        type=_positive_int,
+        default=None,
+        metavar="K",
         help="save a resumable checkpoint every K episodes",
     )
     out.add_argument(
         "--resume", action="store_true", help="continue from the run's last checkpoint"
     )
-    out.add_argument(
-        "--threads", type=_positive_int, default=1, help="torch threads (default: 1)"
-    )
+    out.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default: 1)")
     out.add_argument("--gif", type=Path, default=None, help="also render the final policy to GIF")
     out.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
@@ -135,7 +142,7 @@ def _cmd_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
         config = config_from_args(args)
     except ValueError as error:
         parser.error(str(error))
-    from d2cbrl.train import train
+    from d2cbrl.training import train
 
     result = train(
         config,

@@ -8,11 +8,16 @@ import numpy as np
 
 from d2cbrl.env import ShiftGrid
 from d2cbrl.env.render import random_policy, rollout_frames, write_gif
-from d2cbrl.train import load_learner, make_env, run_episode, run_streams
+from d2cbrl.training import load_learner, make_env, run_episode, run_streams
 
 
 def render_random(
-    out: Path, *, episodes: int = 1, seed: int = 0, grid_size: int = 30, n_agents: int = 2,
+    out: Path,
+    *,
+    episodes: int = 1,
+    seed: int = 0,
+    grid_size: int = 30,
+    n_agents: int = 2,
     fps: int = 8,
 ) -> None:
     """A GIF of ``episodes`` random-policy episodes of a default ShiftGrid."""
@@ -36,7 +41,11 @@ def render_run(run_dir: Path | None, out: Path, *, episodes: int = 1, fps: int =
     frames: list[np.ndarray] = []
     for episode in range(first, config.episodes):
         run_episode(
-            env, learner, episode, learn=False,
-            reset_seed=env_seed if episode == first else None, frames=frames,
+            env,
+            learner,
+            episode,
+            learn=False,
+            reset_seed=env_seed if episode == first else None,
+            frames=frames,
         )
     write_gif(frames, out, fps=fps)

@@ -15,7 +15,9 @@ TRIALS = 20_000
 def _branches(retrieve, epsilon_case: float, epsilon_dqn: float, seed: int = 0) -> Counter:
     rng = np.random.default_rng(seed)
     return Counter(
-        select_action(rng, epsilon_case=epsilon_case, epsilon_dqn=epsilon_dqn, retrieve=retrieve).branch
+        select_action(
+            rng, epsilon_case=epsilon_case, epsilon_dqn=epsilon_dqn, retrieve=retrieve
+        ).branch
         for _ in range(TRIALS)
     )
 
@@ -38,7 +40,9 @@ def test_case_found_probabilities_and_action() -> None:
     assert _close(counts[Branch.RANDOM_CASE], 0.3)
     assert _close(counts[Branch.CASE], 0.7)
     assert counts[Branch.DQN] == counts[Branch.RANDOM_DQN] == 0
-    choice = select_action(np.random.default_rng(1), epsilon_case=0.0, epsilon_dqn=1.0, retrieve=lambda: CASE)
+    choice = select_action(
+        np.random.default_rng(1), epsilon_case=0.0, epsilon_dqn=1.0, retrieve=lambda: CASE
+    )
     assert (choice.branch, choice.action, choice.case) == (Branch.CASE, 3, CASE)
 
 

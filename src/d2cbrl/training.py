@@ -18,8 +18,8 @@ A finished run is never redone: calling ``train`` again returns the stored resul
 from __future__ import annotations
 
 import importlib.metadata
-from collections import deque
 import platform
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any

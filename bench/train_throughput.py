@@ -1,0 +1,235 @@
+"""End-to-end training throughput: batched learner vs. a naive per-agent reference, same run.
+
+Both trainers run the very same Algorithm 1 loop (``d2cbrl.training.run_episode``) on the same
+environment and seeds; only the DQN differs:
+
+* **batched** — ours: the N agents' networks as one grouped-conv / bmm computation, one fused
+  Adam, one forward for all agents when acting;
+* **naive** — the CleanRL/SB3 style a user would otherwise write: one ``nn.Module`` and one
+  default ``torch.optim.Adam`` per agent, one forward per agent per step, per-agent replay.
+
+Printed: environment agent-steps per second for N ∈ {2, 4, 8} and the ratio, plus the batched
+update's achieved GFLOP/s against this machine's float32 matmul rate measured in the same run.
+
+    python bench/train_throughput.py            # ~2 minutes on 2 cores
+    python bench/train_throughput.py --quick    # ~30 s
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from d2cbrl.config import TrainConfig
+from d2cbrl.learners import make_learner
+from d2cbrl.rl import BatchedDQN
+from d2cbrl.training import make_env, run_episode, run_streams
+
+
+class NaiveDQN:
+    """Reference: N independent single-agent DQNs (same math as BatchedDQN, no batching)."""
+
+    def __init__(self, batched: BatchedDQN, rng: np.random.Generator) -> None:
+        hyper = batched.hyper
+        self.hyper = hyper
+        self.n_agents = batched.n_agents
+        self.grid_size = batched.grid_size
+        self.global_coords = batched.global_coords
+        self.online = [batched.online.agent_module(i) for i in range(self.n_agents)]
+        self.target = [batched.online.agent_module(i) for i in range(self.n_agents)]
+        for net in self.target:
+            net.requires_grad_(False)
+        self.optimizers = [torch.optim.Adam(m.parameters(), lr=hyper.lr) for m in self.online]
+        f = batched.view_size
+        cap = hyper.replay_capacity
+        self.buffers = [
+            {
+                "view": np.zeros((cap, 4, f, f), np.uint8),
+                "next_view": np.zeros((cap, 4, f, f), np.uint8),
+                "position": np.zeros((cap, 2), np.float32),
+                "next_position": np.zeros((cap, 2), np.float32),
+                "action": np.zeros(cap, np.int64),
+                "reward": np.zeros(cap, np.float32),
+                "terminated": np.zeros(cap, np.float32),
+                "from_case": np.zeros(cap, np.float32),
+            }
+            for _ in range(self.n_agents)
+        ]
+        self.sizes = [0] * self.n_agents
+        self.pointers = [0] * self.n_agents
+        self.rng = rng
+        self.n_updates = 0
+
+    def _pos(self, position: np.ndarray | None) -> torch.Tensor | None:
+        if not self.global_coords or position is None:
+            return None
+        return torch.as_tensor(position, dtype=torch.float32) / (self.grid_size - 1)
+
+    def greedy_actions(self, views: np.ndarray, positions: np.ndarray | None) -> np.ndarray:
+        out = np.zeros(self.n_agents, dtype=np.int64)
+        with torch.no_grad():
+            for i, net in enumerate(self.online):  # one forward per agent
+                view = torch.as_tensor(views[i : i + 1], dtype=torch.float32)
+                pos = None if positions is None else self._pos(positions[i : i + 1])
+                out[i] = int(net(view, pos).argmax(dim=1)[0])
+        return out
+
+    def store(
+        self, mask, view, position, action, reward, next_view, next_position, terminated, from_case
+    ) -> None:
+        for i in np.flatnonzero(mask):
+            b, p = self.buffers[i], self.pointers[i]
+            b["view"][p], b["next_view"][p] = view[i], next_view[i]
+            if position is not None:
+                b["position"][p], b["next_position"][p] = position[i], next_position[i]
+            b["action"][p], b["reward"][p] = action[i], reward[i]
+            b["terminated"][p], b["from_case"][p] = terminated[i], from_case[i]
+            self.pointers[i] = (p + 1) % self.hyper.replay_capacity
+            self.sizes[i] = min(self.sizes[i] + 1, self.hyper.replay_capacity)
+
+    def ready(self) -> bool:
+        return min(self.sizes) >= self.hyper.learning_starts
+
+    def update(self) -> np.ndarray:
+        h = self.hyper
+        losses = np.zeros(self.n_agents)
+        for i in range(self.n_agents):  # one forward/backward/optimizer step per agent
+            idx = self.rng.integers(0, self.sizes[i], size=h.batch_size)
+            b = self.buffers[i]
+            view = torch.as_tensor(b["view"][idx], dtype=torch.float32)
+            next_view = torch.as_tensor(b["next_view"][idx], dtype=torch.float32)
+            pos = self._pos(b["position"][idx] * (self.grid_size - 1))
+            next_pos = self._pos(b["next_position"][idx] * (self.grid_size - 1))
+            action = torch.as_tensor(b["action"][idx])
+            reward = torch.as_tensor(b["reward"][idx])
+            terminated = torch.as_tensor(b["terminated"][idx])
+            weight = 1 + torch.as_tensor(b["from_case"][idx]) * (h.w_cbr - 1)
+            with torch.no_grad():
+                target = (
+                    reward
+                    + h.gamma
+                    * (1 - terminated)
+                    * self.target[i](next_view, next_pos).max(dim=1).values
+                )
+            q = self.online[i](view, pos).gather(1, action[:, None])[:, 0]
+            loss = (weight * (q - target) ** 2).mean()
+            self.optimizers[i].zero_grad()
+            loss.backward()
+            self.optimizers[i].step()
+            losses[i] = float(loss)
+        self.n_updates += 1
+        if self.n_updates % h.target_update_every == 0:
+            for online, target in zip(self.online, self.target, strict=True):
+                target.load_state_dict(online.state_dict())
+        return losses
+
+
+def bench_config(n_agents: int) -> TrainConfig:
+    """The paper's environment (G=30, F=9, 20 obstacles) with a shorter horizon."""
+    return TrainConfig().replace(
+        **{
+            "algo": "d2cbrl",
+            "seed": 0,
+            "episodes": 1000,
+            "env.n_agents": n_agents,
+            "env.max_steps": 150,
+            "dqn.learning_starts": 64,
+        }
+    )
+
+
+def throughput(n_agents: int, naive: bool, seconds: float) -> tuple[float, float]:
+    """(agent-steps per second, seconds per update-step) after the replay warm-up."""
+    config = bench_config(n_agents)
+    env_seed, seeds = run_streams(config.seed)
+    learner = make_learner(config, seeds)
+    if naive:
+        learner.dqn = NaiveDQN(learner.dqn, np.random.default_rng(1))  # type: ignore[assignment]
+    env = make_env(config)
+    episode = 0
+    run_episode(env, learner, episode, reset_seed=env_seed)  # warm-up: fills the replay
+    agent_steps = 0
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        episode += 1
+        rows = run_episode(env, learner, episode)
+        agent_steps += sum(int(r["length"]) for r in rows)
+    elapsed = time.perf_counter() - start
+    return agent_steps / elapsed, elapsed
+
+
+def update_gflops(n_agents: int, repeats: int) -> float:
+    """Achieved GFLOP/s of BatchedDQN.update (forward + backward + target forward)."""
+    config = bench_config(n_agents)
+    _, seeds = run_streams(0)
+    dqn = make_learner(config, seeds).dqn
+    f = config.env.view_size
+    rng = np.random.default_rng(0)
+    mask = np.ones(n_agents, dtype=bool)
+    for _ in range(config.dqn.learning_starts):
+        views = rng.integers(0, 2, (n_agents, 4, f, f), dtype=np.uint8)
+        dqn.store(
+            mask,
+            views,
+            None,
+            rng.integers(0, 4, n_agents),
+            np.zeros(n_agents, np.float32),
+            views,
+            None,
+            np.zeros(n_agents, bool),
+            np.zeros(n_agents, bool),
+        )
+    for _ in range(5):
+        dqn.update()
+    start = time.perf_counter()
+    for _ in range(repeats):
+        dqn.update()
+    per_update = (time.perf_counter() - start) / repeats
+    c1 = (f - 2) ** 2 * 16 * 4 * 9  # MACs per sample, conv 4→16
+    c2 = (f - 4) ** 2 * 32 * 16 * 9  # conv 16→32
+    fc = (f - 4) ** 2 * 32 * 256 + 256 * 4
+    forward = 2 * (c1 + c2 + fc)  # FLOPs per sample
+    batch = config.dqn.batch_size
+    flops = n_agents * batch * (3 * forward + forward)  # online fwd+bwd (≈3×) + target fwd
+    return flops / per_update / 1e9
+
+
+def matmul_gflops(seconds: float = 1.0) -> float:
+    """This machine's float32 matmul rate (512×512 @ 512×512)."""
+    a, b = torch.randn(512, 512), torch.randn(512, 512)
+    for _ in range(3):
+        a @ b
+    count, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        a @ b
+        count += 1
+    return count * 2 * 512**3 / (time.perf_counter() - start) / 1e9
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="shorter measurements")
+    parser.add_argument("--seconds", type=float, default=None, help="seconds per measurement")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    seconds = args.seconds or (3.0 if args.quick else 12.0)
+    print(f"torch {torch.__version__}, 1 thread; {seconds:.0f} s per measurement\n")
+    print("| N | batched agent-steps/s | naive agent-steps/s | batched / naive |")
+    print("|---:|---:|---:|---:|")
+    for n in (2, 4, 8):
+        ours, _ = throughput(n, naive=False, seconds=seconds)
+        ref, _ = throughput(n, naive=True, seconds=seconds)
+        print(f"| {n} | {ours:,.0f} | {ref:,.0f} | {ours / ref:.2f}× |")
+    peak = matmul_gflops()
+    print("\n| N | batched update GFLOP/s | float32 matmul GFLOP/s | fraction of matmul rate |")
+    print("|---:|---:|---:|---:|")
+    for n in (2, 8):
+        achieved = update_gflops(n, repeats=50 if args.quick else 200)
+        print(f"| {n} | {achieved:.1f} | {peak:.1f} | {achieved / peak:.0%} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,26 @@
+"""The RL policy component (paper Section V-B): per-agent DQNs trained as one batched computation.
+
+- :mod:`~d2cbrl.rl.network`: the Q-network of DESIGN §2, single (:class:`QNetwork`) and
+  stacked over N agents (:class:`BatchedQNetwork`).
+- :mod:`~d2cbrl.rl.replay`: N per-agent replay ring buffers in shared arrays.
+- :mod:`~d2cbrl.rl.loss`: the TD target and the CBR-weighted loss of Eq. 10.
+- :mod:`~d2cbrl.rl.dqn`: :class:`BatchedDQN`, acting, storing and updating all agents at once.
+"""
+
+from d2cbrl.rl.dqn import BatchedDQN, DQNHyper
+from d2cbrl.rl.loss import cbr_weighted_td_loss, td_target
+from d2cbrl.rl.network import BatchedQNetwork, QNetwork, default_init_, normalise_position
+from d2cbrl.rl.replay import BatchedReplay, ReplayBatch
+
+__all__ = [
+    "BatchedDQN",
+    "BatchedQNetwork",
+    "BatchedReplay",
+    "DQNHyper",
+    "QNetwork",
+    "ReplayBatch",
+    "cbr_weighted_td_loss",
+    "default_init_",
+    "normalise_position",
+    "td_target",
+]
