@@ -47,6 +47,8 @@ def read_json(path: Path) -> Any:
     """Read a JSON file, with a clear error naming the file if it is malformed."""
     try:
         return json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise ValueError(f"{path} does not exist") from None
     except json.JSONDecodeError as error:
         raise ValueError(f"{path} is not valid JSON: {error}") from None
 

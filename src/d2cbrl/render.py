@@ -30,8 +30,8 @@ def render_random(
 
 
 def render_run(run_dir: Path | None, out: Path, *, episodes: int = 1, fps: int = 8) -> None:
-    """A GIF of the trained policy (ε1 = ε2 = 0: a case if retrieved, else argmax Q) on the
-    run's last ``episodes`` episodes, i.e. its final layout(s)."""
+    """A GIF of the trained policy on the run's last ``episodes`` episodes (its final layout),
+    acting as it did at the end of training (Fig. 2 with the final ε1, ε2; no learning)."""
     if run_dir is None:
         raise ValueError("render_run needs a run folder")
     config, learner = load_learner(run_dir)
@@ -45,6 +45,7 @@ def render_run(run_dir: Path | None, out: Path, *, episodes: int = 1, fps: int =
             learner,
             episode,
             learn=False,
+            explore=True,
             reset_seed=env_seed if episode == first else None,
             frames=frames,
         )

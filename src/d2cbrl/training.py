@@ -136,17 +136,20 @@ def run_episode(
     episode: int,
     *,
     learn: bool = True,
+    explore: bool | None = None,
     reset_seed: int | None = None,
     frames: list[np.ndarray] | None = None,
 ) -> list[dict[str, int | float]]:
     """One episode of Algorithm 1 (lines 5–33); returns one row per agent.
 
     ``reset_seed`` starts the environment's run at ``episode`` (first episode or a resume);
-    otherwise the environment advances to its next episode. ``learn=False`` acts greedily
-    (ε1 = ε2 = 0) and leaves the learner's memories and weights untouched (evaluation).
+    otherwise the environment advances to its next episode. ``learn=False`` leaves the learner's
+    memories and weights untouched (evaluation); it also acts greedily (ε1 = ε2 = 0) unless
+    ``explore=True`` keeps the learner's current ε1, ε2.
     ``frames`` (env in ``rgb_array`` mode) collects a picture after the reset and every step.
     """
     config = learner.config.env
+    explore = learn if explore is None else explore
     if reset_seed is not None:
         observations, infos = env.reset(seed=reset_seed, options={"episode": episode})
     else:
@@ -175,7 +178,7 @@ def run_episode(
             else None
             for i in range(n)
         ]
-        choices = learner.select_actions(problems, views, positions, explore=learn)  # 7–21
+        choices = learner.select_actions(problems, views, positions, explore=explore)  # 7–21
         actions = {names[i]: _action(c) for i, c in enumerate(choices) if c is not None}
         observations, rewards, terminations, _, infos = env.step(actions)  # line 22
 
@@ -428,6 +431,8 @@ def load_result(run_dir: Path | str) -> TrainResult:
 def load_learner(run_dir: Path | str) -> tuple[TrainConfig, Learner]:
     """The final learner of a finished run (for rendering its policy)."""
     run_dir = Path(run_dir)
+    if not (run_dir / "config.json").exists():
+        raise ValueError(f"{run_dir} is not a run folder (it has no config.json)")
     stored = read_json(run_dir / "config.json")
     config = TrainConfig.from_dict(stored["config"])
     model = run_dir / "model.pt"
