@@ -11,8 +11,8 @@ environment and seeds; only the DQN differs:
 Printed: environment agent-steps per second for N ∈ {2, 4, 8} and the ratio, plus the batched
 update's achieved GFLOP/s against this machine's float32 matmul rate measured in the same run.
 
-    python bench/train_throughput.py            # ~2 minutes on 2 cores
-    python bench/train_throughput.py --quick    # ~30 s
+    python bench/train_throughput.py            # ~4 minutes on 2 cores
+    python bench/train_throughput.py --quick    # ~1 minute
 """
 
 from __future__ import annotations
@@ -96,8 +96,11 @@ class NaiveDQN:
     def update(self) -> np.ndarray:
         h = self.hyper
         losses = np.zeros(self.n_agents)
+        # Same draws as BatchedReplay.sample, so both trainers see the same minibatches.
+        sizes = np.array(self.sizes)[:, None]
+        index = self.rng.integers(0, sizes, size=(self.n_agents, h.batch_size))  # (N, B)
         for i in range(self.n_agents):  # one forward/backward/optimizer step per agent
-            idx = self.rng.integers(0, self.sizes[i], size=h.batch_size)
+            idx = index[i]
             b = self.buffers[i]
             view = torch.as_tensor(b["view"][idx], dtype=torch.float32)
             next_view = torch.as_tensor(b["next_view"][idx], dtype=torch.float32)
@@ -119,7 +122,7 @@ class NaiveDQN:
             self.optimizers[i].zero_grad()
             loss.backward()
             self.optimizers[i].step()
-            losses[i] = float(loss)
+            losses[i] = float(loss.detach())
         self.n_updates += 1
         if self.n_updates % h.target_update_every == 0:
             for online, target in zip(self.online, self.target, strict=True):
@@ -141,24 +144,27 @@ def bench_config(n_agents: int) -> TrainConfig:
     )
 
 
-def throughput(n_agents: int, naive: bool, seconds: float) -> tuple[float, float]:
-    """(agent-steps per second, seconds per update-step) after the replay warm-up."""
+def throughput(n_agents: int, naive: bool, episodes: int) -> float:
+    """Agent-steps per second over ``episodes`` episodes after a warm-up episode.
+
+    Both trainers start from the same weights, seeds and minibatch draws, so they take (up to
+    float rounding) the same trajectories: the same work, timed two ways.
+    """
     config = bench_config(n_agents)
     env_seed, seeds = run_streams(config.seed)
     learner = make_learner(config, seeds)
     if naive:
-        learner.dqn = NaiveDQN(learner.dqn, np.random.default_rng(1))  # type: ignore[assignment]
+        rng = np.random.default_rng()
+        rng.bit_generator.state = learner.dqn._rng.bit_generator.state  # same minibatches
+        learner.dqn = NaiveDQN(learner.dqn, rng)  # type: ignore[assignment]
     env = make_env(config)
-    episode = 0
-    run_episode(env, learner, episode, reset_seed=env_seed)  # warm-up: fills the replay
+    run_episode(env, learner, 0, reset_seed=env_seed)  # warm-up: fills the replay
     agent_steps = 0
     start = time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        episode += 1
+    for episode in range(1, episodes + 1):
         rows = run_episode(env, learner, episode)
         agent_steps += sum(int(r["length"]) for r in rows)
-    elapsed = time.perf_counter() - start
-    return agent_steps / elapsed, elapsed
+    return agent_steps / (time.perf_counter() - start)
 
 
 def update_gflops(n_agents: int, repeats: int) -> float:
@@ -212,17 +218,23 @@ def matmul_gflops(seconds: float = 1.0) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="shorter measurements")
-    parser.add_argument("--seconds", type=float, default=None, help="seconds per measurement")
+    parser.add_argument("--rounds", type=int, default=None, help="interleaved rounds (best kept)")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    seconds = args.seconds or (3.0 if args.quick else 12.0)
-    print(f"torch {torch.__version__}, 1 thread; {seconds:.0f} s per measurement\n")
+    rounds = args.rounds or (1 if args.quick else 2)
+    episodes = 1 if args.quick else 3
+    print(
+        f"torch {torch.__version__}, 1 thread; G=30, F=9, 20 obstacles, ≤150 steps/episode; "
+        f"{episodes} timed episodes, best of {rounds} interleaved rounds\n"
+    )
     print("| N | batched agent-steps/s | naive agent-steps/s | batched / naive |")
     print("|---:|---:|---:|---:|")
     for n in (2, 4, 8):
-        ours, _ = throughput(n, naive=False, seconds=seconds)
-        ref, _ = throughput(n, naive=True, seconds=seconds)
-        print(f"| {n} | {ours:,.0f} | {ref:,.0f} | {ours / ref:.2f}× |")
+        ours = ref = 0.0
+        for _ in range(rounds):  # interleaved, so machine noise hits both alike
+            ours = max(ours, throughput(n, naive=False, episodes=episodes))
+            ref = max(ref, throughput(n, naive=True, episodes=episodes))
+        print(f"| {n} | {ours:,.0f} | {ref:,.0f} | {ours / ref:.2f}× |", flush=True)
     peak = matmul_gflops()
     print("\n| N | batched update GFLOP/s | float32 matmul GFLOP/s | fraction of matmul rate |")
     print("|---:|---:|---:|---:|")

@@ -267,7 +267,7 @@ def test_corrupt_checkpoint_is_a_clear_error(tmp_path: Path) -> None:
 
 
 def test_np_arrays_survive_checkpoint_roundtrip(tmp_path: Path) -> None:
-    from d2cbrl.io import load_checkpoint, save_checkpoint
+    from d2cbrl.checkpoint import load_checkpoint, save_checkpoint
 
     state = {
         "a": np.arange(6, dtype=np.uint8).reshape(2, 3),

@@ -1,10 +1,8 @@
-"""Atomic file writes and checkpoints that load without unpickling arbitrary objects.
+"""Atomic file writes.
 
 A crash or a SIGKILL at any moment leaves either the old file or the new one, never a torn
 one: every write goes to a temporary file in the same folder, is fsync'ed, then
-``os.replace``d into place. Checkpoints are ``torch.save`` archives of tensors and Python
-primitives only, read back with ``torch.load(weights_only=True)``; numpy arrays travel as
-tagged tensors.
+``os.replace``d into place. (No torch here: the metrics and the environment layer use it.)
 """
 
 from __future__ import annotations
@@ -14,11 +12,6 @@ import os
 import tempfile
 from pathlib import Path
 from typing import Any
-
-import numpy as np
-import torch
-
-_NUMPY_TAG = "__numpy__"
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -51,45 +44,3 @@ def read_json(path: Path) -> Any:
         raise ValueError(f"{path} does not exist") from None
     except json.JSONDecodeError as error:
         raise ValueError(f"{path} is not valid JSON: {error}") from None
-
-
-def _to_tensors(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return {_NUMPY_TAG: torch.from_numpy(np.ascontiguousarray(obj).copy())}
-    if isinstance(obj, dict):
-        return {key: _to_tensors(value) for key, value in obj.items()}
-    if isinstance(obj, list | tuple):
-        return type(obj)(_to_tensors(value) for value in obj)
-    if isinstance(obj, np.generic):
-        return obj.item()
-    return obj
-
-
-def _from_tensors(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        if set(obj) == {_NUMPY_TAG}:
-            return obj[_NUMPY_TAG].numpy()
-        return {key: _from_tensors(value) for key, value in obj.items()}
-    if isinstance(obj, list | tuple):
-        return type(obj)(_from_tensors(value) for value in obj)
-    return obj
-
-
-def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
-    """Atomically save a nested dict of tensors, numpy arrays and primitives."""
-    import io as _io
-
-    buffer = _io.BytesIO()
-    torch.save(_to_tensors(state), buffer)
-    atomic_write_bytes(path, buffer.getvalue())
-
-
-def load_checkpoint(path: Path) -> dict[str, Any]:
-    """Load a checkpoint written by :func:`save_checkpoint` — never unpickles arbitrary objects."""
-    try:
-        state = torch.load(Path(path), map_location="cpu", weights_only=True)
-    except Exception as error:  # torch raises several types for corrupt or unsafe files
-        raise ValueError(f"{path} is not a valid d2cbrl checkpoint: {error}") from None
-    if not isinstance(state, dict):
-        raise ValueError(f"{path} is not a valid d2cbrl checkpoint: top level is not a dict")
-    return _from_tensors(state)

@@ -27,16 +27,18 @@ by :func:`table_to_arrays`. Only numpy is used.
 from __future__ import annotations
 
 import csv
+import io
 import math
 import numbers
 import os
-import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple, TypeAlias
 
 import numpy as np
 import numpy.typing as npt
+
+from d2cbrl.io import atomic_write_bytes
 
 __all__ = [
     "EPISODE_COLUMNS",
@@ -643,20 +645,12 @@ def write_episodes_csv(rows: Sequence[EpisodeRow], path: str | os.PathLike[str])
     so the same rows always give the same bytes and :func:`read_episodes_csv` gives them back
     exactly. All rows are validated first; on a ValueError nothing is written.
     """
-    target = Path(path)
     cells = _format_rows(rows)
-    fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as stream:
-            writer = _writer(stream)
-            writer.writerow(EPISODE_COLUMNS)
-            writer.writerows(cells)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(tmp_name, target)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
+    text = io.StringIO(newline="")
+    writer = _writer(text)
+    writer.writerow(EPISODE_COLUMNS)
+    writer.writerows(cells)
+    atomic_write_bytes(Path(path), text.getvalue().encode("utf-8"))
 
 
 def append_episode_rows(rows: Sequence[EpisodeRow], path: str | os.PathLike[str]) -> None:

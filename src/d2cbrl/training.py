@@ -29,9 +29,10 @@ import torch
 
 from d2cbrl import metrics
 from d2cbrl.cbr import make_problem
+from d2cbrl.checkpoint import load_checkpoint, save_checkpoint
 from d2cbrl.config import TrainConfig
 from d2cbrl.env import ShiftGrid
-from d2cbrl.io import atomic_write_json, load_checkpoint, read_json, save_checkpoint
+from d2cbrl.io import atomic_write_json, read_json
 from d2cbrl.learners import Branch, Choice, Learner, make_learner
 
 CHECKPOINT_FORMAT = 1
