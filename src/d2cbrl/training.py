@@ -234,10 +234,22 @@ def run_episode(
     success = [bool(s) for s in stats.success]
     if learn:
         learner.end_episode(success)  # lines 29–33: Revise, Retain, decay ε1 and ε2
+    return _episode_rows(episode, stats, learner, epsilons, env.layout_index, shortest_path)
+
+
+def _episode_rows(
+    episode: int,
+    stats: _EpisodeStats,
+    learner: Learner,
+    epsilons: tuple[float, float],
+    layout: int,
+    shortest_path: list[int],
+) -> list[dict[str, int | float]]:
+    """The episode's rows of ``episodes.csv``, one per agent (metrics.EPISODE_COLUMNS)."""
     sent, received = learner.messages()
     uses_cases = learner.memory.uses_cases
     rows: list[dict[str, int | float]] = []
-    for i in range(n):
+    for i in range(learner.n_agents):
         counts = stats.branch_counts[i]
         rows.append(
             {
@@ -254,16 +266,13 @@ def run_episode(
                 "case_base_size": learner.case_base_size(i),
                 "messages_sent": int(sent[i]),
                 "messages_received": int(received[i]),
-                "epsilon_case": float(epsilons[0]) if uses_cases else 0.0,
+                "epsilon_case": float(epsilons[0]) if uses_cases else 0.0,  # IDQN has no ε1
                 "epsilon_dqn": float(epsilons[1]),
-                "layout": int(env.layout_index),
+                "layout": int(layout),
                 "shortest_path": shortest_path[i],
             }
         )
     return rows
-
-
-# -- the run ------------------------------------------------------------------------------
 
 
 def package_versions() -> dict[str, str]:
