@@ -144,13 +144,14 @@ def bench_config(n_agents: int) -> TrainConfig:
     )
 
 
-def throughput(n_agents: int, naive: bool, episodes: int) -> float:
-    """Agent-steps per second over ``episodes`` episodes after a warm-up episode.
+def run_trainer(
+    config: TrainConfig, *, naive: bool, episodes: int
+) -> tuple[list[dict[str, int | float]], float]:
+    """Rows of ``episodes`` episodes after one warm-up episode, and the seconds they took.
 
     Both trainers start from the same weights, seeds and minibatch draws, so they take (up to
     float rounding) the same trajectories: the same work, timed two ways.
     """
-    config = bench_config(n_agents)
     env_seed, seeds = run_streams(config.seed)
     learner = make_learner(config, seeds)
     if naive:
@@ -159,12 +160,17 @@ def throughput(n_agents: int, naive: bool, episodes: int) -> float:
         learner.dqn = NaiveDQN(learner.dqn, rng)  # type: ignore[assignment]
     env = make_env(config)
     run_episode(env, learner, 0, reset_seed=env_seed)  # warm-up: fills the replay
-    agent_steps = 0
+    rows: list[dict[str, int | float]] = []
     start = time.perf_counter()
     for episode in range(1, episodes + 1):
-        rows = run_episode(env, learner, episode)
-        agent_steps += sum(int(r["length"]) for r in rows)
-    return agent_steps / (time.perf_counter() - start)
+        rows += run_episode(env, learner, episode)
+    return rows, time.perf_counter() - start
+
+
+def throughput(n_agents: int, naive: bool, episodes: int) -> float:
+    """Agent-steps per second of one trainer on the benchmark configuration."""
+    rows, seconds = run_trainer(bench_config(n_agents), naive=naive, episodes=episodes)
+    return sum(int(r["length"]) for r in rows) / seconds
 
 
 def update_gflops(n_agents: int, repeats: int) -> float:
