@@ -134,6 +134,13 @@ def _build_parser() -> argparse.ArgumentParser:
     render.add_argument("--grid", type=_positive_int, default=30, help="grid side (random only)")
     render.add_argument("--agents", type=_positive_int, default=2, help="agents (random only)")
     render.add_argument("--fps", type=_positive_int, default=8, help="frames per second")
+
+    # The experiment and report layers add their own subcommands.
+    from d2cbrl.experiments.command import register as register_sweep
+    from d2cbrl.report.command import register as register_report
+
+    register_sweep(sub)
+    register_report(sub)
     return parser
 
 
@@ -189,7 +196,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command == "train":
         return _cmd_train(args, parser)
-    return _cmd_render(args, parser)
+    if args.command == "render":
+        return _cmd_render(args, parser)
+    return int(args.handler(args, parser))  # set by the registered subcommands
 
 
 if __name__ == "__main__":

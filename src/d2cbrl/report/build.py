@@ -1,0 +1,359 @@
+"""``build_report``: a results folder → the paper's tables and figures, and an index.
+
+Each experiment folder found is matched by name to the paper's (DESIGN §4):
+
+=================  ==========================================  ================================
+experiment         tables                                      figures
+=================  ==========================================  ================================
+``exp1-coords``    ``table1`` (Table I), ``table1_claims``     ``fig3a`` reward, ``fig3b`` steps
+``exp1-nocoords``  ``table2`` (Table II), ``table2_claims``    ``fig4a``, ``fig4b``
+``exp2``           ``fig5_table``, ``fig5_claims``             ``fig5a`` cases, ``fig5b`` bars
+``exp3``           ``fig6_table``                              ``fig6a`` reward, ``fig6b`` success
+anything else      ``<name>_table``                            ``<name>_reward``, ``_steps``
+=================  ==========================================  ================================
+
+Tables are written as ``.md``, ``.csv`` and ``.tex``, figures as ``.png`` and ``.pdf``, all
+flat in the output folder beside ``report.md``, and every file atomically.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import re
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NamedTuple
+
+from matplotlib.figure import Figure
+
+from d2cbrl.io import atomic_write_bytes
+from d2cbrl.report import figures, tables
+from d2cbrl.report.results import ExperimentResults, load_results
+from d2cbrl.report.tables import Table
+
+__all__ = ["EXPERIMENTS", "MAX_CURVES", "ExperimentSpec", "build_report"]
+
+FigureMaker = tuple[str, str, Callable[[], Figure]]  # (file stem, caption, draw)
+
+
+class ExperimentSpec(NamedTuple):
+    """How one of the paper's experiments is reported."""
+
+    title: str
+    reproduces: str
+    tables: Callable[[ExperimentResults], list[Table]]
+    figures: Callable[[ExperimentResults], list[FigureMaker]]
+
+
+def _exp1(table: str, fig: str, coords: bool) -> ExperimentSpec:
+    roman = {"table1": "I", "table2": "II"}[table]
+    setting = "with global coordinates" if coords else "without global coordinates"
+    experiment = "exp1-coords" if coords else "exp1-nocoords"
+
+    def make_tables(e: ExperimentResults) -> list[Table]:
+        return [
+            tables.paper_table(
+                e, table, f"Table {roman} — performance {setting} ({experiment}): ours vs. paper"
+            ),
+            tables.claims_table(
+                e, table, f"Table {roman} — the paper's claims in the text vs. ours"
+            ),
+        ]
+
+    def make_figures(e: ExperimentResults) -> list[FigureMaker]:
+        c = e.conditions
+        return [
+            (
+                f"{fig}a",
+                f"Fig. {fig[-1]}a — average rewards {setting}",
+                lambda: figures.curves_figure(
+                    c,
+                    "return",
+                    title=f"Fig. {fig[-1]}a — Average rewards {setting}",
+                    ylabel="Average reward per episode",
+                ),
+            ),
+            (
+                f"{fig}b",
+                f"Fig. {fig[-1]}b — average steps {setting}",
+                lambda: figures.curves_figure(
+                    c,
+                    "length",
+                    title=f"Fig. {fig[-1]}b — Average steps {setting}",
+                    ylabel="Average steps per episode",
+                ),
+            ),
+        ]
+
+    return ExperimentSpec(
+        title=f"Experiment 1 — {setting}",
+        reproduces=f"Table {roman} and Fig. {fig[-1]}",
+        tables=make_tables,
+        figures=make_figures,
+    )
+
+
+def _exp2_figures(e: ExperimentResults) -> list[FigureMaker]:
+    return [
+        (
+            "fig5a",
+            "Fig. 5a — average number of stored cases",
+            lambda: figures.curves_figure(
+                e.conditions,
+                "case_base_size",
+                title="Fig. 5a — Average number of stored cases",
+                ylabel="Stored cases (case-base size)",
+                note=figures.fig5a_note(),
+            ),
+        ),
+        (
+            "fig5b",
+            "Fig. 5b — average rewards and success rate",
+            lambda: figures.fig5b_figure(e, "Fig. 5b — Average rewards and success rate"),
+        ),
+    ]
+
+
+def _exp3_figures(e: ExperimentResults) -> list[FigureMaker]:
+    if not any(c.key.algo == "d2cbrl" for c in e.conditions):
+        return []  # Fig. 6 is about D²CBRL-DQN alone
+    return [
+        (
+            "fig6a",
+            "Fig. 6a — average rewards: with experience sharing (left), without (right)",
+            lambda: figures.heatmap_figure(e, "average_reward", "Fig. 6a — Average rewards"),
+        ),
+        (
+            "fig6b",
+            "Fig. 6b — average success rate: with experience sharing (left), without (right)",
+            lambda: figures.heatmap_figure(e, "success_rate", "Fig. 6b — Average success rate"),
+        ),
+    ]
+
+
+#: The paper's experiments by id (DESIGN §4).
+EXPERIMENTS: dict[str, ExperimentSpec] = {
+    "exp1-coords": _exp1("table1", "fig3", coords=True),
+    "exp1-nocoords": _exp1("table2", "fig4", coords=False),
+    "exp2": ExperimentSpec(
+        title="Experiment 2 — effect of the decay rule δ⁰",
+        reproduces="Fig. 5",
+        tables=lambda e: [tables.fig5_table(e), tables.fig5_claims(e)],
+        figures=_exp2_figures,
+    ),
+    "exp3": ExperimentSpec(
+        title="Experiment 3 — case sharing over team sizes and grid sizes",
+        reproduces="Fig. 6",
+        tables=lambda e: [tables.fig6_table(e)],
+        figures=_exp3_figures,
+    ),
+}
+
+
+def _slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_").lower() or "runs"
+
+
+#: More conditions than this make per-episode curves unreadable; other experiments then get
+#: their table only.
+MAX_CURVES = 8
+
+
+def _generic(slug: str) -> ExperimentSpec:
+    def make_figures(e: ExperimentResults) -> list[FigureMaker]:
+        c = e.conditions
+        if len(c) > MAX_CURVES:
+            return []
+        return [
+            (
+                f"{slug}_reward",
+                f"{e.name}: average rewards",
+                lambda: figures.curves_figure(
+                    c, "return", title=f"{e.name} — Average rewards", ylabel="Average reward"
+                ),
+            ),
+            (
+                f"{slug}_steps",
+                f"{e.name}: average steps",
+                lambda: figures.curves_figure(
+                    c, "length", title=f"{e.name} — Average steps", ylabel="Average steps"
+                ),
+            ),
+        ]
+
+    return ExperimentSpec(
+        title="Other runs",
+        reproduces="",
+        tables=lambda e: [tables.summary_table(e, f"{slug}_table")],
+        figures=make_figures,
+    )
+
+
+def _setting(e: ExperimentResults) -> str:
+    """The config fields that matter for comparing with the paper, over all conditions."""
+    env = [c.config.env for c in e.conditions]
+    parts = [
+        ("grid G", {str(x.grid_size) for x in env}),
+        ("agents N", {str(x.n_agents) for x in env}),
+        ("obstacles", {str(x.n_obstacles) for x in env}),
+        ("episodes", {str(c.config.episodes) for c in e.conditions}),
+        ("shift every", {str(x.shift_every) for x in env}),
+        ("max steps", {str(x.max_steps) for x in env}),
+        ("global coords", {"yes" if x.global_coords else "no" for x in env}),
+    ]
+    return "; ".join(f"{name} {', '.join(sorted(v, key=_natural))}" for name, v in parts)
+
+
+def _natural(text: str) -> tuple[int, float | str]:
+    try:
+        return (0, float(text))
+    except ValueError:
+        return (1, text)
+
+
+def _profile_note(e: ExperimentResults) -> str:
+    if e.profile == "paper":
+        return "Profile `paper`: the paper's settings (DESIGN §4), so its numbers compare directly."
+    if e.profile:
+        return (
+            f"Profile `{e.profile}`: fewer seeds and episodes and/or a smaller grid than the "
+            "paper's, so compare with the paper's numbers in trend, not in value."
+        )
+    return "Profile unknown (no sweep.json); check the setting above against the paper's."
+
+
+def _skipped_note(e: ExperimentResults) -> list[str]:
+    lines = []
+    if e.unfinished:
+        shown = ", ".join(f"`{r}`" for r in e.unfinished[:5])
+        more = f" and {len(e.unfinished) - 5} more" if len(e.unfinished) > 5 else ""
+        lines.append(
+            f"Skipped {len(e.unfinished)} unfinished run(s) (no summary.json): {shown}{more}."
+        )
+    for run, why in e.unreadable:
+        lines.append(f"Skipped finished run `{run}`, unreadable: {why}")
+    if e.not_started:
+        lines.append(f"{e.not_started} run(s) listed in sweep.json have not started.")
+    return lines
+
+
+def _found_table(experiments: Sequence[ExperimentResults]) -> list[str]:
+    lines = [
+        "| Experiment | Reproduces | Profile | Conditions | Finished | Skipped (unfinished)"
+        " | Unreadable | Not started | Seeds |",
+        "|:---|:---|:---|---:|---:|---:|---:|---:|:---|",
+    ]
+    for e in experiments:
+        spec = EXPERIMENTS.get(e.name)
+        seeds = ", ".join(map(str, e.seeds)) or "—"
+        lines.append(
+            f"| `{e.name}` | {spec.reproduces if spec else '—'} | {e.profile or 'unknown'} "
+            f"| {len(e.conditions)} | {e.n_finished} | {len(e.unfinished)} "
+            f"| {len(e.unreadable)} | {e.not_started} | {seeds} |"
+        )
+    return lines
+
+
+def _version() -> str:
+    try:
+        return importlib.metadata.version("d2cbrl")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def build_report(
+    results_dir: str | Path,
+    out_dir: str | Path,
+    *,
+    figures_too: bool = True,
+    log: Callable[[str], None] | None = None,
+) -> list[Path]:
+    """Write the tables and figures of every experiment in ``results_dir`` and an index
+    ``report.md`` into ``out_dir``; return the paths written (``report.md`` last).
+
+    Raises a ValueError when ``results_dir`` does not exist or holds no finished run, or when
+    ``out_dir`` cannot be a folder. ``figures_too=False`` writes the tables only. ``log``
+    receives one line per skipped run folder.
+    """
+    experiments = load_results(results_dir)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"output folder {out} exists and is not a folder")
+    written: list[Path] = []
+    used: set[str] = set()
+    sections: list[str] = []
+    for e in experiments:
+        for line in _skipped_note(e):
+            if log is not None:
+                log(f"{e.name}: {line}")
+        if not e.conditions:
+            sections += [f"## `{e.name}`", "", "No finished run yet.", *_skipped_note(e), ""]
+            continue
+        spec = EXPERIMENTS.get(e.name) if e.name not in used else None
+        if spec is None:
+            slug = _slug(e.name)
+            while slug in used:
+                slug += "_"
+            spec = _generic(slug)
+            used.add(slug)
+        used.add(e.name)
+        heading = f"## {spec.title} (`{e.name}`)" if spec.reproduces else f"## `{e.name}`"
+        sections += [heading, ""]
+        if spec.reproduces:
+            sections.append(f"Reproduces the paper's {spec.reproduces}.  ")
+        sections += [f"Setting: {_setting(e)}.  ", _profile_note(e)]
+        skipped = _skipped_note(e)
+        if skipped:
+            sections += ["", *[f"{line}  " for line in skipped[:-1]], skipped[-1]]
+        sections.append("")
+        for table in spec.tables(e):
+            for suffix, text in (
+                ("md", tables.render_markdown(table)),
+                ("csv", tables.render_csv(table)),
+                ("tex", tables.render_latex(table)),
+            ):
+                path = out / f"{table.name}.{suffix}"
+                atomic_write_bytes(path, text.encode("utf-8"))
+                written.append(path)
+            sections += [
+                f"### {table.title}",
+                "",
+                tables.render_markdown(table, title=False),
+                f"Files: [{table.name}.md]({table.name}.md) · [CSV]({table.name}.csv) · "
+                f"[LaTeX]({table.name}.tex)",
+                "",
+            ]
+        if figures_too:
+            makers = spec.figures(e)
+            if not makers:
+                why = (
+                    f"{len(e.conditions)} conditions are more than {MAX_CURVES} curves can "
+                    "show readably"
+                    if len(e.conditions) > MAX_CURVES
+                    else "no D²CBRL-DQN run"
+                )
+                sections += [f"No figures: {why}; see the table.", ""]
+            for name, caption, make in makers:
+                written += figures.write_figure(make, out, name)
+                sections += [
+                    f"### {caption}",
+                    "",
+                    f"![{caption}]({name}.png)",
+                    "",
+                    f"[{name}.png]({name}.png) · [PDF]({name}.pdf)",
+                    "",
+                ]
+    header = [
+        "# d2cbrl report",
+        "",
+        f"Results folder: `{Path(results_dir)}` · built by `d2cbrl report` (d2cbrl {_version()}).",
+        "Ours: mean ± sample std over seeds, and the interquartile mean (IQM) with a 95 % "
+        "percentile-bootstrap CI; the paper's published numbers beside them.",
+        "",
+        *_found_table(experiments),
+        "",
+    ]
+    report = out / "report.md"
+    atomic_write_bytes(report, ("\n".join(header + sections).rstrip() + "\n").encode("utf-8"))
+    written.append(report)
+    return written

@@ -1,0 +1,57 @@
+"""``d2cbrl report RESULTS [--out DIR]``: the paper's tables and figures from a results folder."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register"]
+
+
+def register(sub: Any) -> None:
+    """Add ``d2cbrl report`` to the subcommands of the ``d2cbrl`` parser."""
+    parser = sub.add_parser(
+        "report",
+        help="tables and figures (Table I/II, Figs. 3–6) from a results folder",
+        description="Turn a results folder (<results>/<experiment>/<run_id>/{config.json, "
+        "episodes.csv, summary.json}) into Markdown/CSV/LaTeX tables and PNG/PDF figures named "
+        "after the paper's (table1, fig3a, …), with the paper's numbers beside ours, and an "
+        "index report.md. Unfinished runs (no summary.json) are skipped and counted.",
+    )
+    parser.add_argument("results", type=Path, metavar="RESULTS", help="the results folder")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="where to write the report (default: RESULTS/report)",
+    )
+    parser.add_argument(
+        "--no-figures", action="store_true", help="write the tables and report.md only"
+    )
+
+    def handler(args: argparse.Namespace, _main_parser: argparse.ArgumentParser) -> int:
+        return _cmd_report(args, parser)  # errors show this subcommand's usage
+
+    parser.set_defaults(handler=handler)
+
+
+def _cmd_report(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    # Imported here so that `d2cbrl --help` and the other subcommands never load matplotlib.
+    from d2cbrl.report.build import build_report
+
+    out = args.out if args.out is not None else args.results / "report"
+    try:
+        paths = build_report(
+            args.results,
+            out,
+            figures_too=not args.no_figures,
+            log=lambda line: print(line, file=sys.stderr),
+        )
+    except ValueError as error:
+        parser.error(str(error))
+    for path in paths:
+        print(path)
+    return 0

@@ -1,0 +1,480 @@
+"""Figures named after the paper's (Figs. 3–6), drawn from result files with matplotlib.
+
+Only :class:`matplotlib.figure.Figure` is used, never ``pyplot``: no backend is selected and
+no global figure state is touched, so importing this module changes nothing for other code.
+Style settings apply inside :func:`write_figure` only (``matplotlib.rc_context``).
+
+Per-episode curves (Figs. 3, 4, 5a): within a run, the mean over agents per episode; then a
+centred moving average of :data:`SMOOTH_WINDOW` episodes (at most a tenth of a layout) that
+never crosses a layout shift, so the drop at a shift stays sharp; then the mean over seeds,
+shaded ± one sample std over seeds.
+Every algorithm has one colour in every figure (:data:`ALGO_COLOURS`, Okabe–Ito palette, safe
+for colour-blind readers); conditions of one algorithm differ by line style.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections import Counter
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import matplotlib as mpl
+import numpy as np
+import numpy.typing as npt
+from matplotlib.axes import Axes
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+
+from d2cbrl.io import atomic_write_bytes
+from d2cbrl.report import paper
+from d2cbrl.report.results import Condition, ExperimentResults, Run, algo_label
+from d2cbrl.report.tables import METRICS, aggregate
+
+__all__ = [
+    "ALGO_COLOURS",
+    "DPI",
+    "SMOOTH_WINDOW",
+    "Curve",
+    "condition_curve",
+    "curves_figure",
+    "episode_means",
+    "fig5a_note",
+    "fig5b_figure",
+    "heatmap_figure",
+    "smooth_within_layouts",
+    "smoothing_window",
+    "write_figure",
+]
+
+#: Episodes in the centred moving average of the per-episode curves (odd, so it centres); at
+#: most a tenth of a layout (:func:`smoothing_window`), so short layouts are not flattened.
+SMOOTH_WINDOW = 9
+#: Resolution of the PNGs.
+DPI = 150
+
+#: One colour per algorithm (and for D²CBRL-DQN without sharing), the same in every figure.
+ALGO_COLOURS: dict[tuple[str, bool], str] = {
+    ("idqn", True): "#D55E00",  # vermillion
+    ("dqn_sh_cbr", True): "#0072B2",  # blue
+    ("d2cbrl", True): "#009E73",  # bluish green
+    ("d2cbrl", False): "#E69F00",  # orange
+}
+_OTHER_COLOUR = "#555555"
+_LINE_STYLES = ("-", "--", ":", "-.")
+_SHIFT_COLOUR = "#8c8c8c"
+_NOTE_COLOUR = "#555555"
+
+# dict[Any, Any]: matplotlib types the keys as a Literal of every rc name.
+_STYLE: dict[Any, Any] = {
+    "font.size": 10,
+    "axes.titlesize": 10,
+    "axes.labelsize": 10,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "axes.grid": True,
+    "grid.color": "#e6e6e6",
+    "grid.linewidth": 0.7,
+    "axes.axisbelow": True,
+    "legend.fontsize": 9,
+    "legend.frameon": False,
+    "xtick.labelsize": 9,
+    "ytick.labelsize": 9,
+    "figure.facecolor": "white",
+    "savefig.facecolor": "white",
+}
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+
+# ---------------------------------------------------------------------------------------------
+# Per-episode curves
+# ---------------------------------------------------------------------------------------------
+
+
+def episode_means(run: Run, column: str) -> tuple[IntArray, FloatArray, IntArray]:
+    """(episodes, mean of ``column`` over agents per episode, layout per episode), by episode."""
+    table = run.episodes
+    episodes, index = np.unique(table["episode"], return_inverse=True)
+    counts = np.bincount(index, minlength=episodes.size)
+    sums = np.bincount(index, weights=table[column].astype(np.float64), minlength=episodes.size)
+    layouts = np.zeros(episodes.size, dtype=np.int64)
+    layouts[index] = table["layout"]  # agents of an episode share its layout (metrics checks)
+    return episodes.astype(np.int64), sums / counts, layouts
+
+
+def smooth_within_layouts(values: FloatArray, layouts: IntArray, window: int) -> FloatArray:
+    """Centred moving average of ``window`` (odd) points inside each run of equal ``layouts``.
+
+    Near a segment's ends the window shrinks to the points available, so no value mixes two
+    layouts and the first/last points of a segment stay close to the raw data.
+    """
+    if window < 1 or window % 2 == 0:
+        raise ValueError(f"window must be an odd integer >= 1, got {window!r}")
+    out = np.empty_like(values, dtype=np.float64)
+    half = window // 2
+    boundaries = np.flatnonzero(np.diff(layouts)) + 1
+    for segment in np.split(np.arange(values.size), boundaries):
+        x = values[segment].astype(np.float64)
+        csum = np.concatenate(([0.0], np.cumsum(x)))
+        i = np.arange(x.size)
+        lo, hi = np.maximum(i - half, 0), np.minimum(i + half + 1, x.size)
+        out[segment] = (csum[hi] - csum[lo]) / (hi - lo)
+    return out
+
+
+def smoothing_window(shift_every: int, cap: int = SMOOTH_WINDOW) -> int:
+    """The largest odd window ≤ ``cap`` and ≤ a tenth of a layout (1: no smoothing)."""
+    window = max(1, min(cap, shift_every // 10))
+    return window if window % 2 == 1 else window - 1
+
+
+class Curve(NamedTuple):
+    """One condition's curve over episodes: mean over seeds and sample std (0 for one seed)."""
+
+    episodes: IntArray  # (n_episodes,)
+    mean: FloatArray  # (n_episodes,)
+    std: FloatArray  # (n_episodes,)
+    n: IntArray  # (n_episodes,) seeds with that episode
+
+
+def condition_curve(condition: Condition, column: str, window: int = SMOOTH_WINDOW) -> Curve:
+    """Mean over agents per episode, smoothed within layouts, then mean ± std over seeds."""
+    per_seed = []
+    for run in condition.runs:
+        episodes, values, layouts = episode_means(run, column)
+        per_seed.append((episodes, smooth_within_layouts(values, layouts, window)))
+    all_episodes = np.unique(np.concatenate([e for e, _ in per_seed]))
+    grid = np.full((len(per_seed), all_episodes.size), np.nan)  # (n_seeds, n_episodes)
+    for row, (episodes, values) in enumerate(per_seed):
+        grid[row, np.searchsorted(all_episodes, episodes)] = values
+    present = ~np.isnan(grid)
+    n = present.sum(axis=0)
+    mean = np.where(present, grid, 0.0).sum(axis=0) / n
+    squares = np.where(present, (grid - mean) ** 2, 0.0).sum(axis=0)
+    std = np.sqrt(squares / np.maximum(n - 1, 1))
+    return Curve(all_episodes, mean, np.where(n > 1, std, 0.0), n.astype(np.int64))
+
+
+def _colour(condition: Condition) -> str:
+    return ALGO_COLOURS.get((condition.key.algo, condition.key.sharing), _OTHER_COLOUR)
+
+
+def _line_styles(conditions: Sequence[Condition]) -> list[str]:
+    """Solid for the first condition of each colour, then dashed, dotted, …"""
+    seen: dict[str, int] = {}
+    styles = []
+    for condition in conditions:
+        k = seen.get(_colour(condition), 0)
+        seen[_colour(condition)] = k + 1
+        styles.append(_LINE_STYLES[k % len(_LINE_STYLES)])
+    return styles
+
+
+def _shift_episodes(conditions: Sequence[Condition], last: int) -> list[int]:
+    shifts = {
+        k
+        for c in conditions
+        for k in range(c.config.env.shift_every, last + 1, c.config.env.shift_every)
+    }
+    return sorted(shifts)
+
+
+def _seeds_text(n: int) -> str:
+    return f"{n} seed" + ("" if n == 1 else "s")
+
+
+def _titles(fig: Figure, ax: Axes, title: str, subtitle: str) -> None:
+    fig.suptitle(title, fontsize=12, fontweight="bold")
+    ax.set_title(subtitle, fontsize=8.5, color=_NOTE_COLOUR)
+
+
+def _legend_below(fig: Figure, handles: list[Any], labels: list[str], per_row: int) -> None:
+    """A legend under the axes: one row for up to four entries, else ``per_row`` entries a row,
+    filled row by row (matplotlib fills columns first, so the entries are reordered)."""
+    ncols = len(labels) if len(labels) <= 4 else per_row
+    rows = math.ceil(len(labels) / ncols)
+    order = [
+        r * ncols + c for c in range(ncols) for r in range(rows) if r * ncols + c < len(labels)
+    ]
+    fig.legend(
+        [handles[i] for i in order],
+        [labels[i] for i in order],
+        loc="outside lower center",
+        ncols=ncols,
+        handlelength=2.6,
+    )
+
+
+def curves_figure(
+    conditions: Sequence[Condition],
+    column: str,
+    *,
+    title: str,
+    ylabel: str,
+    window: int | None = None,
+    note: str | None = None,
+) -> Figure:
+    """Per-episode curves of ``column`` (an episodes.csv column), one per condition, with
+    dashed vertical lines at the layout shifts. ``window`` defaults to
+    :func:`smoothing_window` of the shortest layout."""
+    if window is None:
+        window = smoothing_window(min(c.config.env.shift_every for c in conditions))
+    fig = Figure(figsize=(7.5, 4.6), layout="constrained")
+    ax = fig.add_subplot()
+    last = 0
+    seed_counts = {len(c.runs) for c in conditions}
+    for condition, style in zip(conditions, _line_styles(conditions), strict=True):
+        curve = condition_curve(condition, column, window)
+        colour = _colour(condition)
+        label = condition.label
+        if len(seed_counts) > 1:
+            label += f" ({_seeds_text(len(condition.runs))})"
+        ax.plot(curve.episodes, curve.mean, color=colour, ls=style, lw=1.6, label=label, zorder=3)
+        if np.any(curve.n > 1):
+            ax.fill_between(
+                curve.episodes,
+                curve.mean - curve.std,
+                curve.mean + curve.std,
+                color=colour,
+                alpha=0.16,
+                lw=0,
+                zorder=2,
+            )
+        last = max(last, int(curve.episodes[-1]))
+    for i, shift in enumerate(_shift_episodes(conditions, last)):
+        ax.axvline(
+            shift,
+            color=_SHIFT_COLOUR,
+            ls=(0, (4, 3)),
+            lw=0.9,
+            zorder=1,
+            label="layout shift" if i == 0 else None,
+        )
+    ax.set_xlim(0, max(last, 1))
+    ax.set_xlabel("Episode")
+    ax.set_ylabel(ylabel)
+    seeds = _seeds_text(seed_counts.pop()) if len(seed_counts) == 1 else "seeds"
+    subtitle = f"Mean over agents and {seeds}; shaded: ± 1 std over seeds"
+    if window > 1:
+        subtitle += f"; {window}-episode moving average within each layout"
+    _titles(fig, ax, title, subtitle)
+    # Several conditions per colour (Fig. 5a: δ⁰ variants): one algorithm per legend row.
+    per_colour = max(Counter(_colour(c) for c in conditions).values())
+    _legend_below(fig, *ax.get_legend_handles_labels(), per_row=min(max(per_colour, 2), 4))
+    if note:
+        ax.text(
+            0.99,
+            0.02,
+            note,
+            transform=ax.transAxes,
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            color=_NOTE_COLOUR,
+            bbox={"boxstyle": "round,pad=0.35", "fc": "white", "ec": "#cccccc", "lw": 0.6},
+            zorder=4,
+        )
+    return fig
+
+
+def fig5a_note() -> str:
+    """The paper's stored-case averages, for a corner of Fig. 5a."""
+    values = paper.FIG5_STORED_CASES
+    active = paper.FIG5_DELTA_ZERO_ACTIVE
+    return (
+        f"Paper, D²CBRL-DQN, mean over the run:\n"
+        f"δ⁰ = 0: {values[('d2cbrl', 0.0)]:g}   δ⁰ = {active:g}: {values[('d2cbrl', active)]:g}"
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Fig. 5b: grouped bars
+# ---------------------------------------------------------------------------------------------
+
+
+def _bar_panel(ax: Axes, experiment: ExperimentResults, metric_id: str) -> list[float]:
+    """Bars per algorithm (groups) × δ⁰ (bars), ± std, with the seeds as dots; the δ⁰ values."""
+    metric = METRICS[metric_id]
+    algos = list(dict.fromkeys((c.key.algo, c.key.sharing) for c in experiment.conditions))
+    deltas = sorted({c.key.delta_zero for c in experiment.conditions})
+    width = 0.8 / len(deltas)
+    for g, (algo, sharing) in enumerate(algos):
+        colour = ALGO_COLOURS.get((algo, sharing), _OTHER_COLOUR)
+        for b, delta_zero in enumerate(deltas):
+            found = [
+                c
+                for c in experiment.conditions
+                if (c.key.algo, c.key.sharing) == (algo, sharing)
+                and math.isclose(c.key.delta_zero, delta_zero)
+            ]
+            agg = aggregate(found[0], metric) if found else None
+            if agg is None:
+                continue
+            x = g - 0.4 + width * (b + 0.5)
+            decays = delta_zero > 0
+            ax.bar(
+                x,
+                agg.mean,
+                width * 0.9,
+                color=colour if decays else "white",
+                edgecolor=colour,
+                hatch=None if decays else "////",
+                lw=1.4,
+                zorder=2,
+            )
+            ax.errorbar(x, agg.mean, yerr=agg.std, color="#222222", capsize=4, lw=1.1, zorder=3)
+            values = [v for run in found[0].runs if (v := metric.per_run(run)) is not None]
+            offsets = np.linspace(-0.22, 0.22, len(values)) * width if len(values) > 1 else [0.0]
+            ax.scatter(
+                x + np.asarray(offsets),
+                values,
+                s=9,
+                color="#222222",
+                alpha=0.55,
+                lw=0,
+                zorder=4,
+            )
+    ax.set_xticks(range(len(algos)), [algo_label(a, s) for a, s in algos])
+    ax.set_xlim(-0.6, len(algos) - 0.4)
+    ax.axhline(0.0, color="#444444", lw=0.8, zorder=1)
+    ax.grid(axis="x", visible=False)
+    ax.set_ylabel(metric.label)
+    return deltas
+
+
+def fig5b_figure(experiment: ExperimentResults, title: str) -> Figure:
+    """Fig. 5b: average reward (left) and success rate (right) per algorithm × δ⁰."""
+    fig = Figure(figsize=(9.0, 4.2), layout="constrained")
+    left, right = fig.subplots(1, 2)
+    deltas = _bar_panel(left, experiment, "average_reward")
+    _bar_panel(right, experiment, "success_rate")
+    right.set_ylim(0, 105)
+    left.set_title("Average reward", fontsize=10)
+    right.set_title("Success rate", fontsize=10)
+    handles = [
+        Patch(
+            facecolor="#777777" if d > 0 else "white",
+            edgecolor="#777777",
+            hatch=None if d > 0 else "////",
+            label=f"δ⁰ = {d:g}" + (" (no decay)" if d == 0 else ""),
+        )
+        for d in deltas
+    ]
+    counts = sorted({len(c.runs) for c in experiment.conditions})
+    seeds = "/".join(map(str, counts)) + " seed" + ("" if counts == [1] else "s")
+    legend = fig.legend(
+        handles=handles,
+        loc="outside lower center",
+        ncols=len(handles),
+        title=f"bars: mean over {seeds}; whiskers: ± 1 std; dots: one per seed",
+        title_fontsize=8.5,
+    )
+    legend.get_title().set_color(_NOTE_COLOUR)
+    fig.suptitle(title, fontsize=12, fontweight="bold")
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Fig. 6: heatmaps
+# ---------------------------------------------------------------------------------------------
+
+
+def _heat_grid(
+    conditions: Sequence[Condition], metric_id: str, sharing: bool, ns: list[int], gs: list[int]
+) -> tuple[FloatArray, FloatArray]:
+    """(mean, std) over seeds per (N, G) cell; NaN where there is no finished run."""
+    mean = np.full((len(ns), len(gs)), np.nan)  # (n_N, n_G)
+    std = np.full((len(ns), len(gs)), np.nan)
+    for c in conditions:
+        if c.key.sharing != sharing:
+            continue
+        agg = aggregate(c, METRICS[metric_id])
+        if agg is not None:
+            i, j = ns.index(c.key.n_agents), gs.index(c.key.grid_size)
+            mean[i, j], std[i, j] = agg.mean, agg.std
+    return mean, std
+
+
+def heatmap_figure(experiment: ExperimentResults, metric_id: str, title: str) -> Figure:
+    """Two heatmaps, with sharing (left) and without (right): rows N, columns G, one shared
+    colour scale, every cell annotated with mean ± std over seeds (D²CBRL-DQN runs only)."""
+    conditions = [c for c in experiment.conditions if c.key.algo == "d2cbrl"]
+    ns = sorted({c.key.n_agents for c in conditions})
+    gs = sorted({c.key.grid_size for c in conditions})
+    grids = {s: _heat_grid(conditions, metric_id, s, ns, gs) for s in (True, False)}
+    metric = METRICS[metric_id]
+    if metric_id == "success_rate":
+        norm = Normalize(0.0, 100.0)
+    else:
+        finite = np.concatenate([g[0][np.isfinite(g[0])] for g in grids.values()])
+        low, high = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+        norm = Normalize(low, high) if high > low else Normalize(low - 1.0, high + 1.0)
+    cmap = mpl.colormaps["viridis"].with_extremes(bad="#ececec")
+    fig = Figure(figsize=(2.6 + 1.9 * len(gs), 1.5 + 0.72 * len(ns)), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    image = None
+    for ax, sharing in zip(axes, (True, False), strict=True):
+        mean, std = grids[sharing]
+        image = ax.imshow(np.ma.masked_invalid(mean), cmap=cmap, norm=norm, aspect="auto")
+        for i in range(len(ns)):
+            for j in range(len(gs)):
+                if not np.isfinite(mean[i, j]):
+                    ax.text(j, i, "—", ha="center", va="center", color="#888888", fontsize=9)
+                    continue
+                r, g, b, _ = cmap(norm(mean[i, j]))
+                dark = 0.299 * r + 0.587 * g + 0.114 * b < 0.5
+                unit = "%" if metric_id == "success_rate" else ""
+                ax.text(
+                    j,
+                    i,
+                    f"{mean[i, j]:.1f}{unit}\n± {std[i, j]:.1f}",
+                    ha="center",
+                    va="center",
+                    fontsize=8.5,
+                    color="white" if dark else "#111111",
+                )
+        ax.set_xticks(range(len(gs)), [f"{g}×{g}" for g in gs])
+        ax.set_yticks(range(len(ns)), [str(n) for n in ns])
+        ax.set_xlabel("Grid size G")
+        ax.grid(False)
+        for spine in ax.spines.values():
+            spine.set_visible(False)
+        ax.tick_params(length=0)
+        ax.set_title("with experience sharing" if sharing else "without experience sharing")
+    axes[0].set_ylabel("Agents N")
+    assert image is not None
+    fig.colorbar(image, ax=list(axes), label=metric.label, shrink=0.95, pad=0.02)
+    counts = sorted({len(c.runs) for c in conditions})
+    seeds = "/".join(map(str, counts)) + " seed" + ("" if counts == [1] else "s")
+    fig.supxlabel(
+        f"D²CBRL-DQN; each cell: mean ± std over {seeds}; — : no finished run",
+        fontsize=8.5,
+        color=_NOTE_COLOUR,
+    )
+    fig.suptitle(title, fontsize=12, fontweight="bold")
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Writing
+# ---------------------------------------------------------------------------------------------
+
+
+def write_figure(make: Callable[[], Figure], out_dir: Path, name: str) -> list[Path]:
+    """Draw ``make()`` in the report style and write ``<name>.png`` (DPI) and ``<name>.pdf``
+    atomically; PDF metadata carry no creation date, so the same data give the same bytes."""
+    paths = []
+    with mpl.rc_context(_STYLE):
+        fig = make()
+        for fmt, metadata in (("png", {"Software": None}), ("pdf", {"CreationDate": None})):
+            buffer = io.BytesIO()
+            fig.savefig(buffer, format=fmt, dpi=DPI, metadata=metadata)
+            path = Path(out_dir) / f"{name}.{fmt}"
+            atomic_write_bytes(path, buffer.getvalue())
+            paths.append(path)
+    return paths

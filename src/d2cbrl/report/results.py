@@ -1,0 +1,315 @@
+"""Reading a results folder: runs, grouped into conditions, grouped into experiments.
+
+The report reads result files only (DESIGN §5)::
+
+    <results>/<experiment>/sweep.json            optional: {"experiment", "profile", "runs"}
+    <results>/<experiment>/<run_id>/config.json  {"run_id", "config", "versions"}
+    <results>/<experiment>/<run_id>/episodes.csv one row per agent and episode
+    <results>/<experiment>/<run_id>/summary.json present only once the run finished
+
+Runs are grouped from their own ``config.json``, never from ``sweep.json``, so a partially
+finished or hand-made folder reports too. A *condition* is every setting of the config except
+the seed: its runs are the seeds that the tables and figures aggregate over. A run folder
+without ``summary.json`` is unfinished and skipped (and counted); a finished run whose files
+cannot be read is skipped with the reason. ``<results>`` may also be one experiment folder
+itself (e.g. the ``--out`` folder of several ``d2cbrl train`` runs).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Iterable
+from functools import cached_property
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from d2cbrl import metrics
+from d2cbrl.config import ALGORITHMS, TrainConfig
+from d2cbrl.io import read_json
+
+__all__ = [
+    "ALGO_LABELS",
+    "Condition",
+    "ConditionKey",
+    "ExperimentResults",
+    "Run",
+    "algo_label",
+    "load_experiment",
+    "load_results",
+]
+
+#: Display names of the algorithms, as the paper writes them.
+ALGO_LABELS: dict[str, str] = {
+    "idqn": "IDQN",
+    "dqn_sh_cbr": "DQN_Sh(CBR)",
+    "d2cbrl": "D²CBRL-DQN",
+}
+
+
+def algo_label(algo: str, sharing: bool = True) -> str:
+    """The paper's name of an algorithm; D²CBRL-DQN without its channel says so."""
+    label = ALGO_LABELS.get(algo, algo)
+    return label if sharing else f"{label} (no sharing)"
+
+
+class ConditionKey(NamedTuple):
+    """The config fields that the paper's experiments vary (and the report sorts by)."""
+
+    algo: str
+    sharing: bool
+    global_coords: bool
+    n_agents: int
+    grid_size: int
+    delta_zero: float
+
+    @classmethod
+    def of(cls, config: TrainConfig) -> ConditionKey:
+        """The key of one run's config."""
+        return cls(
+            algo=config.algo,
+            sharing=config.sharing,
+            global_coords=config.env.global_coords,
+            n_agents=config.env.n_agents,
+            grid_size=config.env.grid_size,
+            delta_zero=config.cbr.delta_zero,
+        )
+
+    def sort_key(self) -> tuple[Any, ...]:
+        """Paper order: IDQN, DQN_Sh(CBR), D²CBRL-DQN; sharing before no sharing; then by value."""
+        rank = ALGORITHMS.index(self.algo) if self.algo in ALGORITHMS else len(ALGORITHMS)
+        return (
+            rank,
+            not self.sharing,
+            self.global_coords,
+            self.n_agents,
+            self.grid_size,
+            self.delta_zero,
+        )
+
+
+# How each varying key field is written in a label.
+_KEY_FIELD_LABELS = {
+    "global_coords": lambda v: "coords" if v else "no coords",
+    "n_agents": lambda v: f"N={v}",
+    "grid_size": lambda v: f"G={v}",
+    "delta_zero": lambda v: f"δ⁰={v:g}",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """One finished run: its folder, validated config and ``summary.json``.
+
+    ``episodes`` (the episode table as column arrays) is read from ``episodes.csv`` on first
+    use only: the tables of Experiment 3 need the summaries alone.
+    """
+
+    run_id: str
+    path: Path
+    config: TrainConfig
+    summary: dict[str, Any]
+
+    @property
+    def seed(self) -> int:
+        """The run's seed."""
+        return self.config.seed
+
+    @cached_property
+    def episodes(self) -> metrics.EpisodeArrays:
+        """The run's episode table (validated column arrays; cached)."""
+        return metrics.table_to_arrays(metrics.read_episodes_csv(self.path / "episodes.csv"))
+
+    def value(self, key: str) -> float | None:
+        """A finite number from ``summary.json`` (None when missing, null or not finite)."""
+        raw = self.summary.get(key)
+        if isinstance(raw, bool) or not isinstance(raw, int | float) or not math.isfinite(raw):
+            return None
+        return float(raw)
+
+
+@dataclasses.dataclass(frozen=True)
+class Condition:
+    """All seeds of one setting: the runs whose configs differ only in ``seed``."""
+
+    uid: str  # canonical JSON of the config without its seed: stable across folders
+    key: ConditionKey
+    label: str
+    runs: tuple[Run, ...]  # sorted by seed
+
+    @property
+    def seeds(self) -> tuple[int, ...]:
+        """The seeds of the runs, ascending."""
+        return tuple(run.seed for run in self.runs)
+
+    @property
+    def config(self) -> TrainConfig:
+        """The shared config (that of the first seed)."""
+        return self.runs[0].config
+
+
+@dataclasses.dataclass(frozen=True)
+class ExperimentResults:
+    """One experiment folder: its finished runs grouped into conditions, and what was skipped."""
+
+    name: str  # the experiment id ("exp1-coords", …): sweep.json's, else the folder's name
+    path: Path
+    profile: str | None  # from sweep.json, when there is one
+    conditions: tuple[Condition, ...]  # in ConditionKey.sort_key order
+    unfinished: tuple[str, ...]  # run folders without summary.json
+    unreadable: tuple[tuple[str, str], ...]  # (run folder, why) for finished runs not readable
+    not_started: int  # runs listed in sweep.json without a folder (0 without sweep.json)
+
+    @property
+    def n_finished(self) -> int:
+        """Number of finished runs read."""
+        return sum(len(c.runs) for c in self.conditions)
+
+    @property
+    def seeds(self) -> tuple[int, ...]:
+        """Every seed that appears in a finished run, ascending."""
+        return tuple(sorted({seed for c in self.conditions for seed in c.seeds}))
+
+
+def _is_run_folder(path: Path) -> bool:
+    return path.is_dir() and (path / "config.json").is_file()
+
+
+def _read_run(path: Path) -> Run:
+    """A finished run (ValueError naming the file when something is malformed)."""
+    stored = read_json(path / "config.json")
+    if not isinstance(stored, dict) or "config" not in stored:
+        raise ValueError(f"{path / 'config.json'} has no 'config' entry")
+    try:
+        config = TrainConfig.from_dict(stored["config"])
+    except ValueError as error:
+        raise ValueError(f"{path / 'config.json'}: {error}") from None
+    summary = read_json(path / "summary.json")
+    if not isinstance(summary, dict):
+        raise ValueError(f"{path / 'summary.json'} must hold a JSON object")
+    if not (path / "episodes.csv").is_file():
+        raise ValueError(f"{path / 'episodes.csv'} does not exist")
+    run_id = stored.get("run_id")
+    return Run(
+        run_id=run_id if isinstance(run_id, str) else path.name,
+        path=path,
+        config=config,
+        summary=summary,
+    )
+
+
+def _condition_uid(config: TrainConfig) -> str:
+    data = config.to_dict()
+    del data["seed"]
+    return json.dumps(data, sort_keys=True, separators=(",", ":"))
+
+
+def _leaves(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name, value in data.items():
+        if isinstance(value, dict):
+            out.update(_leaves(value, f"{prefix}{name}."))
+        else:
+            out[f"{prefix}{name}"] = value
+    return out
+
+
+def _labels(keys: list[ConditionKey], uids: list[str]) -> list[str]:
+    """Algorithm name, plus the key fields that vary across the experiment, plus (only where
+    two conditions would still read the same) the other config fields in which they differ."""
+    varying = [name for name in _KEY_FIELD_LABELS if len({getattr(k, name) for k in keys}) > 1]
+    labels = []
+    for key in keys:
+        parts = [algo_label(key.algo, key.sharing)]
+        parts += [_KEY_FIELD_LABELS[name](getattr(key, name)) for name in varying]
+        labels.append(", ".join(parts))
+    for label in sorted(set(labels)):
+        same = [i for i, other in enumerate(labels) if other == label]
+        if len(same) < 2:
+            continue
+        leaves = [_leaves(json.loads(uids[i])) for i in same]
+        differing = sorted(f for f in leaves[0] if len({json.dumps(d[f]) for d in leaves}) > 1)
+        for i, leaf in zip(same, leaves, strict=True):
+            labels[i] = ", ".join([label, *(f"{f}={leaf[f]}" for f in differing)])
+    return labels
+
+
+def _group(runs: Iterable[Run]) -> tuple[Condition, ...]:
+    by_uid: dict[str, list[Run]] = {}
+    for run in runs:
+        by_uid.setdefault(_condition_uid(run.config), []).append(run)
+    uids = sorted(by_uid, key=lambda u: (ConditionKey.of(by_uid[u][0].config).sort_key(), u))
+    keys = [ConditionKey.of(by_uid[u][0].config) for u in uids]
+    labels = _labels(keys, uids)
+    return tuple(
+        Condition(
+            uid=uid,
+            key=key,
+            label=label,
+            runs=tuple(sorted(by_uid[uid], key=lambda r: (r.seed, r.run_id))),
+        )
+        for uid, key, label in zip(uids, keys, labels, strict=True)
+    )
+
+
+def load_experiment(path: str | Path) -> ExperimentResults:
+    """Read one experiment folder (its run folders; ``sweep.json`` only for the name/profile)."""
+    folder = Path(path)
+    if not folder.is_dir():
+        raise ValueError(f"experiment folder {folder} does not exist")
+    name, profile, listed = folder.name, None, set()
+    if (folder / "sweep.json").is_file():
+        sweep = read_json(folder / "sweep.json")
+        if isinstance(sweep, dict):
+            name = str(sweep.get("experiment") or name)
+            profile = str(sweep["profile"]) if sweep.get("profile") else None
+            runs_listed = sweep.get("runs")
+            if isinstance(runs_listed, list):
+                listed = {r["run_id"] for r in runs_listed if isinstance(r, dict) and "run_id" in r}
+    runs: list[Run] = []
+    unfinished: list[str] = []
+    unreadable: list[tuple[str, str]] = []
+    present: set[str] = set()
+    for child in sorted(p for p in folder.iterdir() if _is_run_folder(p)):
+        present.add(child.name)
+        if not (child / "summary.json").is_file():
+            unfinished.append(child.name)
+            continue
+        try:
+            runs.append(_read_run(child))
+        except ValueError as error:
+            unreadable.append((child.name, str(error)))
+    return ExperimentResults(
+        name=name,
+        path=folder,
+        profile=profile,
+        conditions=_group(runs),
+        unfinished=tuple(unfinished),
+        unreadable=tuple(unreadable),
+        not_started=len(listed - present),
+    )
+
+
+def load_results(results_dir: str | Path) -> list[ExperimentResults]:
+    """Every experiment folder under ``results_dir`` (one with a run folder), sorted by name.
+
+    ``results_dir`` may hold experiment folders, or be an experiment folder itself. Raises a
+    ValueError when it does not exist or holds no finished run at all.
+    """
+    root = Path(results_dir)
+    if not root.is_dir():
+        raise ValueError(f"results folder {root} does not exist (or is not a folder)")
+    folders = [root] if any(_is_run_folder(p) for p in root.iterdir()) else []
+    folders += sorted(
+        p for p in root.iterdir() if p.is_dir() and any(_is_run_folder(q) for q in p.iterdir())
+    )
+    experiments = [load_experiment(f) for f in folders]
+    if not any(e.n_finished for e in experiments):
+        unfinished = sum(len(e.unfinished) for e in experiments)
+        unreadable = sum(len(e.unreadable) for e in experiments)
+        raise ValueError(
+            f"results folder {root} holds no finished run (no <experiment>/<run_id>/summary.json;"
+            f" {unfinished} unfinished and {unreadable} unreadable run folders found)"
+        )
+    return sorted(experiments, key=lambda e: (e.name, str(e.path)))

@@ -1,0 +1,754 @@
+"""Tables: our numbers over seeds beside the paper's, as Markdown, CSV and LaTeX.
+
+Every cell aggregates one metric over the seeds of one condition (DESIGN §3): mean ± *sample*
+std (as the paper reports) and the interquartile mean with a 95 % percentile-bootstrap CI
+(:func:`d2cbrl.metrics.aggregate_over_seeds`). The bootstrap draws from a generator seeded by
+the metric and the condition (:func:`bootstrap_rng`), so a cell's CI is the same whatever else
+the results folder holds, and building twice gives the same bytes.
+
+A :class:`Table` carries two grids: ``rows`` (formatted text, for Markdown and LaTeX) and
+``data`` (plain numbers, one tidy row per condition and metric, for CSV).
+
+=====================  ====================================================================
+builder                what
+=====================  ====================================================================
+:func:`paper_table`    Table I / II: per algorithm, every metric, ours and the paper's
+:func:`claims_table`   the relative claims of the paper's text (−71.7 % steps, …) vs. ours
+:func:`fig5_table`     Fig. 5: stored cases, reward, success per algorithm × δ⁰
+:func:`fig5_claims`    Fig. 5's 125.3 → 41.3 (3.03×) stored-case reduction vs. ours
+:func:`fig6_table`     Fig. 6: reward and success per N × G, with / without sharing
+:func:`summary_table`  any other experiment: every metric per condition
+=====================  ====================================================================
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import functools
+import io
+import math
+import re
+import zlib
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from d2cbrl import metrics
+from d2cbrl.report import paper
+from d2cbrl.report.results import Condition, ExperimentResults, Run, algo_label
+
+__all__ = [
+    "BOOTSTRAP_RESAMPLES",
+    "CSV_COLUMNS",
+    "METRICS",
+    "ClaimRow",
+    "Metric",
+    "Table",
+    "aggregate",
+    "bootstrap_rng",
+    "claims_table",
+    "fig5_claims",
+    "fig5_table",
+    "fig6_table",
+    "latex_escape",
+    "paper_table",
+    "render_csv",
+    "render_latex",
+    "render_markdown",
+    "summary_table",
+]
+
+#: Resamples per bootstrap CI (rliable's default is 2000 too).
+BOOTSTRAP_RESAMPLES = 2000
+_BOOTSTRAP_SEED = 20_240_611  # arbitrary, fixed: the report is deterministic
+_DASH = "—"
+Cell = str | float | int | bool | None
+
+
+# ---------------------------------------------------------------------------------------------
+# Metrics per run
+# ---------------------------------------------------------------------------------------------
+
+
+class Metric(NamedTuple):
+    """One per-run number that the tables aggregate over seeds."""
+
+    id: str  # summary.json key (or a name for a derived one)
+    label: str
+    unit: str
+    digits: int  # decimals of the mean; the std gets one fewer, as in the paper's tables
+    per_run: Callable[[Run], float | None]
+
+
+def _from_summary(key: str, scale: float = 1.0) -> Callable[[Run], float | None]:
+    def value(run: Run) -> float | None:
+        raw = run.value(key)
+        return None if raw is None else raw * scale
+
+    return value
+
+
+def _episode_length(run: Run) -> float | None:
+    return metrics.average_episode_length(run.episodes)
+
+
+#: The metrics of the tables, by id. Success rate is in percent, as the paper prints it.
+METRICS: dict[str, Metric] = {
+    m.id: m
+    for m in (
+        Metric("average_reward", "Avg Reward", "reward", 2, _from_summary("average_reward")),
+        Metric(
+            "average_steps_to_convergence",
+            "Avg Steps to Convergence",
+            "steps",
+            2,
+            _from_summary("average_steps_to_convergence"),
+        ),
+        Metric("average_episode_length", "Avg Episode Length", "steps", 2, _episode_length),
+        Metric("success_rate", "Success Rate (%)", "%", 2, _from_summary("success_rate", 100.0)),
+        Metric(
+            "recovery_after_shift",
+            "Recovery after Shift (episodes)",
+            "episodes",
+            1,
+            _from_summary("recovery_after_shift"),
+        ),
+        Metric("stored_cases", "Stored Cases", "cases", 1, _from_summary("stored_cases")),
+    )
+}
+
+_TABLE_METRICS = (
+    "average_reward",
+    "average_steps_to_convergence",
+    "average_episode_length",
+    "success_rate",
+    "recovery_after_shift",
+)
+
+
+def bootstrap_rng(metric_id: str, condition_uid: str) -> np.random.Generator:
+    """The generator of one cell's bootstrap: seeded by the metric and the condition only."""
+    digest = zlib.crc32(f"{metric_id}\n{condition_uid}".encode())
+    return np.random.default_rng([_BOOTSTRAP_SEED, digest])
+
+
+def aggregate(condition: Condition, metric: Metric) -> metrics.SeedAggregate | None:
+    """``metric`` over the condition's seeds (in seed order); None if no seed has a value."""
+    values = tuple(v for run in condition.runs if (v := metric.per_run(run)) is not None)
+    if not values:
+        return None
+    return _aggregate(metric.id, condition.uid, values)
+
+
+@functools.lru_cache(maxsize=4096)
+def _aggregate(metric_id: str, uid: str, values: tuple[float, ...]) -> metrics.SeedAggregate:
+    # Cached: the tables, the claims and the figures ask for the same cells, and a bootstrap
+    # of 2000 resamples is the report's main cost. The arguments determine the result.
+    rng = bootstrap_rng(metric_id, uid)
+    return metrics.aggregate_over_seeds(values, rng, n_resamples=BOOTSTRAP_RESAMPLES)
+
+
+# ---------------------------------------------------------------------------------------------
+# The table model and its three renderings
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class Table:
+    """A table to write as ``<name>.md``, ``<name>.csv`` and ``<name>.tex``."""
+
+    name: str  # file stem: "table1", "fig5_table", …
+    title: str
+    header: tuple[str, ...]
+    align: str  # one of "l" / "r" per column
+    rows: tuple[tuple[str, ...], ...]  # display text
+    data_header: tuple[str, ...]
+    data: tuple[tuple[Cell, ...], ...]  # plain values, for the CSV
+    notes: tuple[str, ...] = ()
+    group_starts: tuple[int, ...] = ()  # display rows that begin a new block (a rule before)
+
+    def __post_init__(self) -> None:
+        if len(self.align) != len(self.header):
+            raise ValueError(f"align {self.align!r} must have one letter per header column")
+        for row in self.rows:
+            if len(row) != len(self.header):
+                raise ValueError(f"table {self.name}: row {row} does not match the header")
+        for values in self.data:
+            if len(values) != len(self.data_header):
+                raise ValueError(f"table {self.name}: data row {values} does not match its header")
+
+
+def _md_cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def render_markdown(table: Table, *, title: bool = True) -> str:
+    """GitHub-flavoured Markdown: optional ``### title``, the table, then its notes."""
+    lines = [f"### {table.title}", ""] if title else []
+    lines.append("| " + " | ".join(_md_cell(h) for h in table.header) + " |")
+    lines.append("|" + "|".join(":---" if a == "l" else "---:" for a in table.align) + "|")
+    lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in table.rows]
+    if table.notes:
+        lines.append("")
+        lines += [f"{note}  " for note in table.notes[:-1]] + [table.notes[-1]]
+    return "\n".join(lines) + "\n"
+
+
+def _csv_value(value: Cell) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)  # shortest exact round trip
+    return str(value)
+
+
+def render_csv(table: Table) -> str:
+    """The ``data`` grid as CSV (``\\n`` line ends; floats exact; missing values empty)."""
+    text = io.StringIO(newline="")
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(table.data_header)
+    writer.writerows([_csv_value(v) for v in row] for row in table.data)
+    return text.getvalue()
+
+
+_LATEX_SPECIAL = {
+    "\\": r"\textbackslash{}",
+    "&": r"\&",
+    "%": r"\%",
+    "$": r"\$",
+    "#": r"\#",
+    "_": r"\_",
+    "{": r"\{",
+    "}": r"\}",
+    "~": r"\textasciitilde{}",
+    "^": r"\textasciicircum{}",
+    "±": r"$\pm$",
+    "²": r"$^2$",
+    "⁰": r"$^0$",
+    "⁺": r"$^+$",
+    "⁻": r"$^-$",
+    "δ": r"$\delta$",
+    "θ": r"$\theta$",
+    "ε": r"$\varepsilon$",
+    "×": r"$\times$",
+    "→": r"$\to$",
+    "−": r"$-$",
+    "—": "---",
+    "“": "``",
+    "”": "''",
+    "–": "--",
+    "…": r"\ldots{}",
+    "†": r"$^\dagger$",
+    "≥": r"$\geq$",
+    "≤": r"$\leq$",
+}
+
+
+def latex_escape(text: str) -> str:
+    """``text`` as LaTeX text: specials escaped, the report's Unicode symbols as math."""
+    escaped = "".join(_LATEX_SPECIAL.get(ch, ch) for ch in text)
+    escaped = re.sub(r"(?<!\\)\$\$", "", escaped)  # adjacent math pieces merge: $\delta^0$
+    return re.sub(r"(?<![\w$-])-(?=\d)", "$-$", escaped)  # a minus sign, not a hyphen
+
+
+def render_latex(table: Table) -> str:
+    """A booktabs ``tabular`` (needs ``\\usepackage{booktabs}``); title and notes as comments."""
+    lines = [f"% {table.title}", "% Generated by `d2cbrl report`; needs \\usepackage{booktabs}."]
+    lines += [f"% {note}" for note in table.notes]
+    lines += [f"\\begin{{tabular}}{{{table.align}}}", "\\toprule"]
+    lines.append(" & ".join(latex_escape(h) for h in table.header) + " \\\\")
+    lines.append("\\midrule")
+    for i, row in enumerate(table.rows):
+        if i in table.group_starts and i > 0:
+            lines.append("\\midrule")
+        lines.append(" & ".join(latex_escape(c) for c in row) + " \\\\")
+    lines += ["\\bottomrule", "\\end{tabular}"]
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------------------------
+# Formatting
+# ---------------------------------------------------------------------------------------------
+
+
+def _num(value: float, digits: int) -> str:
+    text = f"{value:.{digits}f}"
+    return text[1:] if re.fullmatch(r"-0\.?0*", text) else text  # no "-0.00"
+
+
+def _mean_std(agg: metrics.SeedAggregate | None, digits: int) -> str:
+    if agg is None:
+        return _DASH
+    return f"{_num(agg.mean, digits)} ± {_num(agg.std, max(digits - 1, 1))}"
+
+
+def _iqm_ci(agg: metrics.SeedAggregate | None, digits: int) -> str:
+    if agg is None:
+        return _DASH
+    low, high = _num(agg.iqm_ci_low, digits), _num(agg.iqm_ci_high, digits)
+    return f"{_num(agg.iqm, digits)} [{low}, {high}]"
+
+
+def _paper_text(value: paper.PaperValue | None, mark: str = "") -> str:
+    if value is None:
+        return _DASH
+    if value.std is None:
+        return f"{value.mean:g}{mark}"
+    return f"{value.mean:g} ± {value.std:g}{mark}"
+
+
+#: The CSV columns shared by every per-condition metric table (one row per condition × metric).
+CSV_COLUMNS: tuple[str, ...] = (
+    "metric",
+    "unit",
+    "condition",
+    "algo",
+    "sharing",
+    "global_coords",
+    "n_agents",
+    "grid_size",
+    "delta_zero",
+    "n_seeds",
+    "seeds",
+    "mean",
+    "std",
+    "iqm",
+    "iqm_ci_low",
+    "iqm_ci_high",
+    "paper_mean",
+    "paper_std",
+)
+
+
+def _data_row(
+    condition: Condition,
+    metric: Metric,
+    agg: metrics.SeedAggregate | None,
+    paper_value: paper.PaperValue | None = None,
+) -> tuple[Cell, ...]:
+    k = condition.key
+    seeds = " ".join(str(run.seed) for run in condition.runs if metric.per_run(run) is not None)
+    stats: tuple[Cell, ...] = (
+        (agg.n, seeds, agg.mean, agg.std, agg.iqm, agg.iqm_ci_low, agg.iqm_ci_high)
+        if agg is not None
+        else (0, "", None, None, None, None, None)
+    )
+    return (
+        metric.id,
+        metric.unit,
+        condition.label,
+        k.algo,
+        k.sharing,
+        k.global_coords,
+        k.n_agents,
+        k.grid_size,
+        k.delta_zero,
+        *stats,
+        None if paper_value is None else paper_value.mean,
+        None if paper_value is None else paper_value.std,
+    )
+
+
+_STATS_NOTE = (
+    "Ours: mean ± sample std over seeds; IQM = interquartile mean with a 95 % "
+    f"percentile-bootstrap CI ({BOOTSTRAP_RESAMPLES} resamples). Seeds: finished runs with a value."
+)
+
+
+def _seed_count(aggs: Sequence[metrics.SeedAggregate | None]) -> str:
+    counts = sorted({a.n for a in aggs if a is not None})
+    return "/".join(map(str, counts)) if counts else "0"
+
+
+def _long_table(
+    name: str,
+    title: str,
+    conditions: Sequence[Condition],
+    metric_ids: Sequence[str],
+    *,
+    first_column: str = "Condition",
+    paper_values: Callable[[Condition, str], tuple[paper.PaperValue | None, str]] | None = None,
+    notes: Sequence[str] = (),
+) -> Table:
+    """Rows grouped by metric, one per condition: mean ± std, IQM [CI], and the paper's."""
+    header = ["Metric", first_column, "Seeds", "Ours: mean ± std", "Ours: IQM [95% CI]"]
+    if paper_values is not None:
+        header.append("Paper")
+    rows: list[tuple[str, ...]] = []
+    data: list[tuple[Cell, ...]] = []
+    starts: list[int] = []
+    for metric_id in metric_ids:
+        metric = METRICS[metric_id]
+        starts.append(len(rows))
+        for i, condition in enumerate(conditions):
+            agg = aggregate(condition, metric)
+            value, mark = (None, "") if paper_values is None else paper_values(condition, metric_id)
+            row = [
+                metric.label if i == 0 else "",
+                condition.label,
+                str(0 if agg is None else agg.n),
+                _mean_std(agg, metric.digits),
+                _iqm_ci(agg, metric.digits),
+            ]
+            if paper_values is not None:
+                row.append(_paper_text(value, mark))
+            rows.append(tuple(row))
+            data.append(_data_row(condition, metric, agg, value))
+    return Table(
+        name=name,
+        title=title,
+        header=tuple(header),
+        align="llr" + "l" * (len(header) - 3),
+        rows=tuple(rows),
+        data_header=CSV_COLUMNS,
+        data=tuple(data),
+        notes=(_STATS_NOTE, *notes),
+        group_starts=tuple(starts),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Table I / II and the text's claims
+# ---------------------------------------------------------------------------------------------
+
+_AMBIGUOUS_STEPS = (
+    "† The paper's “Avg Steps” is defined as steps to convergence (§VI-A (ii)), yet in both "
+    "of its tables IDQN's Avg Reward ≈ −Avg Steps, as an average episode length would give; "
+    "the paper's value is shown beside both of our readings."
+)
+
+
+def _unconverged_note(experiment: ExperimentResults) -> str:
+    parts = []
+    for condition in experiment.conditions:
+        done = [r for r in condition.runs if r.value("unconverged_layouts") is not None]
+        if not done:
+            continue
+        unconverged = sum(int(r.value("unconverged_layouts") or 0) for r in done)
+        pairs = sum(
+            r.config.env.n_agents * math.ceil(r.config.episodes / r.config.env.shift_every)
+            for r in done
+        )
+        parts.append(f"{condition.label} {unconverged}/{pairs}")
+    return (
+        "Steps to convergence: (agent, layout) pairs that never converged (counted with all "
+        "their steps), over all seeds: " + "; ".join(parts) + "."
+    )
+
+
+def paper_table(experiment: ExperimentResults, name: str, title: str) -> Table:
+    """Table I (``name="table1"``) or II (``"table2"``): every metric per algorithm, the paper's
+    Avg Reward, Avg Steps and Success Rate beside ours."""
+    published = paper.PAPER_TABLES[name]
+
+    def paper_values(condition: Condition, metric_id: str) -> tuple[paper.PaperValue | None, str]:
+        row = published.get(condition.key.algo) if condition.key.sharing else None
+        if row is None:
+            return None, ""
+        if metric_id == "average_reward":
+            return row.avg_reward, ""
+        if metric_id in ("average_steps_to_convergence", "average_episode_length"):
+            return row.avg_steps, " †"
+        if metric_id == "success_rate":
+            return row.success_rate, ""
+        return None, ""
+
+    return _long_table(
+        name,
+        title,
+        experiment.conditions,
+        _TABLE_METRICS,
+        first_column="Algorithm",
+        paper_values=paper_values,
+        notes=(_AMBIGUOUS_STEPS, _unconverged_note(experiment)),
+    )
+
+
+def _find(experiment: ExperimentResults, algo: str, **key: object) -> Condition | None:
+    """The single condition of ``algo`` (with sharing) matching ``key``; None if not exactly one."""
+    found = [
+        c
+        for c in experiment.conditions
+        if c.key.algo == algo
+        and c.key.sharing
+        and all(math.isclose(getattr(c.key, k), v) for k, v in key.items())  # type: ignore[arg-type]
+    ]
+    return found[0] if len(found) == 1 else None
+
+
+def _mean_of(condition: Condition | None, metric_id: str) -> float | None:
+    if condition is None:
+        return None
+    agg = aggregate(condition, METRICS[metric_id])
+    return None if agg is None else agg.mean
+
+
+def _reduction(before: float | None, after: float | None) -> float | None:
+    """Relative reduction in percent, 100 · (before − after) / before."""
+    if before is None or after is None or before == 0:
+        return None
+    return 100.0 * (before - after) / before
+
+
+def _difference(a: float | None, b: float | None) -> float | None:
+    return None if a is None or b is None else a - b
+
+
+def _ratio(a: float | None, b: float | None) -> float | None:
+    return None if a is None or b is None or b == 0 else a / b
+
+
+_UNIT_SUFFIX = {"%": " %", "pp": " pp", "×": "×", "reward": ""}
+_CLAIM_COLUMNS = ("claim", "unit", "paper_text", "paper_derived", "ours")
+
+
+class ClaimRow(NamedTuple):
+    """One claim: the paper's text, the same quantity from the paper's own numbers, ours."""
+
+    claim: str
+    unit: str  # "%", "pp", "×" or "reward"
+    paper_text: float | str | None  # the number as printed, or the text's words if none
+    paper_derived: float | None  # computed from the paper's tables / printed values
+    ours: float | None  # from our means over seeds
+
+
+def _claim_text(value: float | str | None, unit: str, digits: int | None = 2) -> str:
+    """A claim's number with its unit; ``digits=None``: as the paper prints it (``:g``)."""
+    if value is None:
+        return _DASH
+    if isinstance(value, str):
+        return value
+    sign = "+" if unit in ("pp", "reward") and value > 0 else ""
+    number = f"{value:g}" if digits is None else _num(value, digits)
+    return f"{sign}{number}{_UNIT_SUFFIX[unit]}"
+
+
+def _claims(name: str, title: str, rows: Sequence[ClaimRow], derived_header: str) -> Table:
+    return Table(
+        name=name,
+        title=title,
+        header=("Claim", "Paper (text)", derived_header, "Ours"),
+        align="lrrr",
+        rows=tuple(
+            (
+                r.claim,
+                _claim_text(r.paper_text, r.unit, None),
+                _claim_text(r.paper_derived, r.unit),
+                _claim_text(r.ours, r.unit),
+            )
+            for r in rows
+        ),
+        data_header=_CLAIM_COLUMNS,
+        data=tuple(tuple(r) for r in rows),
+        notes=("Ours: from the means over seeds of the table above.",),
+    )
+
+
+def claims_table(experiment: ExperimentResults, name: str, title: str) -> Table:
+    """The relative claims of the paper's text about Table I (``"table1"``) or II, vs. ours.
+
+    The paper's "Avg Steps" reduction is compared with ours on both readings of "Avg Steps"
+    (steps to convergence, average episode length). "Paper (from its Table …)" recomputes
+    each claim from the table, which the text does not always match (71.65 % vs. 71.7 %).
+    """
+    claims = {c.id: c for c in paper.CLAIMS[name]}
+    published = paper.PAPER_TABLES[name]
+    idqn, d2 = _find(experiment, "idqn"), _find(experiment, "d2cbrl")
+    p_idqn, p_d2 = published["idqn"], published["d2cbrl"]
+    steps = claims["steps_reduction"]
+    rows = [
+        ClaimRow(
+            f"{steps.text} — ours as {reading}",
+            "%",
+            steps.value,
+            _reduction(p_idqn.avg_steps.mean, p_d2.avg_steps.mean),
+            _reduction(_mean_of(idqn, metric_id), _mean_of(d2, metric_id)),
+        )
+        for metric_id, reading in (
+            ("average_steps_to_convergence", "steps to convergence"),
+            ("average_episode_length", "episode length"),
+        )
+    ]
+    rows += [
+        ClaimRow(
+            claims[claim_id].text,
+            "reward",
+            claims[claim_id].value,
+            published_row.avg_reward.mean,
+            _mean_of(condition, "average_reward"),
+        )
+        for claim_id, condition, published_row in (
+            ("reward_from", idqn, p_idqn),
+            ("reward_to", d2, p_d2),
+        )
+    ]
+    gain = claims["success_gain"]
+    rows.append(
+        ClaimRow(
+            gain.text,
+            "pp",
+            gain.value,
+            _difference(p_d2.success_rate.mean, p_idqn.success_rate.mean),
+            _difference(_mean_of(d2, "success_rate"), _mean_of(idqn, "success_rate")),
+        )
+    )
+    roman = {"table1": "I", "table2": "II"}[name]
+    return _claims(name + "_claims", title, rows, f"Paper (from its Table {roman})")
+
+
+# ---------------------------------------------------------------------------------------------
+# Experiment 2 (Fig. 5) and Experiment 3 (Fig. 6)
+# ---------------------------------------------------------------------------------------------
+
+
+def fig5_table(experiment: ExperimentResults) -> Table:
+    """Fig. 5 as numbers: stored cases, reward and success per algorithm × δ⁰, with the
+    paper's stored-case averages (125.3 at δ⁰ = 0, 41.3 at δ⁰ = 0.3, D²CBRL-DQN) beside."""
+
+    def paper_values(condition: Condition, metric_id: str) -> tuple[paper.PaperValue | None, str]:
+        if metric_id != "stored_cases" or not condition.key.sharing:
+            return None, ""
+        for (algo, delta_zero), value in paper.FIG5_STORED_CASES.items():
+            if condition.key.algo == algo and math.isclose(condition.key.delta_zero, delta_zero):
+                return paper.PaperValue(value), ""
+        return None, ""
+
+    return _long_table(
+        "fig5_table",
+        "Fig. 5 — decay rule δ⁰: stored cases, reward and success rate (exp2)",
+        experiment.conditions,
+        ("stored_cases", "average_reward", "success_rate"),
+        paper_values=paper_values,
+        notes=(
+            "Paper: only Fig. 5a's stored-case averages of D²CBRL-DQN are printed (§VI-C); "
+            "Fig. 5b has no numbers in the text.",
+        ),
+    )
+
+
+def fig5_claims(experiment: ExperimentResults) -> Table:
+    """The stored-case reduction from δ⁰ = 0 to each active δ⁰, per algorithm, vs. the paper's
+    3.03× (D²CBRL-DQN, 125.3 → 41.3), and the reward / success cost of the decay."""
+    stored = paper.FIG5_STORED_CASES
+    active = paper.FIG5_DELTA_ZERO_ACTIVE
+    rows: list[ClaimRow] = []
+    for algo in ("d2cbrl", "dqn_sh_cbr"):
+        off = _find(experiment, algo, delta_zero=0.0)
+        deltas = {c.key.delta_zero for c in experiment.conditions if c.key.algo == algo}
+        for delta_zero in sorted(deltas - {0.0}):
+            on = _find(experiment, algo, delta_zero=delta_zero)
+            papers = algo == "d2cbrl" and math.isclose(delta_zero, active)
+            name = f"{algo_label(algo)}, δ⁰ = 0 → {delta_zero:g}"
+            rows.append(
+                ClaimRow(
+                    f"Stored-case reduction, {name}",
+                    "×",
+                    paper.FIG5_STORED_CASES_REDUCTION if papers else None,
+                    _ratio(stored[("d2cbrl", 0.0)], stored[("d2cbrl", active)]) if papers else None,
+                    _ratio(_mean_of(off, "stored_cases"), _mean_of(on, "stored_cases")),
+                )
+            )
+            rows += [
+                ClaimRow(
+                    f"{label}, {name}",
+                    unit,
+                    "“slightly reduces”" if papers else None,  # §VI-C, no number given
+                    None,
+                    _difference(_mean_of(on, metric_id), _mean_of(off, metric_id)),
+                )
+                for metric_id, unit, label in (
+                    ("average_reward", "reward", "Avg Reward change"),
+                    ("success_rate", "pp", "Success rate change"),
+                )
+            ]
+    return _claims(
+        "fig5_claims",
+        "Fig. 5 — what the decay rule δ⁰ changes: the paper's claims and ours",
+        rows,
+        "Paper (from 125.3 and 41.3)",
+    )
+
+
+def fig6_table(experiment: ExperimentResults) -> Table:
+    """Fig. 6 as numbers: reward and success rate (mean ± std over seeds) per N × G, with and
+    without case sharing (D²CBRL-DQN runs only). The paper prints no numbers for Fig. 6."""
+    conditions = [c for c in experiment.conditions if c.key.algo == "d2cbrl"]
+    cells: dict[tuple[int, int, bool], Condition] = {}
+    for c in conditions:
+        cells.setdefault((c.key.n_agents, c.key.grid_size, c.key.sharing), c)
+    reward, success = METRICS["average_reward"], METRICS["success_rate"]
+    rows: list[tuple[str, ...]] = []
+    data: list[tuple[Cell, ...]] = []
+    wins = {"average_reward": [0, 0], "success_rate": [0, 0]}  # [sharing better, compared]
+    for n, g in sorted({(n, g) for n, g, _ in cells}):
+        on, off = cells.get((n, g, True)), cells.get((n, g, False))
+        aggs = {
+            (m.id, sharing): (None if c is None else aggregate(c, m))
+            for m in (reward, success)
+            for sharing, c in ((True, on), (False, off))
+        }
+        for m in (reward, success):
+            a, b = aggs[(m.id, True)], aggs[(m.id, False)]
+            if a is not None and b is not None:
+                wins[m.id][0] += a.mean > b.mean
+                wins[m.id][1] += 1
+        seeds = " / ".join(_seed_count([aggs[("average_reward", s)]]) for s in (True, False))
+        rows.append(
+            (
+                str(n),
+                str(g),
+                seeds,
+                *(
+                    _mean_std(aggs[(m.id, s)], m.digits)
+                    for m in (reward, success)
+                    for s in (True, False)
+                ),
+            )
+        )
+        for m in (reward, success):
+            for cell in (on, off):
+                if cell is not None:
+                    data.append(_data_row(cell, m, aggs[(m.id, cell.key.sharing)]))
+    ignored = len(experiment.conditions) - len(conditions)
+    notes = [
+        "Ours: mean ± sample std over seeds (as the paper's Fig. 6); IQM and 95 % CIs in the CSV."
+        " The paper prints no numbers for Fig. 6.",
+        "Sharing better than no sharing (mean): "
+        f"reward in {wins['average_reward'][0]}/{wins['average_reward'][1]} (N, G) cells, "
+        f"success rate in {wins['success_rate'][0]}/{wins['success_rate'][1]} "
+        "(the paper: “consistent performance gains in both metrics”).",
+    ]
+    if ignored:
+        notes.append(f"{ignored} condition(s) of other algorithms in this folder are left out.")
+    return Table(
+        name="fig6_table",
+        title="Fig. 6 — D²CBRL-DQN with / without case sharing over team size N and grid G (exp3)",
+        header=(
+            "N",
+            "G",
+            "Seeds (with / without)",
+            "Avg Reward, sharing",
+            "Avg Reward, no sharing",
+            "Success (%), sharing",
+            "Success (%), no sharing",
+        ),
+        align="rrrllll",
+        rows=tuple(rows),
+        data_header=CSV_COLUMNS,
+        data=tuple(data),
+        notes=tuple(notes),
+    )
+
+
+def summary_table(experiment: ExperimentResults, name: str) -> Table:
+    """Every metric per condition, for an experiment that is not one of the paper's."""
+    return _long_table(
+        name,
+        f"Summary of `{experiment.name}`",
+        experiment.conditions,
+        (*_TABLE_METRICS, "stored_cases"),
+    )

@@ -1,0 +1,58 @@
+"""The numbers behind the curves: per-episode means, smoothing within layouts, seeds."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from d2cbrl import metrics
+from d2cbrl.report import figures
+from d2cbrl.report.results import load_experiment
+from report.synthetic_results import base_config, write_run
+
+
+def test_smoothing_never_mixes_two_layouts() -> None:
+    values = np.array([0.0, 0.0, 0.0, 10.0, 10.0, 10.0])
+    layouts = np.array([0, 0, 0, 1, 1, 1])
+    smoothed = figures.smooth_within_layouts(values, layouts, 3)
+    np.testing.assert_array_equal(smoothed, values)  # a jump at a shift stays a jump
+
+
+def test_smoothing_is_a_centred_moving_average_shrinking_at_the_ends() -> None:
+    values = np.array([1.0, 2.0, 6.0, 3.0, 8.0])
+    smoothed = figures.smooth_within_layouts(values, np.zeros(5, dtype=np.int64), 3)
+    np.testing.assert_allclose(smoothed, [1.5, 3.0, 11 / 3, 17 / 3, 5.5])
+    np.testing.assert_array_equal(figures.smooth_within_layouts(values, np.zeros(5), 1), values)
+    with pytest.raises(ValueError, match="window"):
+        figures.smooth_within_layouts(values, np.zeros(5), 4)
+
+
+@pytest.mark.parametrize(("shift_every", "window"), [(100, 9), (50, 5), (40, 3), (20, 1), (6, 1)])
+def test_smoothing_window_is_at_most_a_tenth_of_a_layout(shift_every: int, window: int) -> None:
+    assert figures.smoothing_window(shift_every) == window
+
+
+def test_condition_curve_is_the_mean_and_std_over_seeds(tmp_path: Path) -> None:
+    for seed in (0, 1, 2):
+        write_run(tmp_path / "x", base_config(algo="d2cbrl", seed=seed))
+    (condition,) = load_experiment(tmp_path / "x").conditions
+    per_seed = []
+    for run in condition.runs:
+        rows = metrics.read_episodes_csv(run.path / "episodes.csv")
+        returns = np.zeros(20)
+        for row in rows:
+            returns[int(row["episode"])] += float(row["return"]) / 2  # two agents
+        per_seed.append(returns)
+    curve = figures.condition_curve(condition, "return", window=1)
+    np.testing.assert_array_equal(curve.episodes, np.arange(20))
+    np.testing.assert_allclose(curve.mean, np.mean(per_seed, axis=0))
+    np.testing.assert_allclose(curve.std, np.std(per_seed, axis=0, ddof=1))
+    assert set(curve.n.tolist()) == {3}
+
+
+def test_one_colour_per_algorithm_everywhere() -> None:
+    colours = list(figures.ALGO_COLOURS.values())
+    assert len(set(colours)) == len(colours)
+    assert set(figures.ALGO_COLOURS) >= {("idqn", True), ("dqn_sh_cbr", True), ("d2cbrl", True)}

@@ -1,0 +1,92 @@
+"""Reading a results folder: grouping runs into conditions, skipping what is not finished."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from d2cbrl.report.results import load_experiment, load_results
+from report.synthetic_results import SEEDS, base_config, write_run
+
+
+def test_finds_every_experiment_and_groups_seeds(results_dir: Path) -> None:
+    experiments = {e.name: e for e in load_results(results_dir)}
+    assert sorted(experiments) == ["exp1-coords", "exp1-nocoords", "exp2", "exp3"]
+    exp1 = experiments["exp1-coords"]
+    assert [c.key.algo for c in exp1.conditions] == ["idqn", "dqn_sh_cbr", "d2cbrl"]  # paper order
+    assert [c.label for c in exp1.conditions] == ["IDQN", "DQN_Sh(CBR)", "D²CBRL-DQN"]
+    assert all(c.seeds == SEEDS for c in exp1.conditions)
+    assert exp1.profile == "smoke"  # from sweep.json
+    exp2 = experiments["exp2"]
+    assert [c.label for c in exp2.conditions] == [
+        "DQN_Sh(CBR), δ⁰=0",
+        "DQN_Sh(CBR), δ⁰=0.3",
+        "D²CBRL-DQN, δ⁰=0",
+        "D²CBRL-DQN, δ⁰=0.3",
+    ]
+    assert exp2.not_started == 1  # listed in sweep.json, no folder
+    exp3 = experiments["exp3"]
+    assert exp3.profile is None  # no sweep.json: grouped from config.json alone
+    assert len(exp3.conditions) == 8 and exp3.n_finished == 16
+    assert exp3.conditions[0].label == "D²CBRL-DQN, N=2, G=10"
+    assert exp3.conditions[-1].label == "D²CBRL-DQN (no sharing), N=4, G=15"
+
+
+def test_unfinished_runs_are_skipped_and_counted(results_dir: Path) -> None:
+    exp = load_experiment(results_dir / "exp1-nocoords")
+    assert len(exp.unfinished) == 1
+    assert exp.n_finished == 6
+    assert 7 not in exp.seeds  # the unfinished run's seed
+
+
+def test_finished_run_with_a_broken_config_is_reported_not_fatal(tmp_path: Path) -> None:
+    good = write_run(tmp_path / "exp1-coords", base_config(algo="idqn", seed=0))
+    bad = write_run(tmp_path / "exp1-coords", base_config(algo="idqn", seed=1))
+    (bad / "config.json").write_text(json.dumps({"run_id": "x", "config": {"algo": "nope"}}))
+    exp = load_experiment(tmp_path / "exp1-coords")
+    assert exp.n_finished == 1 and exp.conditions[0].runs[0].path == good
+    assert [run for run, _ in exp.unreadable] == [bad.name]
+    assert "algo" in exp.unreadable[0][1]
+
+
+def test_a_single_experiment_folder_is_accepted(tmp_path: Path) -> None:
+    runs = tmp_path / "runs"  # e.g. the --out folder of a few `d2cbrl train` runs
+    for seed in (0, 1):
+        write_run(runs, base_config(algo="d2cbrl", seed=seed))
+    (experiment,) = load_results(runs)
+    assert experiment.name == "runs" and experiment.n_finished == 2
+
+
+def test_conditions_that_differ_elsewhere_are_told_apart(tmp_path: Path) -> None:
+    for episodes in (20, 30):
+        write_run(tmp_path / "x", base_config(algo="d2cbrl", seed=0, episodes=episodes))
+    (experiment,) = load_results(tmp_path)
+    assert [c.label for c in experiment.conditions] == [
+        "D²CBRL-DQN, episodes=20",
+        "D²CBRL-DQN, episodes=30",
+    ]
+
+
+def test_missing_or_empty_results_folder_is_a_value_error(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="does not exist"):
+        load_results(tmp_path / "nowhere")
+    with pytest.raises(ValueError, match="no finished run"):
+        load_results(tmp_path)
+    write_run(tmp_path / "exp2", base_config(seed=0), finished=False)
+    with pytest.raises(ValueError, match="1 unfinished"):
+        load_results(tmp_path)
+
+
+def test_a_finished_run_without_its_episode_table_is_unreadable(
+    results_dir: Path, tmp_path: Path
+) -> None:
+    copy = tmp_path / "exp3"
+    shutil.copytree(results_dir / "exp3", copy)
+    first = sorted(copy.iterdir())[0]
+    (first / "episodes.csv").unlink()
+    exp = load_experiment(copy)
+    assert exp.n_finished == 15
+    assert exp.unreadable == ((first.name, f"{first / 'episodes.csv'} does not exist"),)

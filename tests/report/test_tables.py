@@ -1,0 +1,263 @@
+"""Tables: our numbers equal hand-computed aggregates of the runs' summaries, the paper's
+numbers sit beside them, and the three formats parse."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from d2cbrl import metrics
+from d2cbrl.report import build_report, paper, tables
+from d2cbrl.report.results import Condition, load_experiment
+from report.synthetic_results import EXP3_G, EXP3_N, base_config, write_run
+
+
+def _summaries(condition: Condition, key: str) -> list[float]:
+    """The seeds' values straight from their summary.json files."""
+    return [json.loads((r.path / "summary.json").read_text())[key] for r in condition.runs]
+
+
+def _csv_rows(path: Path) -> list[dict[str, str]]:
+    return list(csv.DictReader(io.StringIO(path.read_text())))
+
+
+def _md_rows(path: Path) -> list[list[str]]:
+    lines = [line for line in path.read_text().splitlines() if line.startswith("|")]
+    return [[cell.strip() for cell in line.strip("|").split("|")] for line in lines[2:]]
+
+
+def test_table1_values_are_mean_std_and_iqm_of_the_seeds(built: tuple[Path, list[Path]]) -> None:
+    out, _ = built
+    rows = _csv_rows(out / "table1.csv")
+    exp = load_experiment(Path(_results_of(out)) / "exp1-coords")
+    for condition in exp.conditions:
+        for key, scale in (
+            ("average_reward", 1.0),
+            ("average_steps_to_convergence", 1.0),
+            ("success_rate", 100.0),
+        ):
+            values = np.array(_summaries(condition, key)) * scale
+            (row,) = [r for r in rows if r["metric"] == key and r["algo"] == condition.key.algo]
+            assert float(row["mean"]) == pytest.approx(np.mean(values), abs=1e-12)
+            assert float(row["std"]) == pytest.approx(np.std(values, ddof=1), abs=1e-12)
+            assert float(row["iqm"]) == pytest.approx(np.mean(values), abs=1e-12)  # n = 2
+            assert float(row["iqm_ci_low"]) <= float(row["iqm"]) <= float(row["iqm_ci_high"])
+            assert row["n_seeds"] == "2" and row["seeds"] == "0 1"
+        lengths = [
+            np.mean(
+                [int(r["length"]) for r in metrics.read_episodes_csv(run.path / "episodes.csv")]
+            )
+            for run in condition.runs
+        ]
+        (row,) = [
+            r
+            for r in rows
+            if r["metric"] == "average_episode_length" and r["algo"] == condition.key.algo
+        ]
+        assert float(row["mean"]) == pytest.approx(np.mean(lengths), abs=1e-12)
+
+
+def _results_of(out: Path) -> str:
+    """The results folder a built report came from (its report.md names it)."""
+    match = re.search(r"Results folder: `([^`]+)`", (out / "report.md").read_text())
+    assert match is not None
+    return match.group(1)
+
+
+def test_markdown_shows_ours_and_the_papers_numbers(built: tuple[Path, list[Path]]) -> None:
+    out, _ = built
+    exp = load_experiment(Path(_results_of(out)) / "exp1-coords")
+    d2 = exp.conditions[-1]
+    reward = _summaries(d2, "average_reward")
+    mean, std = np.mean(reward), np.std(reward, ddof=1)
+    rows = _md_rows(out / "table1.md")
+    assert [r[0] for r in rows[:3]] == ["Avg Reward", "", ""]  # the metric names its block
+    row = rows[2]  # IDQN, DQN_Sh(CBR), D²CBRL-DQN
+    assert row[1] == "D²CBRL-DQN" and row[2] == "2"
+    assert row[3] == f"{mean:.2f} ± {std:.1f}"
+    assert row[5] == "96.34 ± 188.1"  # Table I, D²CBRL-DQN, Avg Reward
+    text = (out / "table1.md").read_text()
+    for published in ("-880.49 ± 284.8", "969.38 ± 248.8 †", "74.34", "283.13 ± 84.9 †"):
+        assert published in text
+    table2 = (out / "table2.md").read_text()
+    assert "-1341.47 ± 241.5" in table2 and "65.05" in table2
+    claims = (out / "table1_claims.md").read_text()
+    assert "71.7 %" in claims and "-880.6" in claims and "+96.8" in claims and "+73.3 pp" in claims
+    assert "71.65 %" in claims  # the same claim recomputed from Table I
+
+
+def test_claims_are_computed_from_our_means(built: tuple[Path, list[Path]]) -> None:
+    out, _ = built
+    exp = load_experiment(Path(_results_of(out)) / "exp1-nocoords")
+    idqn, d2 = exp.conditions[0], exp.conditions[-1]
+    rows = {r["claim"]: r for r in _csv_rows(out / "table2_claims.csv")}
+    steps = rows["Avg Steps reduction, D²CBRL-DQN vs. IDQN — ours as steps to convergence"]
+    before = np.mean(_summaries(idqn, "average_steps_to_convergence"))
+    after = np.mean(_summaries(d2, "average_steps_to_convergence"))
+    assert float(steps["ours"]) == pytest.approx(100 * (before - after) / before)
+    assert float(steps["paper_text"]) == 60.5
+    assert float(steps["paper_derived"]) == pytest.approx(100 * (1346.34 - 529.27) / 1346.34)
+    gain = rows["Success rate gain, D²CBRL-DQN − IDQN"]
+    expected = 100 * (
+        np.mean(_summaries(d2, "success_rate")) - np.mean(_summaries(idqn, "success_rate"))
+    )
+    assert float(gain["ours"]) == pytest.approx(expected)
+
+
+def test_fig5_table_puts_125_3_and_41_3_beside_our_stored_cases(
+    built: tuple[Path, list[Path]],
+) -> None:
+    out, _ = built
+    exp = load_experiment(Path(_results_of(out)) / "exp2")
+    rows = [r for r in _csv_rows(out / "fig5_table.csv") if r["metric"] == "stored_cases"]
+    assert len(rows) == 4
+    by = {(r["algo"], float(r["delta_zero"])): r for r in rows}
+    assert float(by[("d2cbrl", 0.0)]["paper_mean"]) == 125.3
+    assert float(by[("d2cbrl", 0.3)]["paper_mean"]) == 41.3
+    assert by[("dqn_sh_cbr", 0.0)]["paper_mean"] == ""  # the paper prints none
+    for condition in exp.conditions:
+        row = by[(condition.key.algo, condition.key.delta_zero)]
+        assert float(row["mean"]) == pytest.approx(np.mean(_summaries(condition, "stored_cases")))
+    claims = {r["claim"]: r for r in _csv_rows(out / "fig5_claims.csv")}
+    reduction = claims["Stored-case reduction, D²CBRL-DQN, δ⁰ = 0 → 0.3"]
+    assert float(reduction["paper_text"]) == 3.03
+    off = float(by[("d2cbrl", 0.0)]["mean"])
+    on = float(by[("d2cbrl", 0.3)]["mean"])
+    assert float(reduction["ours"]) == pytest.approx(off / on)
+    assert "| 125.3 |" in (out / "fig5_table.md").read_text()
+
+
+def test_fig6_table_has_one_row_per_n_and_g(built: tuple[Path, list[Path]]) -> None:
+    out, _ = built
+    exp = load_experiment(Path(_results_of(out)) / "exp3")
+    rows = _md_rows(out / "fig6_table.md")
+    assert [(int(r[0]), int(r[1])) for r in rows] == [(n, g) for n in EXP3_N for g in EXP3_G]
+    for condition in exp.conditions:
+        reward = _summaries(condition, "average_reward")
+        (row,) = [
+            r
+            for r in rows
+            if (int(r[0]), int(r[1])) == (condition.key.n_agents, condition.key.grid_size)
+        ]
+        cell = row[3] if condition.key.sharing else row[4]
+        assert cell == f"{np.mean(reward):.2f} ± {np.std(reward, ddof=1):.1f}"
+    data = _csv_rows(out / "fig6_table.csv")
+    assert len(data) == 2 * len(exp.conditions)  # reward and success per condition
+
+
+def test_iqm_of_five_seeds_trims_the_extremes(tmp_path: Path) -> None:
+    for seed in range(5):
+        write_run(
+            tmp_path / "exp1-coords",
+            base_config(algo="d2cbrl", seed=seed, **{"env.global_coords": True}),
+        )
+    exp = load_experiment(tmp_path / "exp1-coords")
+    (condition,) = exp.conditions
+    table = tables.paper_table(exp, "table1", "t")
+    (row,) = [r for r in table.data if r[0] == "average_reward"]
+    values = np.array(_summaries(condition, "average_reward"))
+    iqm = np.mean(np.sort(values)[1:4])  # int(0.25 · 5) = 1 cut from each end
+    assert row[tables.CSV_COLUMNS.index("iqm")] == pytest.approx(iqm)
+    low, high = metrics.bootstrap_ci(
+        values, metrics.iqm, tables.bootstrap_rng("average_reward", condition.uid)
+    )
+    assert row[tables.CSV_COLUMNS.index("iqm_ci_low")] == low
+    assert row[tables.CSV_COLUMNS.index("iqm_ci_high")] == high
+    assert not math.isclose(low, high)
+
+
+def test_latex_is_a_booktabs_tabular_with_one_line_per_row(built: tuple[Path, list[Path]]) -> None:
+    out, _ = built
+    for name, n_rows in (
+        ("table1", 15),
+        ("fig5_table", 12),
+        ("fig6_table", 4),
+        ("table1_claims", 5),
+    ):
+        tex = (out / f"{name}.tex").read_text()
+        assert "\\begin{tabular}" in tex and "\\end{tabular}" in tex
+        assert "\\toprule" in tex and "\\bottomrule" in tex
+        body = tex[tex.index("\\midrule") : tex.index("\\bottomrule")]
+        lines = [line for line in body.splitlines() if line.endswith("\\\\")]
+        assert len(lines) == n_rows, name
+        header = tex[tex.index("\\toprule") : tex.index("\\midrule")]
+        columns = re.search(r"\\begin\{tabular\}\{(\w+)\}", tex)
+        assert columns is not None
+        assert all(
+            line.count(" & ") == len(columns.group(1)) - 1
+            for line in [*lines, header.splitlines()[1]]
+        )
+    tex = (out / "table1.tex").read_text()
+    assert "DQN\\_Sh(CBR)" in tex and "D$^2$CBRL-DQN" in tex and "$\\pm$" in tex
+    assert "Success Rate (\\%)" in tex
+
+
+def test_latex_escape() -> None:
+    assert tables.latex_escape("δ⁰ = 0.3") == "$\\delta^0$ = 0.3"
+    assert tables.latex_escape("a_b & 5% #1") == "a\\_b \\& 5\\% \\#1"
+    assert tables.latex_escape("-880.49 ± 2.5") == "$-$880.49 $\\pm$ 2.5"
+    assert tables.latex_escape("exp1-coords") == "exp1-coords"  # a hyphen stays a hyphen
+
+
+def test_csv_columns_and_markdown_shape(built: tuple[Path, list[Path]]) -> None:
+    out, _ = built
+    for name in ("table1", "table2", "fig5_table", "fig6_table"):
+        rows = _csv_rows(out / f"{name}.csv")
+        assert rows and list(rows[0]) == list(tables.CSV_COLUMNS)
+        for row in rows:
+            float(row["mean"])  # every cell of ours parses as a number
+    for name in ("table1", "fig5_claims", "fig6_table"):
+        lines = [
+            line for line in (out / f"{name}.md").read_text().splitlines() if line.startswith("|")
+        ]
+        widths = {
+            line.count(" | ")
+            for line in lines
+            if not line.startswith("|:") and not line.startswith("|-")
+        }
+        assert len(widths) == 1, name  # every row has as many cells as the header
+
+
+def test_tables_are_byte_identical_when_built_twice(results_dir: Path, tmp_path: Path) -> None:
+    outputs = []
+    for attempt in ("a", "b"):
+        tables._aggregate.cache_clear()  # recompute every bootstrap
+        build_report(results_dir, tmp_path / attempt, figures_too=False)
+        outputs.append({p.name: p.read_bytes() for p in sorted((tmp_path / attempt).iterdir())})
+    assert outputs[0] == outputs[1]
+    assert len(outputs[0]) == 22  # 7 tables × 3 formats + report.md
+
+
+def test_paper_data_matches_the_papers_text() -> None:
+    assert paper.TABLE_I["d2cbrl"].avg_steps == paper.PaperValue(274.78, 124.5)
+    assert paper.TABLE_II["idqn"].success_rate.mean == 10.71
+    assert paper.FIG5_STORED_CASES[("d2cbrl", 0.0)] / paper.FIG5_STORED_CASES[
+        ("d2cbrl", 0.3)
+    ] == pytest.approx(paper.FIG5_STORED_CASES_REDUCTION, abs=0.005)
+    # Table I recomputes to the text's 71.7 % and 73.3 pp (up to the text's rounding).
+    i = paper.TABLE_I
+    assert 100 * (1 - i["d2cbrl"].avg_steps.mean / i["idqn"].avg_steps.mean) == pytest.approx(
+        71.7, abs=0.06
+    )
+    assert i["d2cbrl"].success_rate.mean - i["idqn"].success_rate.mean == pytest.approx(
+        73.3, abs=0.1
+    )
+
+
+def test_a_missing_algorithm_leaves_its_cells_empty(tmp_path: Path) -> None:
+    write_run(
+        tmp_path / "exp1-coords", base_config(algo="d2cbrl", seed=0, **{"env.global_coords": True})
+    )
+    exp = load_experiment(tmp_path / "exp1-coords")
+    claims = tables.claims_table(exp, "table1", "t")
+    ours = {row[0]: row[-1] for row in claims.data}
+    assert ours.pop("Avg Reward of D²CBRL-DQN (“… to”)") is not None
+    assert set(ours.values()) == {None}  # no IDQN: nothing to compare with
+    assert [row[-1] for row in claims.rows].count("—") == 4
