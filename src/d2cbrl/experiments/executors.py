@@ -1,0 +1,199 @@
+"""Where the runs of a sweep execute: in this process, in local worker processes, or on Ray.
+
+An :class:`Executor` has one method, ``map_unordered(fn, items)``, which calls ``fn`` on every
+item and yields a :class:`Done` per item as soon as it completes. An exception raised by
+``fn`` — or the death of the worker that ran it — comes back in ``Done.error`` instead of
+stopping the other items; only an interrupt of the caller (Ctrl-C) or the caller leaving the
+iteration early stops everything (the workers are then terminated).
+
+- :class:`SerialExecutor`: one item after the other in this process (tests, debugging, pdb).
+- :class:`LocalExecutor`: a pool of ``spawn``-ed worker processes, one torch thread each
+  (on these CPUs two 1-thread processes beat one 2-thread process; PERFORMANCE.md).
+- :class:`RayExecutor`: a Ray cluster (``pip install 'd2cbrl[ray]'``). Ray is imported only
+  here, when such an executor is made.
+
+``fn`` and the items must be picklable for the last two (a module-level function).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import threading
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from typing import Any, Generic, NamedTuple, Protocol, TypeVar
+
+__all__ = ["Done", "Executor", "LocalExecutor", "RayExecutor", "SerialExecutor"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+RAY_INSTALL_HINT = "pip install 'd2cbrl[ray]'  (or: pip install 'ray>=2.30')"
+
+
+class Done(NamedTuple, Generic[T, R]):
+    """One completed item: its ``result``, or the ``error`` that ended it (then result None)."""
+
+    item: T
+    result: R | None
+    error: BaseException | None
+
+
+class Executor(Protocol):
+    """Anything that maps a function over items and yields each :class:`Done` as it comes."""
+
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[Done[T, R]]:
+        """Call ``fn(item)`` for every item; yield the results in completion order."""
+        ...
+
+
+class SerialExecutor:
+    """Runs every item in this process, in order (deterministic; for tests and debugging)."""
+
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[Done[T, R]]:
+        """Call ``fn`` on each item in turn; an ``Exception`` becomes ``Done.error``."""
+        for item in items:
+            try:
+                result = fn(item)
+            except Exception as error:  # KeyboardInterrupt and SystemExit still stop the sweep
+                yield Done(item, None, error)
+            else:
+                yield Done(item, result, None)
+
+    def __repr__(self) -> str:
+        return "SerialExecutor()"
+
+
+def _check_positive(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return value
+
+
+def _init_worker() -> None:
+    """Set up a worker process: one torch thread, no SIGINT, exit with the parent.
+
+    The parent handles Ctrl-C and terminates its workers; a worker whose parent was killed
+    (SIGKILL) exits on its own instead of finishing its run in the background, so that the
+    rerun of the sweep is the only process writing to the run folders.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import torch
+
+    torch.set_num_threads(1)
+    parent = multiprocessing.parent_process()
+    if parent is not None:
+
+        def exit_with_parent() -> None:
+            parent.join()  # returns when the parent's sentinel closes, i.e. the parent died
+            os._exit(1)
+
+        threading.Thread(target=exit_with_parent, name="d2cbrl-parent-watch", daemon=True).start()
+
+
+def _terminate_workers(pool: ProcessPoolExecutor) -> None:
+    """Stop the pool now, killing runs in progress (their checkpoints stay valid)."""
+    terminate = getattr(pool, "terminate_workers", None)  # Python ≥ 3.14
+    if terminate is not None:
+        terminate()
+        return
+    # Older Pythons have no public way to stop a busy pool: terminate its processes directly.
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+class LocalExecutor:
+    """A pool of ``workers`` spawned processes on this machine (default: one per CPU)."""
+
+    def __init__(self, workers: int | None = None) -> None:
+        if workers is None:
+            workers = os.cpu_count() or 1
+        self.workers = _check_positive("workers", workers)
+
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[Done[T, R]]:
+        """Run the items on ``min(workers, len(items))`` fresh processes; none without items."""
+        items = list(items)
+        if not items:
+            return
+        pool = ProcessPoolExecutor(
+            max_workers=min(self.workers, len(items)),
+            mp_context=multiprocessing.get_context("spawn"),  # no fork of a torch-threaded parent
+            initializer=_init_worker,
+        )
+        try:
+            futures: dict[Future[R], T] = {pool.submit(fn, item): item for item in items}
+            for future in as_completed(futures):
+                item = futures[future]
+                try:
+                    result = future.result()
+                except Exception as error:  # fn raised, or the worker died (BrokenProcessPool)
+                    yield Done(item, None, error)
+                else:
+                    yield Done(item, result, None)
+        except BaseException:  # Ctrl-C, or the consumer stopped iterating (GeneratorExit)
+            _terminate_workers(pool)
+            raise
+        pool.shutdown(wait=True)
+
+    def __repr__(self) -> str:
+        return f"LocalExecutor(workers={self.workers})"
+
+
+class RayExecutor:
+    """Runs each item as a Ray task on a cluster (``address``; None starts a local Ray).
+
+    Needs the optional extra ``pip install 'd2cbrl[ray]'``; every node needs d2cbrl
+    installed, and the sweep's output folder must be a shared filesystem path that every node
+    sees at the same place (runs write their folders themselves).
+    """
+
+    def __init__(self, address: str | None = None, num_cpus_per_run: float = 1) -> None:
+        if isinstance(num_cpus_per_run, bool) or not (
+            isinstance(num_cpus_per_run, int | float) and num_cpus_per_run > 0
+        ):
+            raise ValueError(f"num_cpus_per_run must be > 0, got {num_cpus_per_run!r}")
+        if address is not None and not isinstance(address, str):
+            raise ValueError(f"address must be a string or None, got {address!r}")
+        try:
+            import ray
+        except ImportError:
+            raise ImportError(
+                f"RayExecutor needs Ray, an optional extra of d2cbrl: {RAY_INSTALL_HINT}"
+            ) from None
+        self._ray = ray
+        self.address = address
+        self.num_cpus_per_run = num_cpus_per_run
+
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[Done[T, R]]:
+        """Submit one task per item (``num_cpus_per_run`` CPUs each); yield them as they end."""
+        items = list(items)
+        if not items:
+            return
+        ray = self._ray
+        if not ray.is_initialized():
+            ray.init(address=self.address)
+        remote = ray.remote(num_cpus=self.num_cpus_per_run)(fn)
+        index = {remote.remote(item): i for i, item in enumerate(items)}
+        pending = list(index)
+        try:
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                for ref in ready:
+                    item = items[index[ref]]
+                    try:
+                        result = ray.get(ref)
+                    except Exception as error:  # the task raised, or its worker/node died
+                        yield Done(item, None, error)
+                    else:
+                        yield Done(item, result, None)
+        except BaseException:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+            raise
+
+    def __repr__(self) -> str:
+        return f"RayExecutor(address={self.address!r}, num_cpus_per_run={self.num_cpus_per_run})"

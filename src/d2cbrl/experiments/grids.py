@@ -1,0 +1,401 @@
+"""The paper's experiments (Section VI) as data.
+
+An :class:`Experiment` declares a grid — its :class:`Axis` values — and, per profile, the
+config overrides and the number of seeds. :func:`experiment_runs` expands it into one
+:class:`Run` per setting × seed (BenchMARL style), in a fixed order: seed-major, then the axes'
+product in declaration order.
+
+==================  =====================================================  ===================
+experiment          grid (paper profile)                                   paper artefacts
+==================  =====================================================  ===================
+``exp1-coords``     algo ∈ {idqn, dqn_sh_cbr, d2cbrl}; N=2, coords, 300 ep  table1, fig3a, fig3b
+                    × 5 seeds = 15 runs
+``exp1-nocoords``   same, no coords, 500 episodes; × 5 seeds = 15 runs      table2, fig4a, fig4b
+``exp2``            algo ∈ {dqn_sh_cbr, d2cbrl} × δ⁰ ∈ {0, 0.3}; 500 ep     fig5a, fig5b
+                    × 15 seeds = 60 runs
+``exp3``            sharing ∈ {on, off} × N ∈ {2,4,6,8} × G ∈ {10,…,25};    fig6
+                    300 ep × 15 seeds = 480 runs
+==================  =====================================================  ===================
+
+Profiles shrink an experiment without changing its structure (same algorithms, same axes,
+same number of layouts and so of shifts per run):
+
+- ``paper``: DESIGN §4 exactly (the defaults of :class:`~d2cbrl.config.TrainConfig` are the
+  paper's Section VI-A parameters).
+- ``quick``: minutes on a laptop. Two seeds, fewer episodes, a smaller grid with the paper's
+  obstacle density, a shorter horizon; ``shift_every`` shrinks with the episodes, and the ε
+  decay is raised to the power paper-episodes-per-layout / quick-episodes-per-layout, so that
+  ε reaches its floor at the same point of the first layout as in the paper (just before the
+  first shift) — after a shift, every learner must adapt without fresh random exploration,
+  as in the paper. On a 2-core machine with 2 worker processes: ``exp1-coords`` 3.6 min
+  (measured); ``exp1-nocoords`` ≈ 6 min, ``exp2`` ≈ 7 min, ``exp3`` ≈ 12 min (estimated from
+  measured runs; use ``seeds=[0]`` to halve them).
+- ``smoke``: seconds, for tests: an 8×8-ish grid, a 5×5 view, a few episodes, one seed, a tiny
+  replay.
+
+Seeds are ``0 … k−1``; the environment's layouts derive from the run seed alone
+(:func:`d2cbrl.training.run_streams`), so all settings run with one seed meet the same layouts
+(paired comparisons).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from d2cbrl.config import TrainConfig
+
+__all__ = [
+    "EXPERIMENTS",
+    "PROFILES",
+    "Axis",
+    "Experiment",
+    "Run",
+    "Scale",
+    "experiment_configs",
+    "experiment_runs",
+    "get_experiment",
+]
+
+PROFILES = ("paper", "quick", "smoke")
+
+# The paper's exploration schedule (Section VI-A) and episodes per layout (n = 100): the quick
+# and smoke profiles rescale the decay from these (see the module docstring).
+_PAPER_DECAY = 0.95
+_PAPER_EPISODES_PER_LAYOUT = 100
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One dimension of an experiment grid.
+
+    ``name`` is the key in each run's label (what the report groups and plots by), ``field``
+    the dotted :class:`~d2cbrl.config.TrainConfig` field it sets, ``values`` its paper values.
+    """
+
+    name: str
+    field: str
+    values: tuple[Any, ...]
+
+
+@dataclass(frozen=True)
+class Scale:
+    """The size of one profile of an experiment: its seeds and config overrides.
+
+    ``overrides`` (dotted field → value) apply to every run, before the axes. ``axis_values``
+    replaces the paper values of an axis (by axis name) where a profile must shrink the axis
+    itself, e.g. Experiment 3's grid sizes; the axis and its number of values stay the same.
+    """
+
+    seeds: int
+    overrides: Mapping[str, Any]
+    axis_values: Mapping[str, tuple[Any, ...]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Run:
+    """One training run of an experiment: a setting (its ``label``) with one seed.
+
+    ``label`` maps each axis name to its value in this run (the seed is not part of it), so
+    the runs of one setting — one line of a table, one curve — share a label. Treat it as
+    read-only.
+    """
+
+    experiment: str
+    profile: str
+    label: dict[str, Any]
+    config: TrainConfig
+
+    @property
+    def seed(self) -> int:
+        """The run seed (``config.seed``)."""
+        return self.config.seed
+
+    @property
+    def run_id(self) -> str:
+        """The run folder's name: the hash of the config."""
+        return self.config.run_id()
+
+    @property
+    def setting(self) -> str:
+        """The label as text, e.g. ``"algo=d2cbrl delta_zero=0.3"``."""
+        return " ".join(f"{key}={value}" for key, value in self.label.items())
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One experiment of the paper: a grid of settings, each run with several seeds."""
+
+    name: str
+    description: str
+    artefacts: tuple[str, ...]  # the paper's tables / figures it reproduces ("table1", "fig3a")
+    axes: tuple[Axis, ...]
+    profiles: Mapping[str, Scale]
+
+    def axis_values(self, profile: str) -> dict[str, tuple[Any, ...]]:
+        """Each axis's values under ``profile`` (axis name → values)."""
+        scale = self.scale(profile)
+        return {axis.name: scale.axis_values.get(axis.name, axis.values) for axis in self.axes}
+
+    def scale(self, profile: str) -> Scale:
+        """The :class:`Scale` of ``profile``; ValueError naming the valid ones otherwise."""
+        _check_profile(profile)
+        return self.profiles[profile]
+
+    def settings(self, profile: str = "paper") -> list[dict[str, Any]]:
+        """The grid's settings as labels (axis name → value), the axes' product in order."""
+        values = self.axis_values(profile)
+        names = list(values)
+        return [
+            dict(zip(names, combo, strict=True)) for combo in itertools.product(*values.values())
+        ]
+
+    def n_runs(self, profile: str = "paper") -> int:
+        """Settings × seeds under ``profile``."""
+        return len(self.settings(profile)) * self.scale(profile).seeds
+
+    def runs(self, profile: str = "paper", seeds: Sequence[int] | None = None) -> list[Run]:
+        """Every run, seed-major: all settings of seed 0, then of seed 1, …
+
+        ``seeds`` replaces the profile's ``0 … k−1``.
+        """
+        scale = self.scale(profile)
+        seed_list = list(range(scale.seeds)) if seeds is None else _checked_seeds(seeds)
+        base = TrainConfig().replace(**scale.overrides)
+        fields = {axis.name: axis.field for axis in self.axes}
+        settings = self.settings(profile)
+        out: list[Run] = []
+        for seed in seed_list:
+            for label in settings:
+                changes = {fields[name]: value for name, value in label.items()}
+                config = base.replace(seed=seed, **changes)
+                out.append(Run(self.name, profile, dict(label), config))
+        return out
+
+
+def _check_profile(profile: str) -> None:
+    if profile not in PROFILES:
+        raise ValueError(f"unknown profile {profile!r}; choose one of: {', '.join(PROFILES)}")
+
+
+def _checked_seeds(seeds: Sequence[int]) -> list[int]:
+    values = list(seeds)
+    if not values:
+        raise ValueError("seeds must not be empty")
+    for seed in values:
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+            raise ValueError(f"seeds must be integers in [0, 2**63), got {seed!r}")
+    if len(set(values)) != len(values):
+        raise ValueError(f"seeds must be distinct, got {values}")
+    return values
+
+
+def _shrunk(
+    *,
+    episodes: int,
+    layouts: int,
+    max_steps: int,
+    n_obstacles: int,
+    grid_size: int | None = None,
+    **extra: Any,
+) -> dict[str, Any]:
+    """Overrides of a smaller profile: ``episodes`` split into the paper's number of
+    ``layouts``, the ε decay rescaled to the shorter layouts (module docstring), a horizon, an
+    obstacle count (the caller keeps the paper's density) and optionally a grid side."""
+    if episodes % layouts:
+        raise ValueError(f"episodes ({episodes}) must split into {layouts} equal layouts")
+    per_layout = episodes // layouts
+    overrides: dict[str, Any] = {
+        "episodes": episodes,
+        "env.shift_every": per_layout,
+        "env.max_steps": max_steps,
+        "env.n_obstacles": n_obstacles,
+        "exploration.decay": _PAPER_DECAY ** (_PAPER_EPISODES_PER_LAYOUT / per_layout),
+    }
+    if grid_size is not None:
+        overrides["env.grid_size"] = grid_size
+    overrides.update(extra)
+    return overrides
+
+
+# A tiny network workload for the smoke profile: a 5×5 view and a small replay.
+_SMOKE_DQN = {
+    "env.view_size": 5,
+    "dqn.batch_size": 8,
+    "dqn.replay_capacity": 500,
+    "dqn.learning_starts": 16,
+    "dqn.target_update_every": 20,
+}
+
+# Quick profile of Experiments 1–2: G = 15 (half the paper's 30) with 5 obstacles (20 × ¼, the
+# paper's density), 30 episodes per layout, a 150-step horizon. Measured on a 2-core machine
+# with 2 worker processes: Experiment 1 with coordinates (3 algorithms × 2 seeds) in 3.6 min.
+_QUICK_GRID = {"grid_size": 15, "n_obstacles": 5, "max_steps": 150}
+_QUICK_EPISODES_PER_LAYOUT = 30
+
+_ALGOS = Axis("algo", "algo", ("idqn", "dqn_sh_cbr", "d2cbrl"))
+
+
+def _exp1(name: str, coords: bool, paper_episodes: int, artefacts: tuple[str, ...]) -> Experiment:
+    layouts = paper_episodes // _PAPER_EPISODES_PER_LAYOUT
+    setting = {"env.n_agents": 2, "env.global_coords": coords}
+    with_or_without = "with" if coords else "without"
+    return Experiment(
+        name=name,
+        description=f"IDQN vs DQN_Sh(CBR) vs D²CBRL-DQN, 2 agents, {with_or_without} global "
+        f"coordinates, {paper_episodes} episodes",
+        artefacts=artefacts,
+        axes=(_ALGOS,),
+        profiles={
+            "paper": Scale(5, {"episodes": paper_episodes, **setting}),
+            "quick": Scale(
+                2,
+                _shrunk(
+                    episodes=_QUICK_EPISODES_PER_LAYOUT * layouts,
+                    layouts=layouts,
+                    **_QUICK_GRID,
+                    **setting,
+                ),
+            ),
+            "smoke": Scale(
+                1,
+                _shrunk(
+                    episodes=2 * layouts,
+                    layouts=layouts,
+                    grid_size=8,
+                    n_obstacles=4,
+                    max_steps=30,
+                    **_SMOKE_DQN,
+                    **setting,
+                ),
+            ),
+        },
+    )
+
+
+def _exp2() -> Experiment:
+    layouts = 5  # 500 episodes, a shift every 100
+    setting = {"env.n_agents": 2, "env.global_coords": False}
+    return Experiment(
+        name="exp2",
+        description="the decay rule: δ⁰ ∈ {0, 0.3} for DQN_Sh(CBR) and D²CBRL-DQN, 2 agents, "
+        "no coordinates, 500 episodes",
+        artefacts=("fig5a", "fig5b"),
+        axes=(
+            Axis("algo", "algo", ("dqn_sh_cbr", "d2cbrl")),
+            Axis("delta_zero", "cbr.delta_zero", (0.0, 0.3)),
+        ),
+        profiles={
+            "paper": Scale(15, {"episodes": 500, **setting}),
+            "quick": Scale(
+                2,
+                _shrunk(
+                    episodes=_QUICK_EPISODES_PER_LAYOUT * layouts,
+                    layouts=layouts,
+                    **_QUICK_GRID,
+                    **setting,
+                ),
+            ),
+            "smoke": Scale(
+                1,
+                _shrunk(
+                    episodes=2 * layouts,
+                    layouts=layouts,
+                    grid_size=8,
+                    n_obstacles=4,
+                    max_steps=30,
+                    **_SMOKE_DQN,
+                    **setting,
+                ),
+            ),
+        },
+    )
+
+
+def _exp3() -> Experiment:
+    layouts = 3  # 300 episodes, a shift every 100
+    setting = {"env.global_coords": False}
+    return Experiment(
+        name="exp3",
+        description="D²CBRL-DQN with vs without case sharing over team size N × grid side G, "
+        "no coordinates, 20 obstacles, 300 episodes",
+        artefacts=("fig6",),
+        axes=(
+            Axis("sharing", "sharing", (True, False)),
+            Axis("n_agents", "env.n_agents", (2, 4, 6, 8)),
+            Axis("grid_size", "env.grid_size", (10, 15, 20, 25)),
+        ),
+        profiles={
+            "paper": Scale(
+                15, {"algo": "d2cbrl", "episodes": 300, "env.n_obstacles": 20, **setting}
+            ),
+            # G × 0.6 keeps the paper's ratios 2 : 3 : 4 : 5; obstacles 20 × 0.6² ≈ 7 keep the
+            # density of each paired setting. Shorter layouts (15 episodes) and horizon (50
+            # steps) than Exp. 1–2, since this grid has 32 settings with up to 8 agents; DQN
+            # updates start after 100 transitions, so that they start within the first
+            # episodes even on the 6×6 grid, as they do on the paper's grids.
+            "quick": Scale(
+                2,
+                _shrunk(
+                    episodes=45,
+                    layouts=layouts,
+                    max_steps=50,
+                    n_obstacles=7,
+                    algo="d2cbrl",
+                    **{"dqn.learning_starts": 100},
+                    **setting,
+                ),
+                axis_values={"grid_size": (6, 9, 12, 15)},
+            ),
+            "smoke": Scale(
+                1,
+                _shrunk(
+                    episodes=2 * layouts,
+                    layouts=layouts,
+                    max_steps=30,
+                    n_obstacles=3,
+                    algo="d2cbrl",
+                    **_SMOKE_DQN,
+                    **setting,
+                ),
+                axis_values={"grid_size": (5, 6, 7, 8)},
+            ),
+        },
+    )
+
+
+EXPERIMENTS: dict[str, Experiment] = {
+    e.name: e
+    for e in (
+        _exp1("exp1-coords", True, 300, ("table1", "fig3a", "fig3b")),
+        _exp1("exp1-nocoords", False, 500, ("table2", "fig4a", "fig4b")),
+        _exp2(),
+        _exp3(),
+    )
+}
+
+
+def get_experiment(name: str) -> Experiment:
+    """The experiment called ``name``; ValueError naming the valid ones otherwise."""
+    if name not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {name!r}; choose one of: {', '.join(EXPERIMENTS)}")
+    return EXPERIMENTS[name]
+
+
+def experiment_runs(
+    name: str, profile: str = "paper", seeds: Sequence[int] | None = None
+) -> list[Run]:
+    """Every :class:`Run` of experiment ``name`` under ``profile`` (seed-major order).
+
+    ``seeds`` replaces the profile's seeds ``0 … k−1``. Unknown names → ValueError.
+    """
+    return get_experiment(name).runs(profile, seeds)
+
+
+def experiment_configs(
+    name: str, profile: str = "paper", seeds: Sequence[int] | None = None
+) -> list[TrainConfig]:
+    """The configs of :func:`experiment_runs`, in the same order."""
+    return [run.config for run in experiment_runs(name, profile, seeds)]

@@ -1,0 +1,354 @@
+"""Run the runs of an experiment grid, resumably, on any :class:`~.executors.Executor`.
+
+:func:`run_sweep` writes each run to its folder of DESIGN §5::
+
+    <out_dir>/<experiment>/sweep.json           the grid: experiment, profile, runs (written first)
+    <out_dir>/<experiment>/<run_id>/...         config.json, episodes.csv, summary.json, …
+    <out_dir>/<experiment>/<run_id>/error.txt   only while the run's last attempt failed
+
+A run whose ``summary.json`` exists is finished and skipped without starting a worker; any
+other run is (re)started with ``train(..., resume=True)``, so it continues from its last
+checkpoint. Killing a sweep at any moment (Ctrl-C, SIGKILL) and rerunning the same call
+therefore continues where it stopped, with results byte-identical to an uninterrupted sweep.
+A run that raises does not stop the others: its error goes to ``error.txt`` and into the
+:class:`SweepResult`.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal, NamedTuple
+
+from d2cbrl import training
+from d2cbrl.config import TrainConfig
+from d2cbrl.experiments.executors import Executor
+from d2cbrl.experiments.grids import EXPERIMENTS, Run
+from d2cbrl.io import atomic_write_bytes, atomic_write_json, read_json
+
+__all__ = ["ERROR_FILE", "SWEEP_FILE", "RunGroup", "RunOutcome", "SweepResult", "run_sweep"]
+
+SWEEP_FILE = "sweep.json"
+ERROR_FILE = "error.txt"
+SWEEP_FORMAT = 1
+
+Status = Literal["finished", "skipped", "failed"]
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """What became of one run in a sweep.
+
+    ``status``: ``"finished"`` (trained, or resumed, now), ``"skipped"`` (had finished
+    before) or ``"failed"`` (``error`` holds ``"Type: message"``; the traceback is in
+    ``run_dir / "error.txt"``).
+    """
+
+    run: Run
+    run_dir: Path
+    status: Status
+    summary: dict[str, Any] | None
+    error: str | None = None
+    seconds: float = 0.0
+
+
+class RunGroup(NamedTuple):
+    """The runs of one setting (one label) of one experiment: its seeds."""
+
+    experiment: str
+    label: dict[str, Any]
+    outcomes: list[RunOutcome]
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Every run's outcome, in the order the runs were given."""
+
+    out_dir: Path
+    outcomes: tuple[RunOutcome, ...]
+
+    def with_status(self, *statuses: Status) -> list[RunOutcome]:
+        """The outcomes whose status is one of ``statuses``."""
+        return [o for o in self.outcomes if o.status in statuses]
+
+    @property
+    def failed(self) -> list[RunOutcome]:
+        """The runs that raised (or whose worker died)."""
+        return self.with_status("failed")
+
+    @property
+    def ok(self) -> bool:
+        """True when every run has finished (now or before)."""
+        return not self.failed
+
+    def experiment_dirs(self) -> list[Path]:
+        """The experiment folders written, in order of first appearance."""
+        names = dict.fromkeys(o.run.experiment for o in self.outcomes)
+        return [self.out_dir / name for name in names]
+
+    def groups(self) -> list[RunGroup]:
+        """Outcomes grouped by (experiment, label), in order of first appearance."""
+        groups: dict[tuple[str, str], RunGroup] = {}
+        for outcome in self.outcomes:
+            run = outcome.run
+            key = (run.experiment, repr(sorted(run.label.items())))
+            if key not in groups:
+                groups[key] = RunGroup(run.experiment, run.label, [])
+            groups[key].outcomes.append(outcome)
+        return list(groups.values())
+
+
+# -- one run, in a worker ------------------------------------------------------------------
+
+
+class _Task(NamedTuple):
+    """What a worker needs for one run (picklable); ``position`` is its place in the sweep."""
+
+    position: int
+    config: TrainConfig
+    experiment_dir: Path
+    checkpoint_every: int | None
+
+
+class _TaskResult(NamedTuple):
+    summary: dict[str, Any] | None
+    error: str | None
+    seconds: float
+
+
+def _describe(error: BaseException) -> str:
+    return f"{type(error).__name__}: {error}"
+
+
+def _record_error(run_dir: Path, error: BaseException) -> None:
+    """Write ``error.txt`` (type, message, traceback) atomically."""
+    text = _describe(error) + "\n\n" + "".join(traceback.format_exception(error))
+    atomic_write_bytes(run_dir / ERROR_FILE, text.encode())
+
+
+def _execute(task: _Task) -> _TaskResult:
+    """Train (or resume) one run in its experiment folder; never raises an ``Exception``.
+
+    One torch thread, as every worker; the caller's thread count is restored afterwards (the
+    serial executor runs this in the caller's process).
+    """
+    import torch
+
+    threads = torch.get_num_threads()
+    run_dir = task.experiment_dir / task.config.run_id()
+    start = time.perf_counter()
+    try:
+        result = training.train(
+            task.config,
+            out_dir=task.experiment_dir,
+            checkpoint_every=task.checkpoint_every,
+            resume=True,
+            progress=False,
+            threads=1,
+        )
+    except Exception as error:
+        _record_error(run_dir, error)
+        return _TaskResult(None, _describe(error), time.perf_counter() - start)
+    finally:
+        torch.set_num_threads(threads)
+    (run_dir / ERROR_FILE).unlink(missing_ok=True)  # a later attempt succeeded
+    return _TaskResult(result.summary, None, time.perf_counter() - start)
+
+
+# -- the sweep -----------------------------------------------------------------------------
+
+
+def _cost(run: Run) -> int:
+    """A run's worst-case agent-steps: to start the longest runs of a seed first."""
+    env = run.config.env
+    return env.n_agents * run.config.episodes * env.max_steps
+
+
+def _sweep_entry(run: Run) -> dict[str, Any]:
+    return {
+        "run_id": run.run_id,
+        "seed": run.seed,
+        "label": run.label,
+        "config": run.config.to_dict(),
+    }
+
+
+def _sweep_documents(out_dir: Path, runs: Sequence[Run]) -> dict[Path, dict[str, Any]]:
+    """The new content of each experiment's ``sweep.json``: the listed runs plus ``runs``.
+
+    A folder swept before keeps its runs (so more seeds can be added later); a different
+    profile in the same folder is a ValueError (the report reads one profile per folder).
+    """
+    by_experiment: dict[str, list[Run]] = {}
+    for run in runs:
+        by_experiment.setdefault(run.experiment, []).append(run)
+    documents: dict[Path, dict[str, Any]] = {}
+    for name, group in by_experiment.items():
+        profiles = sorted({run.profile for run in group})
+        if len(profiles) > 1:
+            raise ValueError(f"runs of experiment {name!r} mix profiles {profiles}")
+        profile = profiles[0]
+        path = out_dir / name / SWEEP_FILE
+        listed: list[dict[str, Any]] = []
+        if path.exists():
+            old = read_json(path)
+            if not isinstance(old, dict) or not isinstance(old.get("runs"), list):
+                raise ValueError(f"{path} is not a sweep file (no list of runs)")
+            if old.get("profile") != profile:
+                raise ValueError(
+                    f"{path.parent} holds the {old.get('profile')!r} profile of {name}, not "
+                    f"{profile!r}; give this sweep another output folder"
+                )
+            listed = list(old["runs"])
+        known = {entry.get("run_id") for entry in listed}
+        listed += [_sweep_entry(run) for run in group if run.run_id not in known]
+        experiment = EXPERIMENTS.get(name)
+        documents[path] = {
+            "format": SWEEP_FORMAT,
+            "experiment": name,
+            "profile": profile,
+            "description": experiment.description if experiment else "",
+            "artefacts": list(experiment.artefacts) if experiment else [],
+            "axes": list(group[0].label),
+            "runs": listed,
+        }
+    return documents
+
+
+def _check_arguments(runs: Sequence[Run], executor: Any, checkpoint_every: Any) -> None:
+    for i, run in enumerate(runs):
+        if not isinstance(run, Run):
+            raise ValueError(f"runs[{i}] must be a Run, got {type(run).__name__}")
+    seen: dict[tuple[str, str], int] = {}
+    for i, run in enumerate(runs):
+        key = (run.experiment, run.run_id)
+        if key in seen:
+            raise ValueError(
+                f"runs[{i}] and runs[{seen[key]}] are the same run "
+                f"({run.experiment}/{run.run_id}): every run of a sweep must differ"
+            )
+        seen[key] = i
+    if not callable(getattr(executor, "map_unordered", None)):
+        raise ValueError(f"executor must have a map_unordered method, got {executor!r}")
+    if checkpoint_every is not None and (
+        isinstance(checkpoint_every, bool)
+        or not isinstance(checkpoint_every, int)
+        or checkpoint_every < 1
+    ):
+        raise ValueError(
+            f"checkpoint_every must be a positive integer or None, got {checkpoint_every!r}"
+        )
+
+
+class _Bar:
+    """The sweep's tqdm bar over runs (or nothing), with finished / failed counts."""
+
+    def __init__(self, enabled: bool, total: int, skipped: int, label: str) -> None:
+        self.bar = None
+        self.counts = {"finished": 0, "failed": 0}
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                total=total, initial=skipped, desc=label, unit="run", dynamic_ncols=True
+            )
+            if skipped:
+                self.bar.write(f"{skipped} of {total} runs had finished before: skipped")
+            self.bar.set_postfix(self.counts)
+
+    def done(self, outcome: RunOutcome) -> None:
+        self.counts[outcome.status] += 1
+        if self.bar is None:
+            return
+        run = outcome.run
+        what = (
+            f"success {outcome.summary['success_rate']:.2f}"
+            if outcome.summary is not None
+            else outcome.error
+        )
+        self.bar.write(
+            f"{outcome.status:8s} {run.experiment}/{run.run_id}  {run.setting} seed={run.seed}  "
+            f"{what}  ({outcome.seconds:.0f} s)"
+        )
+        self.bar.set_postfix(self.counts, refresh=False)
+        self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run_sweep(
+    runs: Sequence[Run],
+    out_dir: Path | str,
+    *,
+    executor: Executor,
+    checkpoint_every: int | None = None,
+    progress: bool = True,
+) -> SweepResult:
+    """Train every run not finished yet into ``<out_dir>/<experiment>/<run_id>/``.
+
+    Finished runs (``summary.json`` present) are skipped without a worker; the others resume
+    from their checkpoints (``checkpoint_every`` episodes apart; None: no checkpoints, an
+    interrupted run restarts). Within one seed the runs with the most worst-case agent-steps
+    start first, so the last worker does not finish long after the others; seeds go in the
+    order given,
+    so an interrupted sweep leaves complete, paired seeds behind. ``sweep.json`` is written
+    before anything runs. Failing runs are recorded (``error.txt``) and reported in the
+    result; Ctrl-C propagates (rerun to continue). Bad arguments → ValueError before any write.
+    """
+    runs = list(runs)
+    out_dir = Path(out_dir)
+    _check_arguments(runs, executor, checkpoint_every)
+    documents = _sweep_documents(out_dir, runs)  # validates before anything is written
+    for path, document in documents.items():
+        atomic_write_json(path, document)
+
+    outcomes: dict[int, RunOutcome] = {}
+    pending: list[int] = []
+    for i, run in enumerate(runs):
+        run_dir = out_dir / run.experiment / run.run_id
+        if (run_dir / "summary.json").exists():
+            try:
+                summary = read_json(run_dir / "summary.json")
+            except ValueError as error:
+                outcomes[i] = RunOutcome(run, run_dir, "failed", None, _describe(error))
+                continue
+            (run_dir / ERROR_FILE).unlink(missing_ok=True)  # stale: the run did finish
+            outcomes[i] = RunOutcome(run, run_dir, "skipped", summary)
+        else:
+            pending.append(i)
+    seed_order = {seed: k for k, seed in enumerate(dict.fromkeys(run.seed for run in runs))}
+    pending.sort(key=lambda i: (seed_order[runs[i].seed], -_cost(runs[i])))
+
+    label = "sweep " + ", ".join(dict.fromkeys(run.experiment for run in runs))
+    bar = _Bar(progress, len(runs), len(runs) - len(pending), label)
+    try:
+        tasks = [
+            _Task(i, runs[i].config, out_dir / runs[i].experiment, checkpoint_every)
+            for i in pending
+        ]
+        for done in executor.map_unordered(_execute, tasks):
+            i = done.item.position
+            outcome = _outcome(runs[i], out_dir, done.result, done.error)
+            outcomes[i] = outcome
+            bar.done(outcome)
+    finally:
+        bar.close()
+    return SweepResult(out_dir, tuple(outcomes[i] for i in range(len(runs))))
+
+
+def _outcome(
+    run: Run, out_dir: Path, result: _TaskResult | None, error: BaseException | None
+) -> RunOutcome:
+    run_dir = out_dir / run.experiment / run.run_id
+    if result is None:  # the worker itself failed (died, lost its node): record it here
+        assert error is not None
+        _record_error(run_dir, error)
+        return RunOutcome(run, run_dir, "failed", None, _describe(error))
+    if result.error is not None:
+        return RunOutcome(run, run_dir, "failed", None, result.error, result.seconds)
+    return RunOutcome(run, run_dir, "finished", result.summary, None, result.seconds)

@@ -1,0 +1,125 @@
+"""`d2cbrl sweep`: help, listing, validation of every flag, a run, a failure, Ray missing."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+import d2cbrl.training as training
+from d2cbrl.cli import main
+from d2cbrl.experiments.grids import experiment_runs
+
+
+def _exit_code(argv: list[str]) -> int:
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    return int(exit_info.value.code or 0)
+
+
+def test_help_lists_every_flag() -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "d2cbrl.cli", "sweep", "--help"], capture_output=True, text=True
+    )
+    assert result.returncode == 0
+    for flag in (
+        "--profile",
+        "--seeds",
+        "--out",
+        "--executor",
+        "--workers",
+        "--address",
+        "--checkpoint-every",
+        "--no-progress",
+        "--list",
+        "exp1-coords",
+        "exp3",
+    ):
+        assert flag in result.stdout, flag
+
+
+def test_list_shows_runs_per_profile_and_paper_artefacts(capsys: pytest.CaptureFixture) -> None:
+    assert main(["sweep", "--list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = {line.split()[0]: line.split() for line in lines[1:]}
+    assert rows["exp1-coords"][1:7] == ["15", "6", "3", "table1", "fig3a", "fig3b"]
+    assert rows["exp1-nocoords"][1:4] == ["15", "6", "3"]
+    assert rows["exp2"][1:6] == ["60", "8", "4", "fig5a", "fig5b"]
+    assert rows["exp3"][1:5] == ["480", "64", "32", "fig6"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["exp4"], "unknown experiment 'exp4'; choose from: exp1-coords, exp1-nocoords"),
+        ([], "name an experiment"),
+        (["exp2", "--profile", "fast"], "invalid choice: 'fast'"),
+        (["exp2", "--executor", "slurm"], "invalid choice: 'slurm'"),
+        (["exp2", "--seeds", "-1"], "expected an integer ≥ 0"),
+        (["exp2", "--seeds", "1", "1"], "seeds must be distinct"),
+        (["exp2", "--seeds", "x"], "expected an integer"),
+        (["exp2", "--workers", "0"], "expected an integer ≥ 1"),
+        (["exp2", "--checkpoint-every", "-2"], "expected an integer ≥ 0"),
+        (["exp2", "--address", "auto"], "--address applies to --executor ray only"),
+        (["exp2", "--executor", "serial", "--workers", "2"], "--workers applies to"),
+    ],
+)
+def test_bad_values_exit_2_with_a_clear_message(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture, tmp_path: Path
+) -> None:
+    assert _exit_code(["sweep", *argv, "--out", str(tmp_path / "out")]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_ray_executor_without_ray_exits_2_saying_how_to_install(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture, tmp_path: Path
+) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)
+    argv = ["sweep", "exp1-coords", "--profile", "smoke", "--executor", "ray"]
+    assert _exit_code([*argv, "--out", str(tmp_path)]) == 2
+    assert "pip install 'd2cbrl[ray]'" in capsys.readouterr().err
+
+
+def test_a_smoke_sweep_reports_its_groups_then_skips_on_rerun(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    argv = ["sweep", "exp1-coords", "--profile", "smoke", "--executor", "serial"]
+    argv += ["--out", str(tmp_path), "--no-progress"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert f"results: {tmp_path / 'exp1-coords'}" in out
+    assert "3 runs in" in out and "3 trained" in out
+    for algo in ("idqn", "dqn_sh_cbr", "d2cbrl"):
+        assert f"exp1-coords  algo={algo}: 1/1 seeds  success " in out
+    assert main(argv) == 0
+    assert "0 trained, 3 had finished before, 0 failed" in capsys.readouterr().out
+    assert main([*argv, "--list"]) == 0
+    listing = capsys.readouterr().out
+    for run in experiment_runs("exp1-coords", "smoke"):
+        assert f"{run.run_id}  0     finished  {run.setting}" in listing
+
+
+def test_a_failed_run_exits_1_and_names_its_error_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    real = training.run_episode
+
+    def fails_for_idqn(env: Any, learner: Any, episode: int, **kwargs: Any) -> Any:
+        if learner.config.algo == "idqn":
+            raise RuntimeError("out of luck")
+        return real(env, learner, episode, **kwargs)
+
+    monkeypatch.setattr(training, "run_episode", fails_for_idqn)
+    argv = ["sweep", "exp1-coords", "--profile", "smoke", "--executor", "serial"]
+    assert main([*argv, "--out", str(tmp_path), "--no-progress"]) == 1
+    out = capsys.readouterr().out
+    idqn = experiment_runs("exp1-coords", "smoke")[0]
+    assert "2 trained, 0 had finished before, 1 failed" in out
+    assert f"FAILED exp1-coords/{idqn.run_id}" in out and "RuntimeError: out of luck" in out
+    assert str(tmp_path / "exp1-coords" / idqn.run_id / "error.txt") in out
+    assert main([*argv, "--out", str(tmp_path), "--list"]) == 0
+    assert "failed (see error.txt)" in capsys.readouterr().out

@@ -1,0 +1,197 @@
+"""The experiment grids: DESIGN §4's structure and counts, profiles, seeds, labels."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from d2cbrl.config import TrainConfig
+from d2cbrl.experiments.grids import (
+    EXPERIMENTS,
+    PROFILES,
+    experiment_configs,
+    experiment_runs,
+)
+from d2cbrl.training import make_env, run_streams
+
+PAPER = {  # DESIGN §4: axis values, seeds, and the fields every run of the experiment sets
+    "exp1-coords": (
+        {"algo": ("idqn", "dqn_sh_cbr", "d2cbrl")},
+        5,
+        {"episodes": 300, "env.n_agents": 2, "env.global_coords": True},
+    ),
+    "exp1-nocoords": (
+        {"algo": ("idqn", "dqn_sh_cbr", "d2cbrl")},
+        5,
+        {"episodes": 500, "env.n_agents": 2, "env.global_coords": False},
+    ),
+    "exp2": (
+        {"algo": ("dqn_sh_cbr", "d2cbrl"), "delta_zero": (0.0, 0.3)},
+        15,
+        {"episodes": 500, "env.n_agents": 2, "env.global_coords": False},
+    ),
+    "exp3": (
+        {"sharing": (True, False), "n_agents": (2, 4, 6, 8), "grid_size": (10, 15, 20, 25)},
+        15,
+        {"algo": "d2cbrl", "episodes": 300, "env.n_obstacles": 20, "env.global_coords": False},
+    ),
+}
+AXIS_FIELDS = {
+    "algo": "algo",
+    "delta_zero": "cbr.delta_zero",
+    "sharing": "sharing",
+    "n_agents": "env.n_agents",
+    "grid_size": "env.grid_size",
+}
+ARTEFACTS = {
+    "exp1-coords": ("table1", "fig3a", "fig3b"),
+    "exp1-nocoords": ("table2", "fig4a", "fig4b"),
+    "exp2": ("fig5a", "fig5b"),
+    "exp3": ("fig6",),
+}
+
+
+def _get(config: TrainConfig, dotted: str) -> object:
+    value: object = config
+    for part in dotted.split("."):
+        value = getattr(value, part)
+    return value
+
+
+def test_the_four_experiments_and_their_artefacts() -> None:
+    assert list(EXPERIMENTS) == ["exp1-coords", "exp1-nocoords", "exp2", "exp3"]
+    assert PROFILES == ("paper", "quick", "smoke")
+    for name, artefacts in ARTEFACTS.items():
+        assert EXPERIMENTS[name].artefacts == artefacts
+
+
+@pytest.mark.parametrize("name", list(PAPER))
+def test_paper_profile_is_design_section_4_exactly(name: str) -> None:
+    axes, n_seeds, fixed = PAPER[name]
+    runs = experiment_runs(name, "paper")
+    n_settings = math.prod(len(v) for v in axes.values())
+    assert len(runs) == n_settings * n_seeds  # exp1: 3 × 5, exp2: 4 × 15, exp3: 32 × 15
+    assert {r.seed for r in runs} == set(range(n_seeds))
+    seen = {(tuple(r.label.items()), r.seed) for r in runs}
+    assert len(seen) == len(runs)  # every setting × seed exactly once
+    defaults = TrainConfig()
+    for run in runs:
+        assert list(run.label) == list(axes)
+        for axis, value in run.label.items():
+            assert value in axes[axis]
+            assert _get(run.config, AXIS_FIELDS[axis]) == value
+        for dotted, value in fixed.items():
+            assert _get(run.config, dotted) == value
+        # Everything else is the paper's parameter set, i.e. TrainConfig's defaults.
+        reset = {f: _get(defaults, f) for f in (*fixed, *(AXIS_FIELDS[a] for a in axes))}
+        assert run.config.replace(seed=0, **reset) == defaults
+
+
+def test_exp3_paper_is_480_runs_over_32_settings() -> None:
+    runs = experiment_runs("exp3")
+    assert len(runs) == 480
+    assert len({tuple(r.label.values()) for r in runs}) == 32
+    assert {r.config.sharing for r in runs} == {True, False}
+    assert {(r.config.env.n_agents, r.config.env.grid_size) for r in runs} == {
+        (n, g) for n in (2, 4, 6, 8) for g in (10, 15, 20, 25)
+    }
+
+
+@pytest.mark.parametrize("profile", ["quick", "smoke"])
+@pytest.mark.parametrize("name", list(PAPER))
+def test_smaller_profiles_keep_the_structure(name: str, profile: str) -> None:
+    experiment = EXPERIMENTS[name]
+    paper, small = experiment.axis_values("paper"), experiment.axis_values(profile)
+    assert list(small) == list(paper)
+    for axis in paper:
+        assert len(small[axis]) == len(paper[axis])
+        if axis != "grid_size":  # only grid sides shrink; algorithms, N, δ⁰, sharing stay
+            assert small[axis] == paper[axis]
+    paper_run = experiment_runs(name, "paper")[0].config
+    runs = experiment_runs(name, profile)
+    assert len(runs) < len(experiment_runs(name, "paper"))
+    assert {r.seed for r in runs} == set(range(len(runs) // len(experiment.settings(profile))))
+    for run in runs:
+        c = run.config
+        assert c.episodes < paper_run.episodes
+        # Same number of layouts, so the same number of shifts per run.
+        assert c.episodes % c.env.shift_every == 0
+        assert c.episodes // c.env.shift_every == paper_run.episodes // paper_run.env.shift_every
+        assert c.env.max_steps < paper_run.env.max_steps
+        # ε reaches the paper's value at the end of the first layout (just before the shift).
+        assert c.exploration.decay**c.env.shift_every == pytest.approx(0.95**100)
+        assert c.env.global_coords == paper_run.env.global_coords
+        assert c.env.grid_size < 30
+    if profile == "smoke":
+        assert len(runs) == len(experiment.settings("smoke"))  # one seed
+        assert all(r.config.env.view_size == 5 and r.config.episodes <= 10 for r in runs)
+
+
+@pytest.mark.parametrize("name", ["exp1-coords", "exp2"])
+def test_quick_keeps_the_paper_obstacle_density(name: str) -> None:
+    env = experiment_runs(name, "quick")[0].config.env
+    assert env.n_obstacles / env.grid_size**2 == pytest.approx(20 / 30**2, rel=0.15)
+
+
+def test_quick_exp3_scales_every_grid_side_and_the_obstacles_alike() -> None:
+    sides = EXPERIMENTS["exp3"].axis_values("quick")["grid_size"]
+    ratios = [q / p for q, p in zip(sides, (10, 15, 20, 25), strict=True)]
+    assert ratios == pytest.approx([ratios[0]] * 4)
+    env = experiment_runs("exp3", "quick")[0].config.env
+    assert env.n_obstacles == pytest.approx(20 * ratios[0] ** 2, abs=0.5)
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+@pytest.mark.parametrize("name", list(PAPER))
+def test_run_ids_are_unique_within_an_experiment(name: str, profile: str) -> None:
+    ids = [run.run_id for run in experiment_runs(name, profile)]
+    assert len(set(ids)) == len(ids)
+
+
+@pytest.mark.parametrize("name", list(PAPER))
+def test_runs_are_seed_major_and_deterministic(name: str) -> None:
+    runs = experiment_runs(name, "quick")
+    assert [r.seed for r in runs] == sorted(r.seed for r in runs)
+    again = experiment_runs(name, "quick")
+    assert [r.run_id for r in runs] == [r.run_id for r in again]
+    assert experiment_configs(name, "quick") == [r.config for r in runs]
+
+
+def test_one_seed_pairs_every_setting_on_the_same_layouts() -> None:
+    runs = experiment_runs("exp1-nocoords", "smoke", seeds=[0, 1])
+    starts: dict[int, set[bytes]] = {}
+    for run in runs:
+        env_seed, _ = run_streams(run.seed)
+        env = make_env(run.config)
+        observations, _ = env.reset(seed=env_seed, options={"episode": 2})  # layout 1
+        views = b"".join(observations[a]["view"].tobytes() for a in env.possible_agents)
+        starts.setdefault(run.seed, set()).add(views)
+    assert all(len(layouts) == 1 for layouts in starts.values())  # idqn, dqn_sh_cbr, d2cbrl
+    assert starts[0] != starts[1]  # and another seed meets other layouts
+
+
+def test_explicit_seeds_replace_the_profiles() -> None:
+    runs = experiment_runs("exp2", "smoke", seeds=[7, 3])
+    assert [r.seed for r in runs] == [7, 7, 7, 7, 3, 3, 3, 3]
+    run = runs[0]
+    assert run.run_id == run.config.run_id() and run.experiment == "exp2"
+    assert run.profile == "smoke"
+    assert run.setting == "algo=dqn_sh_cbr delta_zero=0.0"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"name": "exp4"}, "exp1-coords, exp1-nocoords, exp2, exp3"),
+        ({"name": "exp1-coords", "profile": "fast"}, "paper, quick, smoke"),
+        ({"name": "exp1-coords", "seeds": []}, "seeds"),
+        ({"name": "exp1-coords", "seeds": [0, 0]}, "distinct"),
+        ({"name": "exp1-coords", "seeds": [-1]}, "seeds"),
+        ({"name": "exp1-coords", "seeds": [1.5]}, "seeds"),
+        ({"name": "exp1-coords", "seeds": [True]}, "seeds"),
+    ],
+)
+def test_bad_names_profiles_and_seeds_are_value_errors(kwargs: dict, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        experiment_configs(**kwargs)

@@ -1,0 +1,218 @@
+"""run_sweep: run folders, sweep.json, skipping, failures, interrupt-and-resume."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+import d2cbrl.training as training
+from d2cbrl.config import TrainConfig
+from d2cbrl.experiments.executors import Done, SerialExecutor
+from d2cbrl.experiments.grids import experiment_runs
+from d2cbrl.experiments.sweep import run_sweep
+from experiments.helpers import assert_same_results
+
+SMOKE = "exp1-coords"  # 3 runs (idqn, dqn_sh_cbr, d2cbrl) of 6 episodes
+
+
+class _Killed(BaseException):
+    """Stands for a SIGKILL / Ctrl-C: not an Exception, so nothing may catch it."""
+
+
+def _sweep(out: Path, **kwargs: Any) -> Any:
+    kwargs.setdefault("executor", SerialExecutor())
+    return run_sweep(experiment_runs(SMOKE, "smoke"), out, progress=False, **kwargs)
+
+
+def _patch_run_episode(
+    monkeypatch: pytest.MonkeyPatch, algo: str, episode: int, error: BaseException
+) -> None:
+    """Make ``algo``'s runs raise ``error`` when they reach ``episode``."""
+    real = training.run_episode
+
+    def run_episode(env: Any, learner: Any, ep: int, **kwargs: Any) -> Any:
+        if learner.config.algo == algo and ep == episode:
+            raise error
+        return real(env, learner, ep, **kwargs)
+
+    monkeypatch.setattr(training, "run_episode", run_episode)
+
+
+def test_sweep_writes_run_folders_and_sweep_json(tmp_path: Path, reference: Callable) -> None:
+    result = _sweep(tmp_path)
+    runs = experiment_runs(SMOKE, "smoke")
+    assert result.ok and [o.status for o in result.outcomes] == ["finished"] * 3
+    assert [o.run for o in result.outcomes] == runs  # in the order given
+    for outcome, run in zip(result.outcomes, runs, strict=True):
+        run_dir = tmp_path / SMOKE / run.run_id
+        assert outcome.run_dir == run_dir
+        assert {p.name for p in run_dir.iterdir()} >= {
+            "config.json",
+            "episodes.csv",
+            "summary.json",
+        }
+        assert outcome.summary == json.loads((run_dir / "summary.json").read_text())
+    sweep = json.loads((tmp_path / SMOKE / "sweep.json").read_text())
+    assert sweep["experiment"] == SMOKE and sweep["profile"] == "smoke"
+    assert sweep["artefacts"] == ["table1", "fig3a", "fig3b"] and sweep["axes"] == ["algo"]
+    assert [e["run_id"] for e in sweep["runs"]] == [r.run_id for r in runs]
+    assert [e["label"] for e in sweep["runs"]] == [r.label for r in runs]
+    assert [TrainConfig.from_dict(e["config"]) for e in sweep["runs"]] == [r.config for r in runs]
+    assert_same_results(tmp_path, reference(SMOKE), SMOKE)  # a sweep is a pure function too
+    groups = result.groups()
+    assert [g.label for g in groups] == [{"algo": a} for a in ("idqn", "dqn_sh_cbr", "d2cbrl")]
+
+
+def test_a_second_sweep_skips_finished_runs_without_training(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    first = _sweep(tmp_path)
+    files = sorted(p for p in (tmp_path / SMOKE).rglob("*") if p.parent.name != SMOKE)
+    stamps = [p.stat().st_mtime_ns for p in files]
+
+    def no_training(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("a finished run was trained again")
+
+    monkeypatch.setattr(training, "train", no_training)
+
+    class NoWorkers(SerialExecutor):
+        def map_unordered(self, fn: Callable, items: Sequence) -> Iterator[Done]:
+            assert not list(items), "a worker was started for a finished run"
+            return iter(())
+
+    second = _sweep(tmp_path, executor=NoWorkers())
+    assert [o.status for o in second.outcomes] == ["skipped"] * 3 and second.ok
+    assert [o.summary for o in second.outcomes] == [o.summary for o in first.outcomes]
+    assert [p.stat().st_mtime_ns for p in files] == stamps
+
+
+def test_a_failing_run_is_recorded_and_the_others_finish(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, reference: Callable
+) -> None:
+    _patch_run_episode(monkeypatch, "dqn_sh_cbr", 3, ValueError("boom at episode 3"))
+    result = _sweep(tmp_path, checkpoint_every=2)
+    assert [o.status for o in result.outcomes] == ["finished", "failed", "finished"]
+    assert not result.ok and [o.run.label for o in result.failed] == [{"algo": "dqn_sh_cbr"}]
+    failed = result.failed[0]
+    assert failed.error == "ValueError: boom at episode 3" and failed.summary is None
+    error_text = (failed.run_dir / "error.txt").read_text()
+    assert error_text.startswith("ValueError: boom at episode 3\n")
+    assert "Traceback (most recent call last)" in error_text and "run_episode" in error_text
+    assert not (failed.run_dir / "summary.json").exists()
+    assert (failed.run_dir / "checkpoint.pt").exists()
+
+    monkeypatch.undo()  # the cause is fixed: the same sweep again
+    again = _sweep(tmp_path, checkpoint_every=2)
+    assert [o.status for o in again.outcomes] == ["skipped", "finished", "skipped"]
+    assert not (failed.run_dir / "error.txt").exists()  # removed once the run succeeded
+    assert_same_results(tmp_path, reference(SMOKE), SMOKE)
+
+
+def test_an_interrupted_sweep_resumes_from_checkpoints_byte_identical(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, reference: Callable
+) -> None:
+    runs = experiment_runs(SMOKE, "smoke")
+    _patch_run_episode(monkeypatch, "dqn_sh_cbr", 5, _Killed())
+    with pytest.raises(_Killed):
+        _sweep(tmp_path, checkpoint_every=2)
+    idqn, shared, distributed = (tmp_path / SMOKE / r.run_id for r in runs)
+    assert (idqn / "summary.json").exists()
+    assert (shared / "checkpoint.pt").exists() and not (shared / "summary.json").exists()
+    assert not distributed.exists()  # never started
+    assert (tmp_path / SMOKE / "sweep.json").exists()
+
+    monkeypatch.undo()
+    episodes_run: list[tuple[str, int]] = []
+    real = training.run_episode
+
+    def recording(env: Any, learner: Any, episode: int, **kwargs: Any) -> Any:
+        episodes_run.append((learner.config.algo, episode))
+        return real(env, learner, episode, **kwargs)
+
+    monkeypatch.setattr(training, "run_episode", recording)
+    result = _sweep(tmp_path, checkpoint_every=2)
+    assert [o.status for o in result.outcomes] == ["skipped", "finished", "finished"]
+    # dqn_sh_cbr continued from its checkpoint at episode 4; idqn was not run again.
+    assert [e for a, e in episodes_run if a == "dqn_sh_cbr"] == [4, 5]
+    assert not [e for a, e in episodes_run if a == "idqn"]
+    assert not (shared / "checkpoint.pt").exists()
+    assert_same_results(tmp_path, reference(SMOKE), SMOKE)
+
+
+def test_sweep_json_accumulates_seeds_and_refuses_another_profile(tmp_path: Path) -> None:
+    run_sweep(
+        experiment_runs(SMOKE, "smoke", seeds=[0]),
+        tmp_path,
+        executor=SerialExecutor(),
+        progress=False,
+    )
+    fake = _NoRun()
+    run_sweep(experiment_runs(SMOKE, "smoke", seeds=[1]), tmp_path, executor=fake, progress=False)
+    listed = json.loads((tmp_path / SMOKE / "sweep.json").read_text())["runs"]
+    assert [e["seed"] for e in listed] == [0, 0, 0, 1, 1, 1]
+    before = (tmp_path / SMOKE / "sweep.json").read_bytes()
+    with pytest.raises(ValueError, match=r"'smoke' profile .* another output folder"):
+        run_sweep(experiment_runs(SMOKE, "quick"), tmp_path, executor=fake, progress=False)
+    assert (tmp_path / SMOKE / "sweep.json").read_bytes() == before
+    assert fake.calls == 1  # the refused sweep ran nothing
+
+
+class _NoRun:
+    """An executor that runs nothing: every item fails as if its worker had died."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+        self.items: list[Any] = []
+
+    def map_unordered(self, fn: Callable, items: Sequence) -> Iterator[Done]:
+        self.calls += 1
+        self.items = list(items)
+        for item in self.items:
+            yield Done(item, None, RuntimeError("worker died"))
+
+
+def test_a_dead_worker_is_recorded_as_a_failure(tmp_path: Path) -> None:
+    result = run_sweep(experiment_runs(SMOKE, "smoke"), tmp_path, executor=_NoRun(), progress=False)
+    assert [o.status for o in result.outcomes] == ["failed"] * 3
+    for outcome in result.outcomes:
+        assert outcome.error == "RuntimeError: worker died"
+        assert (outcome.run_dir / "error.txt").read_text().startswith("RuntimeError: worker died")
+
+
+def test_each_seed_starts_its_longest_runs_first(tmp_path: Path) -> None:
+    fake = _NoRun()
+    runs = experiment_runs("exp3", "smoke", seeds=[1, 0])
+    run_sweep(runs, tmp_path, executor=fake, progress=False)
+    started = [runs[task.position] for task in fake.items]
+    keys = [(-r.seed, -r.config.env.n_agents) for r in started]
+    assert keys == sorted(keys)  # seed 1 (given first), then seed 0; within: N = 8, 6, 4, 2
+    assert sorted(r.run_id for r in started) == sorted(r.run_id for r in runs)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"runs": "twice"}, "same run"),
+        ({"runs": ["not a run"]}, r"runs\[0\] must be a Run"),
+        ({"checkpoint_every": 0}, "checkpoint_every"),
+        ({"checkpoint_every": 2.5}, "checkpoint_every"),
+        ({"executor": object()}, "map_unordered"),
+    ],
+)
+def test_bad_arguments_are_value_errors_before_any_write(
+    tmp_path: Path, change: dict, message: str
+) -> None:
+    runs: Any = experiment_runs(SMOKE, "smoke")
+    kwargs: dict[str, Any] = {"executor": _NoRun(), "progress": False}
+    kwargs.update({k: v for k, v in change.items() if k != "runs"})
+    if change.get("runs") == "twice":
+        runs = runs + runs[:1]
+    elif "runs" in change:
+        runs = change["runs"]
+    with pytest.raises(ValueError, match=message):
+        run_sweep(runs, tmp_path / "out", **kwargs)
+    assert not (tmp_path / "out").exists()
