@@ -238,6 +238,33 @@ _QUICK_EPISODES_PER_LAYOUT = 30
 _ALGOS = Axis("algo", "algo", ("idqn", "dqn_sh_cbr", "d2cbrl"))
 
 
+def _two_agent_small_profiles(layouts: int, setting: dict[str, Any]) -> dict[str, Scale]:
+    """The quick and smoke profiles shared by Experiments 1 and 2 (same number of layouts)."""
+    return {
+        "quick": Scale(
+            2,
+            _shrunk(
+                episodes=_QUICK_EPISODES_PER_LAYOUT * layouts,
+                layouts=layouts,
+                **_QUICK_GRID,
+                **setting,
+            ),
+        ),
+        "smoke": Scale(
+            1,
+            _shrunk(
+                episodes=2 * layouts,
+                layouts=layouts,
+                grid_size=8,
+                n_obstacles=4,
+                max_steps=30,
+                **_SMOKE_DQN,
+                **setting,
+            ),
+        ),
+    }
+
+
 def _exp1(name: str, coords: bool, paper_episodes: int, artefacts: tuple[str, ...]) -> Experiment:
     layouts = paper_episodes // _PAPER_EPISODES_PER_LAYOUT
     setting = {"env.n_agents": 2, "env.global_coords": coords}
@@ -250,27 +277,7 @@ def _exp1(name: str, coords: bool, paper_episodes: int, artefacts: tuple[str, ..
         axes=(_ALGOS,),
         profiles={
             "paper": Scale(5, {"episodes": paper_episodes, **setting}),
-            "quick": Scale(
-                2,
-                _shrunk(
-                    episodes=_QUICK_EPISODES_PER_LAYOUT * layouts,
-                    layouts=layouts,
-                    **_QUICK_GRID,
-                    **setting,
-                ),
-            ),
-            "smoke": Scale(
-                1,
-                _shrunk(
-                    episodes=2 * layouts,
-                    layouts=layouts,
-                    grid_size=8,
-                    n_obstacles=4,
-                    max_steps=30,
-                    **_SMOKE_DQN,
-                    **setting,
-                ),
-            ),
+            **_two_agent_small_profiles(layouts, setting),
         },
     )
 
@@ -289,27 +296,7 @@ def _exp2() -> Experiment:
         ),
         profiles={
             "paper": Scale(15, {"episodes": 500, **setting}),
-            "quick": Scale(
-                2,
-                _shrunk(
-                    episodes=_QUICK_EPISODES_PER_LAYOUT * layouts,
-                    layouts=layouts,
-                    **_QUICK_GRID,
-                    **setting,
-                ),
-            ),
-            "smoke": Scale(
-                1,
-                _shrunk(
-                    episodes=2 * layouts,
-                    layouts=layouts,
-                    grid_size=8,
-                    n_obstacles=4,
-                    max_steps=30,
-                    **_SMOKE_DQN,
-                    **setting,
-                ),
-            ),
+            **_two_agent_small_profiles(layouts, setting),
         },
     )
 
