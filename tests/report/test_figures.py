@@ -56,3 +56,20 @@ def test_one_colour_per_algorithm_everywhere() -> None:
     colours = list(figures.ALGO_COLOURS.values())
     assert len(set(colours)) == len(colours)
     assert set(figures.ALGO_COLOURS) >= {("idqn", True), ("dqn_sh_cbr", True), ("d2cbrl", True)}
+
+
+def test_bands_of_non_negative_quantities_stop_at_zero(tmp_path: Path) -> None:
+    for seed, quality in ((0, 1.0), (1, 0.01), (2, 1.0)):  # one bad seed: a wide spread
+        write_run(tmp_path / "x", base_config(algo="d2cbrl", seed=seed), quality=quality)
+    (condition,) = load_experiment(tmp_path / "x").conditions
+
+    def band_bottom(column: str) -> float:
+        fig = figures.curves_figure([condition], column, title="t", ylabel="y", window=1)
+        (band,) = fig.axes[0].collections
+        return float(min(path.vertices[:, 1].min() for path in band.get_paths()))
+
+    length = figures.condition_curve(condition, "length", window=1)
+    reward = figures.condition_curve(condition, "return", window=1)
+    assert np.any(length.mean - length.std < 0)  # the synthetic data does reach below 0
+    assert band_bottom("length") == 0.0
+    assert band_bottom("return") == pytest.approx(float(np.min(reward.mean - reward.std)))

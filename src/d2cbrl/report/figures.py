@@ -210,6 +210,23 @@ def _legend_below(fig: Figure, handles: list[Any], labels: list[str], per_row: i
     )
 
 
+# episodes.csv columns that cannot be negative: their ± std bands are clipped at 0.
+_NON_NEGATIVE_COLUMNS = frozenset(
+    {
+        "length",
+        "success",
+        "collisions",
+        "n_random",
+        "n_case",
+        "n_dqn",
+        "cases_reused",
+        "case_base_size",
+        "messages_sent",
+        "messages_received",
+    }
+)
+
+
 def curves_figure(
     conditions: Sequence[Condition],
     column: str,
@@ -236,9 +253,12 @@ def curves_figure(
             label += f" ({_seeds_text(len(condition.runs))})"
         ax.plot(curve.episodes, curve.mean, color=colour, ls=style, lw=1.6, label=label, zorder=3)
         if np.any(curve.n > 1):
+            lower = curve.mean - curve.std
+            if column in _NON_NEGATIVE_COLUMNS:  # a band below 0 steps or cases is meaningless
+                lower = np.maximum(lower, 0.0)
             ax.fill_between(
                 curve.episodes,
-                curve.mean - curve.std,
+                lower,
                 curve.mean + curve.std,
                 color=colour,
                 alpha=0.16,
