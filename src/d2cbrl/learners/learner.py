@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from d2cbrl.cbr import Case, OthersTCB, OwnTCB
+from d2cbrl.cbr import OthersTCB, OwnTCB
 from d2cbrl.comm import Channel
 from d2cbrl.config import TrainConfig
 from d2cbrl.learners.case_memory import (
@@ -242,4 +242,4 @@ def make_learner(config: TrainConfig, seeds: np.random.SeedSequence) -> Learner:
     return Learner(config, seeds)
 
 
-__all__ = ["Case", "Learner", "make_learner", "problem_size"]
+__all__ = ["Learner", "make_learner", "problem_size"]
