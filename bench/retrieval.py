@@ -17,6 +17,9 @@ Run: ``python bench/retrieval.py`` (≈ 10–30 s). BLAS is limited to one threa
 training worker process.
 """
 
+# The BLAS thread variables must be set before numpy is imported, hence imports after code:
+# ruff: noqa: E402
+
 from __future__ import annotations
 
 import os
@@ -24,15 +27,15 @@ import os
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")  # must precede the numpy import
 
-import math  # noqa: E402
-import platform  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Callable  # noqa: E402
+import math
+import platform
+import time
+from collections.abc import Callable
 
-import numpy as np  # noqa: E402
-import numpy.typing as npt  # noqa: E402
+import numpy as np
+import numpy.typing as npt
 
-from d2cbrl.cbr import Case, CaseBase  # noqa: E402
+from d2cbrl.cbr import Case, CaseBase
 
 VIEW_CELLS = 4 * 9 * 9  # F = 9
 DENSITY = 0.05  # fraction of 1-cells in a random view

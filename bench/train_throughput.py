@@ -157,7 +157,7 @@ def run_trainer(
     if naive:
         rng = np.random.default_rng()
         rng.bit_generator.state = learner.dqn._rng.bit_generator.state  # same minibatches
-        learner.dqn = NaiveDQN(learner.dqn, rng)  # type: ignore[assignment]
+        learner.dqn = NaiveDQN(learner.dqn, rng)  # type: ignore[assignment]  # duck-typed stand-in
     env = make_env(config)
     run_episode(env, learner, 0, reset_seed=env_seed)  # warm-up: fills the replay
     rows: list[dict[str, int | float]] = []

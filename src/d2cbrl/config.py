@@ -284,7 +284,7 @@ def _from_dict(cls: type, data: Any, prefix: str) -> Any:
     for name, value in data.items():
         hint = hints[name]
         if dataclasses.is_dataclass(hint):
-            value = _from_dict(hint, value, f"{prefix}{name}.")  # type: ignore[arg-type]
+            value = _from_dict(hint, value, f"{prefix}{name}.")  # type: ignore[arg-type]  # a dataclass type
         kwargs[name] = value
     return cls(**kwargs)
 

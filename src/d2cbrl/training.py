@@ -206,9 +206,9 @@ def run_episode(
                 stats.success[i] = True
                 reached.append(i)
         if learn:
-            for i, choice in enumerate(choices):
-                if choice is not None:
-                    learner.reuse(i, problems[i], choice)  # type: ignore[arg-type]  # line 24, Eq. 5
+            for i, (problem, choice) in enumerate(zip(problems, choices, strict=True)):
+                if problem is not None and choice is not None:
+                    learner.reuse(i, problem, choice)  # line 24, Eq. 5
             next_views, next_positions = _stack(
                 observations, names, active, config.view_size, config.global_coords
             )

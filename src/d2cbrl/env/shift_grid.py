@@ -259,7 +259,7 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
 
         if seed is not None or self._spec is None:
             # Without a seed, draw entropy as Gymnasium does; keep it so the run is repeatable.
-            run_seed = int(seed) if seed is not None else int(np.random.SeedSequence().entropy)  # type: ignore[arg-type]
+            run_seed = int(seed) if seed is not None else int(np.random.SeedSequence().entropy)  # type: ignore[arg-type]  # OS entropy: an int
             spec = LayoutSpec(run_seed, self.grid_size, self.n_agents, self.n_obstacles)
             episode = 0 if episode_option is None else episode_option
         else:

@@ -18,6 +18,7 @@ numerically the same as N separate networks.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import numpy as np
@@ -145,7 +146,7 @@ class Learner:
                 continue
             retrieve = None
             if self.memory.uses_cases:
-                retrieve = lambda a=agent, p=problem: self.memory.retrieve(a, p)  # noqa: E731
+                retrieve = functools.partial(self.memory.retrieve, agent, problem)
             choices.append(
                 select_action(
                     self.rng,

@@ -475,7 +475,7 @@ def _find(experiment: ExperimentResults, algo: str, **key: object) -> Condition 
         for c in experiment.conditions
         if c.key.algo == algo
         and c.key.sharing
-        and all(math.isclose(getattr(c.key, k), v) for k, v in key.items())  # type: ignore[arg-type]
+        and all(math.isclose(getattr(c.key, k), v) for k, v in key.items())  # type: ignore[arg-type]  # key values: numeric axis values
     ]
     return found[0] if len(found) == 1 else None
 
