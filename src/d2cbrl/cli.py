@@ -102,6 +102,7 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Train one run and write <out>/<run_id>/{config.json, episodes.csv, "
         "summary.json}. A finished run is not redone; --resume continues a killed one.",
     )
+    train.set_defaults(subparser=train)  # so that errors read "d2cbrl train: error: …"
     add_config_arguments(train)
     out = train.add_argument_group("output")
     out.add_argument(
@@ -127,6 +128,7 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Render episodes to a GIF: a random policy on a fresh ShiftGrid, or, with "
         "--run, the final (greedy: case, else argmax Q) policy of a finished training run.",
     )
+    render.set_defaults(subparser=render)
     render.add_argument("--run", type=Path, default=None, help="a finished run folder")
     render.add_argument("--episodes", type=_positive_int, default=1, help="episodes to render")
     render.add_argument("--out", type=Path, default=Path("episode.gif"), help="GIF path")
@@ -195,9 +197,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
     if args.command == "train":
-        return _cmd_train(args, parser)
+        return _cmd_train(args, args.subparser)
     if args.command == "render":
-        return _cmd_render(args, parser)
+        return _cmd_render(args, args.subparser)
     return int(args.handler(args, parser))  # set by the registered subcommands
 
 
