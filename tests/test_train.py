@@ -91,6 +91,8 @@ def test_idqn_never_uses_cases_or_messages() -> None:
     assert all(r["n_case"] == 0 and r["case_base_size"] == 0 for r in rows)
     assert all(r["messages_sent"] == 0 == r["messages_received"] for r in rows)
     assert all(r["n_random"] + r["n_dqn"] == r["length"] for r in rows)
+    assert all(r["epsilon_case"] == 0.0 for r in rows)  # IDQN has no ε1
+    assert rows[-1]["epsilon_dqn"] < rows[0]["epsilon_dqn"] == 0.9  # ε2 decays per episode
 
 
 def test_branch_counts_add_up() -> None:
