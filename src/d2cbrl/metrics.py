@@ -44,6 +44,7 @@ __all__ = [
     "EPISODE_COLUMNS",
     "FLOAT_COLUMNS",
     "INT_COLUMNS",
+    "NON_NEGATIVE_COLUMNS",
     "Convergence",
     "ConvergenceSummary",
     "EpisodeArrays",
@@ -106,6 +107,9 @@ FLOAT_COLUMNS: frozenset[str] = frozenset({"return", "epsilon_case", "epsilon_dq
 
 #: Columns holding integers (counts, indices, 0/1 flags).
 INT_COLUMNS: frozenset[str] = frozenset(EPISODE_COLUMNS) - FLOAT_COLUMNS
+
+#: Columns that can never be negative: every one but the episode return.
+NON_NEGATIVE_COLUMNS: frozenset[str] = frozenset(EPISODE_COLUMNS) - {"return"}
 
 _COLUMN_SET = frozenset(EPISODE_COLUMNS)
 

@@ -17,6 +17,7 @@ A finished run is never redone: calling ``train`` again returns the stored resul
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.metadata
 import platform
 from collections import deque
@@ -81,17 +82,7 @@ def run_streams(seed: int) -> tuple[int, np.random.SeedSequence]:
 
 def make_env(config: TrainConfig, render_mode: str | None = None) -> ShiftGrid:
     """The ShiftGrid of ``config.env``."""
-    e = config.env
-    return ShiftGrid(
-        grid_size=e.grid_size,
-        n_agents=e.n_agents,
-        view_size=e.view_size,
-        n_obstacles=e.n_obstacles,
-        shift_every=e.shift_every,
-        max_steps=e.max_steps,
-        global_coords=e.global_coords,
-        render_mode=render_mode,
-    )
+    return ShiftGrid(**dataclasses.asdict(config.env), render_mode=render_mode)
 
 
 # -- Algorithm 1 --------------------------------------------------------------------------

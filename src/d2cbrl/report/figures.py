@@ -29,6 +29,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from d2cbrl import metrics
 from d2cbrl.io import atomic_write_bytes
 from d2cbrl.report import paper
 from d2cbrl.report.results import Condition, ExperimentResults, Run, algo_label
@@ -210,23 +211,6 @@ def _legend_below(fig: Figure, handles: list[Any], labels: list[str], per_row: i
     )
 
 
-# episodes.csv columns that cannot be negative: their ± std bands are clipped at 0.
-_NON_NEGATIVE_COLUMNS = frozenset(
-    {
-        "length",
-        "success",
-        "collisions",
-        "n_random",
-        "n_case",
-        "n_dqn",
-        "cases_reused",
-        "case_base_size",
-        "messages_sent",
-        "messages_received",
-    }
-)
-
-
 def curves_figure(
     conditions: Sequence[Condition],
     column: str,
@@ -254,7 +238,9 @@ def curves_figure(
         ax.plot(curve.episodes, curve.mean, color=colour, ls=style, lw=1.6, label=label, zorder=3)
         if np.any(curve.n > 1):
             lower = curve.mean - curve.std
-            if column in _NON_NEGATIVE_COLUMNS:  # a band below 0 steps or cases is meaningless
+            if (
+                column in metrics.NON_NEGATIVE_COLUMNS
+            ):  # a band below 0 steps or cases is meaningless
                 lower = np.maximum(lower, 0.0)
             ax.fill_between(
                 curve.episodes,
