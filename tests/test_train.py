@@ -14,7 +14,7 @@ import torch
 
 from d2cbrl import TrainConfig, train
 from d2cbrl.metrics import EPISODE_COLUMNS
-from d2cbrl.training import load_learner, load_result, run_streams
+from d2cbrl.runs import load_learner, load_result, run_streams
 from tiny_configs import tiny
 
 

@@ -103,6 +103,12 @@ class EnvConfig(_Validated):
     global_coords: bool = _param(
         False, "--global-coords", "add (row, col) to observations and case problems"
     )
+    collision: Literal["stay", "terminate"] = _param(
+        "stay",
+        "--collision",
+        "a collision: stay put and go on (stay) or end the agent's episode (terminate)",
+        choices=("stay", "terminate"),
+    )
 
     def _check(self) -> None:
         # The environment owns its own rules (odd view, free cells, …): ask it, so the two
@@ -177,6 +183,19 @@ class CBRConfig(_Validated):
     delta_zero: float = _param(0.1, "--delta-zero", "δ⁰: trust decay, not reused & success")
     theta_min: float = _param(0.1, "--theta-min", "θ_min: minimum trust to retrieve / keep")
     epsilon_d: float = _param(1.5, "--epsilon-d", "ε_d: nearest-neighbour distance threshold")
+    retrieval_ties: Literal["trust", "oldest"] = _param(
+        "trust",
+        "--retrieval-ties",
+        "nearest-neighbour ties: the more trusted case, then the oldest (trust), or the oldest",
+        choices=("trust", "oldest"),
+    )
+    loop_erasure: Literal["displacement", "view"] = _param(
+        "displacement",
+        "--loop-erasure",
+        "without coordinates, 'the same state' in own_tcb: same displacement since the episode "
+        "start (displacement) or same view (view); with coordinates always the same problem",
+        choices=("displacement", "view"),
+    )
 
     def _check(self) -> None:
         for name in ("t_init", "delta_plus", "delta_minus", "delta_zero", "theta_min"):
@@ -196,6 +215,13 @@ class ChannelConfig(_Validated):
     )
     case_budget: int | None = _param(
         None, "--case-budget", "max cases per message (default: unlimited)"
+    )
+    in_flight_at_end: Literal["deliver", "drop"] = _param(
+        "deliver",
+        "--in-flight-at-end",
+        "messages still in flight when the episode ends: delivered before Revise/Retain "
+        "(deliver) or lost, Eq. 9 read literally (drop)",
+        choices=("deliver", "drop"),
     )
 
     def _check(self) -> None:

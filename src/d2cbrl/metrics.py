@@ -88,11 +88,13 @@ EPISODE_COLUMNS: tuple[str, ...] = (
     "length",
     "success",
     "collisions",
+    "case_collisions",
     "n_random",
     "n_case",
     "n_dqn",
     "cases_reused",
     "case_base_size",
+    "team_case_base_size",
     "messages_sent",
     "messages_received",
     "epsilon_case",
@@ -291,6 +293,14 @@ def stored_cases(table: EpisodeTable) -> float:
     ``dqn_sh_cbr`` every agent reports the one shared base.
     """
     return float(np.mean(_checked_table(table)["case_base_size"]))
+
+
+def stored_cases_team(table: EpisodeTable) -> float:
+    """Stored cases of the whole team: mean ``team_case_base_size`` over episodes (the one
+    shared base of ``dqn_sh_cbr``, the sum of the N own bases of ``d2cbrl``)."""
+    a = _checked_table(table)
+    first_agent = a["agent"] == a["agent"].min()  # the team count repeats on every agent's row
+    return float(np.mean(a["team_case_base_size"][first_agent]))
 
 
 def average_episode_length(table: EpisodeTable) -> float:
@@ -502,6 +512,7 @@ def summarize(
         "recovery_after_shift": recovery.mean,
         "censored_recoveries": recovery.censored,
         "stored_cases": stored_cases(a),
+        "stored_cases_team": stored_cases_team(a),
         "n_episodes": int(np.unique(a["episode"]).size),
         "n_agents": int(np.unique(a["agent"]).size),
         "total_steps": total_steps(a),

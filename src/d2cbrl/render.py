@@ -8,7 +8,8 @@ import numpy as np
 
 from d2cbrl.env import ShiftGrid
 from d2cbrl.env.render import random_policy, rollout_frames, write_gif
-from d2cbrl.training import load_learner, make_env, run_episode, run_streams
+from d2cbrl.runs import load_learner, run_streams
+from d2cbrl.training import make_env, run_episode
 
 
 def render_random(

@@ -1,55 +1,41 @@
 """Algorithm 1 of the paper: the one place where the environment meets the learners.
 
 ``train(config) -> TrainResult`` is a pure function of the config (one seed → bit-identical
-episodes and weights), so a sweep maps it over many configs. With ``out_dir`` it writes the run
-folder of DESIGN §5::
-
-    <out_dir>/<run_id>/config.json     validated config + package versions (written first)
-    <out_dir>/<run_id>/episodes.csv    one row per agent and episode (grows as the run goes)
-    <out_dir>/<run_id>/checkpoint.pt   everything needed to continue (every K episodes)
-    <out_dir>/<run_id>/model.pt        the final learner state (for ``d2cbrl render``)
-    <out_dir>/<run_id>/summary.json    the paper's metrics, written last: its presence = finished
-
-A finished run is never redone: calling ``train`` again returns the stored result. With
-``resume=True`` an interrupted run continues from its last checkpoint, and its final
-``episodes.csv`` and ``summary.json`` are byte-identical to an uninterrupted run's.
+episodes and weights), so a sweep maps it over many configs. With ``out_dir`` it keeps the run
+folder of DESIGN §5 (:mod:`d2cbrl.runs`). A finished run is never redone: calling ``train``
+again returns the stored result. With ``resume=True`` an interrupted run continues from its
+last checkpoint, and its final ``episodes.csv`` and ``summary.json`` are byte-identical to an
+uninterrupted run's.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import importlib.metadata
-import platform
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import torch
 
 from d2cbrl import metrics
 from d2cbrl.cbr import make_problem
-from d2cbrl.checkpoint import load_checkpoint, save_checkpoint
 from d2cbrl.config import TrainConfig
 from d2cbrl.env import ShiftGrid
-from d2cbrl.io import atomic_write_json, read_json
-from d2cbrl.learners import Branch, Choice, Learner, make_learner
+from d2cbrl.io import atomic_write_json
+from d2cbrl.learners import Branch, Learner, make_learner
+from d2cbrl.rl import Transition
+from d2cbrl.runs import (
+    EpisodeRows,
+    TrainResult,
+    load_result,
+    restore_run_state,
+    run_streams,
+    save_run_state,
+    write_config,
+)
 
-CHECKPOINT_FORMAT = 1
-
-
-@dataclass(frozen=True)
-class TrainResult:
-    """What one run produced."""
-
-    config: TrainConfig
-    run_id: str
-    episodes: list[
-        dict[str, int | float]
-    ]  # one row per agent and episode (metrics.EPISODE_COLUMNS)
-    summary: dict[str, Any]  # metrics.summarize(episodes)
-    run_dir: Path | None = None
+__all__ = ["TrainResult", "make_env", "run_episode", "run_streams", "train"]
 
 
 @dataclass
@@ -64,20 +50,8 @@ class _EpisodeStats:
         self.length = np.zeros(n, dtype=np.int64)
         self.success = np.zeros(n, dtype=bool)
         self.collisions = np.zeros(n, dtype=np.int64)
+        self.case_collisions = np.zeros(n, dtype=np.int64)  # collisions on a case's action
         self.branch_counts = np.zeros((n, len(Branch)), dtype=np.int64)
-
-
-# -- seeding ------------------------------------------------------------------------------
-
-
-def run_streams(seed: int) -> tuple[int, np.random.SeedSequence]:
-    """One ``SeedSequence`` per run → (environment seed, learner seed sequence).
-
-    The environment seed depends on ``seed`` alone, so every algorithm run with one seed meets
-    the same layouts (paired comparisons).
-    """
-    env_seeds, learner_seeds = np.random.SeedSequence(seed).spawn(2)
-    return int(env_seeds.generate_state(1, np.uint32)[0]), learner_seeds
 
 
 def make_env(config: TrainConfig, render_mode: str | None = None) -> ShiftGrid:
@@ -109,12 +83,6 @@ def _stack(
     return views, positions
 
 
-def _action(choice: Choice) -> int:
-    if choice.action is None:  # select_actions fills in the DQN leaf; None here is a bug
-        raise RuntimeError(f"no action chosen on branch {choice.branch.name}")
-    return choice.action
-
-
 def _frame(env: ShiftGrid) -> np.ndarray:
     frame = env.render()
     if not isinstance(frame, np.ndarray):
@@ -131,7 +99,7 @@ def run_episode(
     explore: bool | None = None,
     reset_seed: int | None = None,
     frames: list[np.ndarray] | None = None,
-) -> list[dict[str, int | float]]:
+) -> EpisodeRows:
     """One episode of Algorithm 1 (lines 5–33); returns one row per agent.
 
     ``reset_seed`` starts the environment's run at ``episode`` (first episode or a resume);
@@ -151,73 +119,73 @@ def run_episode(
     n = learner.n_agents
     names = list(env.possible_agents)
     shortest_path = [int(infos[a]["shortest_path"]) for a in names]
-    positions_now = np.array([infos[a]["position"] for a in names], dtype=np.int64)  # (N, 2)
+    cells = np.array([infos[a]["position"] for a in names], dtype=np.int64)  # (N, 2)
     epsilons = (learner.epsilon_case, learner.epsilon_dqn)
     stats = _EpisodeStats(n)
-    learner.begin_episode(episode)  # line 5: clear the temporary case bases
+    learner.begin_episode(episode, cells)  # line 5: clear the temporary case bases
     if frames is not None:
         frames.append(_frame(env))
+    active = np.ones(n, dtype=bool)  # (N,) agents still on the grid
+    views, positions = _stack(observations, names, active, config.view_size, config.global_coords)
     step = 0
     while env.agents:  # line 6: not all agents done and step ≤ max_steps
         learner.receive(step)  # Eq. 9: CommO_j(t) = CommA_i(t − 1)
         active = np.array([a in env.agents for a in names])  # (N,)
-        views, positions = _stack(
-            observations, names, active, config.view_size, config.global_coords
-        )
-        problems: list[bytes | None] = [
+        problems = [
             make_problem(views[i], None if positions is None else positions[i])
             if active[i]
             else None
             for i in range(n)
         ]
         choices = learner.select_actions(problems, views, positions, explore=explore)  # 7–21
-        actions = {names[i]: _action(c) for i, c in enumerate(choices) if c is not None}
+        actions = {names[i]: c.action for i, c in enumerate(choices) if c is not None}
         observations, rewards, terminations, _, infos = env.step(actions)  # line 22
+        next_views, next_positions = _stack(
+            observations, names, active, config.view_size, config.global_coords
+        )
 
-        action_arr = np.zeros(n, dtype=np.int64)
-        reward_arr = np.zeros(n, dtype=np.float32)
-        terminated_arr = np.zeros(n, dtype=bool)
+        action = np.zeros(n, dtype=np.int64)
+        reward = np.zeros(n, dtype=np.float32)
+        terminated = np.zeros(n, dtype=bool)
         from_case = np.zeros(n, dtype=bool)
+        cells_before = cells.copy()
         reached: list[int] = []
         for i, choice in enumerate(choices):  # lines 23–27, bookkeeping per agent
             if choice is None:
                 continue
-            assert choice.action is not None
             agent, info = names[i], infos[names[i]]
-            action_arr[i] = choice.action
-            reward_arr[i] = rewards[agent]
-            terminated_arr[i] = terminations[agent]
+            action[i] = choice.action
+            reward[i] = rewards[agent]
+            terminated[i] = terminations[agent]
             from_case[i] = choice.branch is Branch.CASE
-            positions_now[i] = info["position"]
+            cells[i] = info["position"]
             stats.ret[i] += rewards[agent]
             stats.length[i] += 1
             stats.collisions[i] += bool(info["collision"])
+            stats.case_collisions[i] += bool(info["collision"]) and bool(from_case[i])
             stats.branch_counts[i, choice.branch] += 1
             if info["reached_target"]:
                 stats.success[i] = True
                 reached.append(i)
         if learn:
-            for i, (problem, choice) in enumerate(zip(problems, choices, strict=True)):
-                if problem is not None and choice is not None:
-                    learner.reuse(i, problem, choice)  # line 24, Eq. 5
-            next_views, next_positions = _stack(
-                observations, names, active, config.view_size, config.global_coords
-            )
-            learner.dqn.store(
+            learner.reuse(problems, choices, cells_before)  # line 24, Eq. 5
+            learner.store(
+                Transition(
+                    view=views,
+                    position=positions,
+                    action=action,
+                    reward=reward,
+                    next_view=next_views,
+                    next_position=next_positions,
+                    terminated=terminated,
+                    from_case=from_case,
+                ),
                 active,
-                views,
-                positions,
-                action_arr,
-                reward_arr,
-                next_views,
-                next_positions,
-                terminated_arr,
-                from_case,
             )  # line 25
             for i in reached:  # Eq. 8: CommA_i(t) = OwnTCB_i(t) when the objective is reached
-                learner.communicate(step, i, positions_now)
-            if learner.dqn.ready():
-                learner.dqn.update()  # line 26, Eq. 10
+                learner.communicate(step, i, cells)
+            learner.update()  # line 26, Eq. 10
+        views, positions = next_views, next_positions
         step += 1
         if frames is not None:
             frames.append(_frame(env))
@@ -235,11 +203,12 @@ def _episode_rows(
     epsilons: tuple[float, float],
     layout: int,
     shortest_path: list[int],
-) -> list[dict[str, int | float]]:
+) -> EpisodeRows:
     """The episode's rows of ``episodes.csv``, one per agent (metrics.EPISODE_COLUMNS)."""
     sent, received = learner.messages()
     uses_cases = learner.memory.uses_cases
-    rows: list[dict[str, int | float]] = []
+    team_cases = learner.team_case_base_size()
+    rows: EpisodeRows = []
     for i in range(learner.n_agents):
         counts = stats.branch_counts[i]
         rows.append(
@@ -250,11 +219,13 @@ def _episode_rows(
                 "length": int(stats.length[i]),
                 "success": int(stats.success[i]),
                 "collisions": int(stats.collisions[i]),
+                "case_collisions": int(stats.case_collisions[i]),
                 "n_random": int(counts[Branch.RANDOM_CASE] + counts[Branch.RANDOM_DQN]),
                 "n_case": int(counts[Branch.CASE]),
                 "n_dqn": int(counts[Branch.DQN]),
                 "cases_reused": len(learner.reused[i]),
                 "case_base_size": learner.case_base_size(i),
+                "team_case_base_size": team_cases,
                 "messages_sent": int(sent[i]),
                 "messages_received": int(received[i]),
                 "epsilon_case": float(epsilons[0]) if uses_cases else 0.0,  # IDQN has no ε1
@@ -264,17 +235,6 @@ def _episode_rows(
             }
         )
     return rows
-
-
-def package_versions() -> dict[str, str]:
-    """Versions that matter for reproducing a run."""
-    versions = {"python": platform.python_version()}
-    for name in ("d2cbrl", "torch", "numpy", "pettingzoo", "gymnasium"):
-        try:
-            versions[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            versions[name] = "unknown"
-    return versions
 
 
 class _Progress:
@@ -342,16 +302,13 @@ def train(
     env_seed, learner_seeds = run_streams(config.seed)
     env = make_env(config)
     learner = make_learner(config, learner_seeds)
-    rows: list[dict[str, int | float]] = []
+    rows: EpisodeRows = []
     start = 0
     if run_dir is not None:
         checkpoint = run_dir / "checkpoint.pt"
         if resume and checkpoint.exists():
-            start, rows = _restore(checkpoint, config, learner)
-        atomic_write_json(
-            run_dir / "config.json",
-            {"run_id": run_id, "config": config.to_dict(), "versions": package_versions()},
-        )
+            start, rows = restore_run_state(checkpoint, config, learner)
+        write_config(run_dir, config)
         metrics.write_episodes_csv(rows, run_dir / "episodes.csv")
 
     bar = _Progress(progress, start, config.episodes, f"{config.algo} {run_id}")
@@ -368,79 +325,14 @@ def train(
                 and done % checkpoint_every == 0
                 and done < config.episodes
             ):
-                _save(run_dir / "checkpoint.pt", config, learner, done, rows)
+                save_run_state(run_dir / "checkpoint.pt", config, learner, done, rows)
         bar.update(episode_rows)
     bar.close()
 
     summary = metrics.summarize(rows)
     if run_dir is not None:
-        save_checkpoint(run_dir / "model.pt", _state(config, learner, config.episodes, []))
+        save_run_state(run_dir / "model.pt", config, learner, config.episodes, [])
         metrics.write_episodes_csv(rows, run_dir / "episodes.csv")
         atomic_write_json(run_dir / "summary.json", summary)  # last: marks the run finished
         (run_dir / "checkpoint.pt").unlink(missing_ok=True)
     return TrainResult(config, run_id, rows, summary, run_dir)
-
-
-def _state(
-    config: TrainConfig, learner: Learner, next_episode: int, rows: list[dict[str, int | float]]
-) -> dict[str, Any]:
-    return {
-        "format": CHECKPOINT_FORMAT,
-        "run_id": config.run_id(),
-        "next_episode": next_episode,
-        "learner": learner.state_dict(),
-        "rows": [[row[c] for c in metrics.EPISODE_COLUMNS] for row in rows],
-    }
-
-
-def _save(
-    path: Path,
-    config: TrainConfig,
-    learner: Learner,
-    next_episode: int,
-    rows: list[dict[str, int | float]],
-) -> None:
-    save_checkpoint(path, _state(config, learner, next_episode, rows))
-
-
-def _restore(
-    path: Path, config: TrainConfig, learner: Learner
-) -> tuple[int, list[dict[str, int | float]]]:
-    state = load_checkpoint(path)
-    if state.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path}: unsupported checkpoint format {state.get('format')!r}")
-    if state.get("run_id") != config.run_id():
-        raise ValueError(f"{path} belongs to run {state.get('run_id')!r}, not {config.run_id()!r}")
-    next_episode = state["next_episode"]
-    if not isinstance(next_episode, int) or not 0 <= next_episode <= config.episodes:
-        raise ValueError(f"{path}: invalid next_episode {next_episode!r}")
-    learner.load_state_dict(state["learner"])
-    rows = [dict(zip(metrics.EPISODE_COLUMNS, values, strict=True)) for values in state["rows"]]
-    return next_episode, rows
-
-
-def load_result(run_dir: Path | str) -> TrainResult:
-    """The stored result of a finished run folder."""
-    run_dir = Path(run_dir)
-    stored = read_json(run_dir / "config.json")
-    config = TrainConfig.from_dict(stored["config"])
-    rows = metrics.read_episodes_csv(run_dir / "episodes.csv")
-    summary = read_json(run_dir / "summary.json")
-    return TrainResult(config, config.run_id(), rows, summary, run_dir)
-
-
-def load_learner(run_dir: Path | str) -> tuple[TrainConfig, Learner]:
-    """The final learner of a finished run (for rendering its policy)."""
-    run_dir = Path(run_dir)
-    if not (run_dir / "config.json").exists():
-        raise ValueError(f"{run_dir} is not a run folder (it has no config.json)")
-    stored = read_json(run_dir / "config.json")
-    config = TrainConfig.from_dict(stored["config"])
-    model = run_dir / "model.pt"
-    if not model.exists():
-        raise ValueError(f"{run_dir} has no model.pt: the run has not finished")
-    state = load_checkpoint(model)
-    _, learner_seeds = run_streams(config.seed)
-    learner = make_learner(config, learner_seeds)
-    learner.load_state_dict(state["learner"])
-    return config, learner

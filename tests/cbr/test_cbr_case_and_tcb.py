@@ -117,7 +117,7 @@ def test_to_cases_steps_to_go_count_down_to_one() -> None:
     tcb = OwnTCB()
     for problem, action in [(A, 0), (B, 1), (C, 2), (B, 3), (D, 1)]:
         tcb.add(problem, action)
-    cases = tcb.to_cases(trust=0.5, source=1, episode=7)
+    cases = tcb.to_cases(source=1, episode=7)
     assert [(c.problem, c.action, c.steps_to_go) for c in cases] == [
         (A, 0, 3),
         (B, 3, 2),
@@ -133,21 +133,9 @@ def test_clear_and_pairs_is_a_copy() -> None:
     pairs.append((B, 1))
     assert tcb.pairs() == [(A, 0)]
     tcb.clear()
-    assert len(tcb) == 0 and tcb.to_cases(trust=0.5, source=0, episode=0) == []
+    assert len(tcb) == 0 and tcb.to_cases(source=0, episode=0) == []
     tcb.add(b"a longer problem", 1)  # the problem size is fixed again after a clear
     assert len(tcb) == 1
-
-
-def test_own_tcb_rejects_bad_input_without_changing() -> None:
-    tcb = OwnTCB()
-    tcb.add(A, 0)
-    with pytest.raises(ValueError, match="problem"):
-        tcb.add(b"AB", 1)  # different size from earlier problems
-    with pytest.raises(ValueError, match="problem"):
-        tcb.add("A", 1)  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="action"):
-        tcb.add(A, -1)
-    assert tcb.pairs() == [(A, 0)]
 
 
 @settings(max_examples=200, deadline=None)
@@ -183,8 +171,30 @@ def test_others_tcb_keeps_receipt_order_and_duplicates() -> None:
     assert len(tcb) == 0 and tcb.cases() == []
 
 
-def test_others_tcb_rejects_non_cases_atomically() -> None:
-    tcb = OthersTCB()
-    with pytest.raises(ValueError, match="Case"):
-        tcb.receive([Case(A, 0, 0.5, 1, 0, 0), (A, 0)])  # type: ignore[list-item]
-    assert len(tcb) == 0
+def test_loop_erasure_by_state_keeps_distinct_cells_with_identical_views() -> None:
+    # Open floor: the cells (0, 0), (0, 1) and (0, 2) all show view A; a wall shows B.
+    # Keyed by the view, the second and third A would erase the path back to the first
+    # (steps_to_go 2 instead of 4); keyed by the displacement, nothing is a loop.
+    tcb = OwnTCB()
+    for displacement, (view, action) in zip(
+        [(0, 0), (0, 1), (0, 2), (0, 3)], [(A, 3), (A, 3), (A, 3), (B, 1)], strict=True
+    ):
+        tcb.add(view, action, state=displacement)
+    assert tcb.pairs() == [(A, 3), (A, 3), (A, 3), (B, 1)]
+    assert [c.steps_to_go for c in tcb.to_cases(source=0, episode=0)] == [4, 3, 2, 1]
+    by_view = OwnTCB()
+    for view, action in [(A, 3), (A, 3), (A, 3), (B, 1)]:
+        by_view.add(view, action)
+    assert by_view.pairs() == [(A, 3), (B, 1)]
+
+
+def test_loop_erasure_by_state_erases_a_real_loop() -> None:
+    # (0,0) → (0,1) → (1,1) → (0,1) again: the detour through (1,1) is cut, and the
+    # action of the last visit to (0,1) is kept, whatever the views were.
+    tcb = OwnTCB()
+    for state, view, action in [((0, 0), A, 3), ((0, 1), B, 1), ((1, 1), C, 0), ((0, 1), D, 3)]:
+        tcb.add(view, action, state=state)
+    assert tcb.pairs() == [(A, 3), (D, 3)]
+    assert loop_erased(
+        [(A, 3), (B, 1), (C, 0), (D, 3)], states=[(0, 0), (0, 1), (1, 1), (0, 1)]
+    ) == [(A, 3), (D, 3)]

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from d2cbrl.cbr import Case, CaseBase, OwnTCB, merge_temporary
+from d2cbrl.config import CBRConfig
 
 SIZE = 8  # bytes per hand-made problem
 
@@ -28,7 +29,7 @@ def case(problem: bytes, action: int = 0, steps: int = 1, *, trust: float = 0.9,
 
 
 def nearest_base(**kwargs: float) -> CaseBase:
-    return CaseBase(SIZE, exact=False, **kwargs)
+    return CaseBase(SIZE, exact=False, config=CBRConfig(**kwargs))
 
 
 def trusts(base: CaseBase) -> dict[bytes, float]:
@@ -44,14 +45,7 @@ def trusts(base: CaseBase) -> dict[bytes, float]:
         ({"problem_size": 0}, "problem_size"),
         ({"problem_size": 2.0}, "problem_size"),
         ({"exact": 1}, "exact"),
-        ({"theta_min": -0.1}, "theta_min"),
-        ({"theta_min": 1.1}, "theta_min"),
-        ({"epsilon_d": 0.0}, "epsilon_d"),
-        ({"epsilon_d": math.inf}, "epsilon_d"),
-        ({"t_init": 1.5}, "t_init"),
-        ({"delta_plus": -0.1}, "delta_plus"),
-        ({"delta_minus": math.nan}, "delta_minus"),
-        ({"delta_zero": -1}, "delta_zero"),
+        ({"config": {"theta_min": 0.1}}, "CBRConfig"),
     ],
 )
 def test_constructor_rejects_bad_parameters(kwargs: dict[str, object], match: str) -> None:
@@ -60,19 +54,23 @@ def test_constructor_rejects_bad_parameters(kwargs: dict[str, object], match: st
         CaseBase(**arguments)  # type: ignore[arg-type]
 
 
-def test_problems_of_the_wrong_size_are_rejected_by_name() -> None:
-    base = nearest_base()
-    with pytest.raises(ValueError, match="problem has 3 bytes"):
-        base.retrieve(b"abc")
-    with pytest.raises(ValueError, match="problem must be bytes"):
-        base.retrieve(np.zeros(SIZE, np.uint8))  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="candidate problem"):
-        base.retain([case(cells(0)), case(b"abc")])
-    assert len(base) == 0  # nothing retained: validation comes first
-    with pytest.raises(ValueError, match="reused problem"):
-        base.revise([b"abc"], True)
-    with pytest.raises(ValueError, match="success"):
-        base.revise([], "yes")  # type: ignore[arg-type]
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"theta_min": -0.1}, "theta_min"),
+        ({"theta_min": 1.1}, "theta_min"),
+        ({"epsilon_d": 0.0}, "epsilon_d"),
+        ({"epsilon_d": math.inf}, "epsilon_d"),
+        ({"t_init": 1.5}, "t_init"),
+        ({"delta_plus": -0.1}, "delta_plus"),
+        ({"delta_minus": math.nan}, "delta_minus"),
+        ({"delta_zero": -1}, "delta_zero"),
+        ({"retrieval_ties": "newest"}, "retrieval_ties"),
+    ],
+)
+def test_config_rejects_bad_parameters(kwargs: dict[str, object], match: str) -> None:
+    with pytest.raises(ValueError, match=f"cbr.{match}"):
+        CBRConfig(**kwargs)  # type: ignore[arg-type]
 
 
 # ---------------------------------------------------------------- Retrieve
@@ -130,13 +128,18 @@ def test_nearest_retrieval_picks_the_nearest_and_earliest_on_ties() -> None:
 def test_nearest_retrieval_skips_untrusted_cases() -> None:
     base = nearest_base()
     base.retain([case(cells(0), action=1), case(cells(0, 1, 2), action=2)])
-    # Query cells(0, 1): both at distance 1 → the earlier, cells(0).
+    # Query cells(0, 1): both at distance 1, equally trusted → the earlier, cells(0).
     assert base.retrieve(cells(0, 1)).action == 1  # type: ignore[union-attr]
     base.revise([cells(0)], False)  # 0.5 → 0.4
     base.revise([cells(0)], False)  # → 0.3
     base.revise([cells(0)], False)  # → 0.2
-    base.revise([cells(0)], False)  # → 0.1 (kept)
-    assert base.retrieve(cells(0, 1)).action == 1  # type: ignore[union-attr]
+    base.revise([cells(0)], False)  # → 0.1 (kept, still retrievable by exact match)
+    assert base.retrieve(cells(0)).action == 1  # type: ignore[union-attr]
+    # The tie now goes to the more trusted case ("the most reliable case", Section V-A) ...
+    assert base.retrieve(cells(0, 1)).action == 2  # type: ignore[union-attr]
+    oldest = CaseBase(SIZE, exact=False, config=CBRConfig(retrieval_ties="oldest"))
+    oldest.load_state_dict(base.state_dict())
+    assert oldest.retrieve(cells(0, 1)).action == 1  # type: ignore[union-attr]  # ... or the older
     base.revise([cells(0)], False)  # → 0.0: below θ_min
     assert base.retrieve(cells(0, 1)).action == 2  # type: ignore[union-attr]
     assert base.retrieve(cells(0)).action == 2  # type: ignore[union-attr]  # untrusted exact hit skipped
@@ -190,7 +193,9 @@ def test_growth_beyond_initial_capacity_keeps_every_row() -> None:
 
 
 def test_revise_all_four_branches_on_a_base() -> None:
-    base = CaseBase(SIZE, exact=True, delta_plus=0.1, delta_minus=0.2, delta_zero=0.05)
+    base = CaseBase(
+        SIZE, exact=True, config=CBRConfig(delta_plus=0.1, delta_minus=0.2, delta_zero=0.05)
+    )
     a, b = cells(0), cells(1)
     base.retain([case(a), case(b)])
     base.revise([a], True)
@@ -200,7 +205,7 @@ def test_revise_all_four_branches_on_a_base() -> None:
 
 
 def test_revise_clips_at_both_ends() -> None:
-    base = CaseBase(SIZE, exact=True, delta_plus=0.3, delta_minus=0.3)
+    base = CaseBase(SIZE, exact=True, config=CBRConfig(delta_plus=0.3, delta_minus=0.3))
     base.retain([case(cells(0))])
     for _ in range(3):
         base.revise([cells(0)], True)
@@ -234,7 +239,7 @@ def test_revise_ignores_problems_no_longer_stored() -> None:
 
 
 def test_retain_inserts_with_t_init_ignoring_candidate_trust() -> None:
-    base = CaseBase(SIZE, exact=True, t_init=0.7)
+    base = CaseBase(SIZE, exact=True, config=CBRConfig(t_init=0.7))
     base.retain([case(cells(0), trust=0.1), case(cells(1), trust=1.0)])
     assert trusts(base) == {cells(0): 0.7, cells(1): 0.7}
 
@@ -260,7 +265,7 @@ def test_retain_resolves_duplicates_in_candidate_order() -> None:
 
 
 def test_retain_removes_cases_below_theta_min_preserving_order() -> None:
-    base = CaseBase(SIZE, exact=True, theta_min=0.3, delta_minus=0.25)
+    base = CaseBase(SIZE, exact=True, config=CBRConfig(theta_min=0.3, delta_minus=0.25))
     problems = [cells(i) for i in range(5)]
     base.retain([case(p) for p in problems])
     base.revise([problems[1], problems[3]], False)  # 0.5 → 0.25 < 0.3
@@ -274,15 +279,9 @@ def test_retain_removes_cases_below_theta_min_preserving_order() -> None:
 
 
 def test_retain_with_t_init_below_theta_min_keeps_nothing_new() -> None:
-    base = CaseBase(SIZE, exact=True, t_init=0.05, theta_min=0.1)
+    base = CaseBase(SIZE, exact=True, config=CBRConfig(t_init=0.05, theta_min=0.1))
     base.retain([case(cells(0))])
     assert len(base) == 0
-
-
-def test_retain_rejects_non_cases() -> None:
-    base = CaseBase(SIZE, exact=True)
-    with pytest.raises(ValueError, match="Case"):
-        base.retain([(cells(0), 1)])  # type: ignore[list-item]
 
 
 def test_one_episode_end_to_end_with_own_tcb() -> None:
@@ -291,7 +290,7 @@ def test_one_episode_end_to_end_with_own_tcb() -> None:
     for problem, action in [(cells(0), 1), (cells(1), 2), (cells(2), 0), (cells(1), 3)]:
         own.add(problem, action)
     base.revise([], True)
-    base.retain(own.to_cases(trust=0.5, source=0, episode=0))
+    base.retain(own.to_cases(source=0, episode=0))
     assert [(c.problem, c.action, c.steps_to_go) for c in base.cases()] == [
         (cells(0), 1, 2),
         (cells(1), 3, 1),
@@ -327,7 +326,7 @@ _operations = st.lists(
 @settings(max_examples=150, deadline=None)
 @given(operations=_operations, epsilon_d=st.sampled_from([1.0, 1.5, 2.5]))
 def test_case_base_agrees_with_literal_reference(operations: list[tuple], epsilon_d: float) -> None:
-    base = CaseBase(SIZE, exact=False, epsilon_d=epsilon_d, delta_zero=0.2)
+    base = CaseBase(SIZE, exact=False, config=CBRConfig(epsilon_d=epsilon_d, delta_zero=0.2))
     for operation in operations:
         if operation[0] == "retain":
             before = {c.problem: c for c in base.cases()}
@@ -349,7 +348,7 @@ def test_case_base_agrees_with_literal_reference(operations: list[tuple], epsilo
 
 def _used_base(exact: bool) -> CaseBase:
     rng = np.random.default_rng(0)
-    base = CaseBase(SIZE, exact=exact, delta_zero=0.2)
+    base = CaseBase(SIZE, exact=exact, config=CBRConfig(delta_zero=0.2))
     for episode in range(6):
         problems = [bytes(row) for row in (rng.random((5, SIZE)) < 0.3).astype(np.uint8)]
         actions, steps = rng.integers(0, 4, size=5), rng.integers(1, 9, size=5)
@@ -381,7 +380,7 @@ def test_state_dict_round_trip_gives_identical_behaviour(exact: bool) -> None:
     assert all(
         isinstance(v, np.ndarray | int | float | str | bool | type(None)) for v in state.values()
     )
-    restored = CaseBase(SIZE, exact=exact, delta_zero=0.2)
+    restored = CaseBase(SIZE, exact=exact, config=CBRConfig(delta_zero=0.2))
     restored.retain([case(cells(0))])  # whatever was there is replaced
     restored.load_state_dict(_through_files(state))
     assert restored.cases() == original.cases()
@@ -394,7 +393,7 @@ def test_state_dict_round_trip_gives_identical_behaviour(exact: bool) -> None:
             b.retain([case(q, steps=2, episode=10 + episode) for q in queries[3:8]])
         assert restored.cases() == original.cases()
     # The state is a snapshot: the changes above did not alter it.
-    again = CaseBase(SIZE, exact=exact, delta_zero=0.2)
+    again = CaseBase(SIZE, exact=exact, config=CBRConfig(delta_zero=0.2))
     again.load_state_dict(state)
     assert again.cases() == _used_base(exact).cases()
 

@@ -16,7 +16,6 @@ from d2cbrl.cbr import (
     replaces_existing,
     retained_mask,
     revise_trust,
-    revise_trust_array,
 )
 
 DELTAS = {"delta_plus": 0.1, "delta_minus": 0.2, "delta_zero": 0.05}
@@ -62,60 +61,7 @@ def test_revise_trust_lands_on_the_decimal_grid() -> None:
 def test_revise_trust_failure_of_unreused_case_is_bit_exact() -> None:
     odd = 1.0 / 3.0  # not on the rounding grid: must come back untouched
     assert revise_trust(odd, reused=False, success=False, **DELTAS) == odd
-    out = revise_trust_array(
-        np.array([odd, odd]), reused=np.array([False, True]), success=False, **DELTAS
-    )
-    assert out[0] == odd
-    assert out[1] == pytest.approx(odd - 0.2)
-
-
-def test_revise_trust_array_all_branches_and_no_mutation() -> None:
-    trust = np.array([0.5, 0.5, 0.95, 0.05])
-    before = trust.copy()
-    reused = np.array([True, False, True, False])
-    success_out = revise_trust_array(trust, reused=reused, success=True, **DELTAS)
-    failure_out = revise_trust_array(trust, reused=reused, success=False, **DELTAS)
-    np.testing.assert_array_equal(success_out, [0.6, 0.45, 1.0, 0.0])
-    np.testing.assert_array_equal(failure_out, [0.3, 0.5, 0.75, 0.05])
-    np.testing.assert_array_equal(trust, before)
-
-
-@settings(max_examples=200, deadline=None)
-@given(
-    trust=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=20),
-    reused_bits=st.lists(st.booleans(), min_size=20, max_size=20),
-    success=st.booleans(),
-    deltas=st.tuples(*[st.floats(0.0, 1.0)] * 3),
-)
-def test_revise_trust_array_agrees_with_scalar_rule(
-    trust: list[float],
-    reused_bits: list[bool],
-    success: bool,
-    deltas: tuple[float, float, float],
-) -> None:
-    d = dict(zip(("delta_plus", "delta_minus", "delta_zero"), deltas, strict=True))
-    reused = np.array(reused_bits[: len(trust)])
-    out = revise_trust_array(np.array(trust), reused=reused, success=success, **d)
-    expected = [
-        revise_trust(t, reused=bool(r), success=success, **d)
-        for t, r in zip(trust, reused, strict=True)
-    ]
-    np.testing.assert_array_equal(out, expected)
-    assert ((out >= 0.0) & (out <= 1.0)).all()
-
-
-def test_revise_rejects_negative_or_nan_deltas() -> None:
-    with pytest.raises(ValueError, match="delta_minus"):
-        revise_trust(0.5, reused=True, success=False, **{**DELTAS, "delta_minus": -0.1})
-    with pytest.raises(ValueError, match="delta_zero"):
-        revise_trust_array(
-            np.array([0.5]),
-            reused=np.array([False]),
-            success=True,
-            **{**DELTAS, "delta_zero": math.nan},
-        )
-    with pytest.raises(ValueError, match="shape"):
-        revise_trust_array(np.array([0.5, 0.5]), reused=np.array([True]), success=True, **DELTAS)
+    assert revise_trust(odd, reused=True, success=False, **DELTAS) == pytest.approx(odd - 0.2)
 
 
 # ---------------------------------------------------------------- Eq. 7 and Retain rules
@@ -182,6 +128,17 @@ def test_nearest_case_index_strict_radius_filter_and_ties() -> None:
     assert nearest_case_index(matrix4, norms4, np.array([0.5]), query, 0.1, 2.01) == 0
 
 
+def test_nearest_case_index_ties_go_to_trust_then_age() -> None:
+    # Rows 0, 1, 2 are all one cell away from the query; row 1 is the most trusted.
+    matrix, norms = _matrix([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [1, 1, 1, 1]])
+    query = np.zeros(4, dtype=np.float32)
+    trust = np.array([0.5, 0.7, 0.7, 1.0])
+    assert nearest_case_index(matrix, norms, trust, query, 0.1, 1.5) == 1  # trust, then older
+    assert nearest_case_index(matrix, norms, trust, query, 0.1, 1.5, ties_to_trust=False) == 0
+    trust[1] = 0.05  # below θ_min: out of the running, row 2 is now the most trusted
+    assert nearest_case_index(matrix, norms, trust, query, 0.1, 1.5) == 2
+
+
 def test_nearest_case_index_empty_and_all_untrusted() -> None:
     empty = np.zeros((0, 4), dtype=np.float32)
     query = np.zeros(4, dtype=np.float32)
@@ -193,15 +150,17 @@ def test_nearest_case_index_empty_and_all_untrusted() -> None:
 def _brute_force_nearest(
     rows: np.ndarray, trust: np.ndarray, query: np.ndarray, theta_min: float, epsilon_d: float
 ) -> int | None:
-    """Eq. 4 read literally: a Python loop with exact integer distances."""
-    best, best_distance = None, math.inf
+    """Eq. 4 read literally: a Python loop with exact integer distances; ties → higher trust,
+    then the earliest row."""
+    best, best_key = None, (math.inf, 0.0)
     for i, row in enumerate(rows.tolist()):
         if trust[i] < theta_min:
             continue
         distance = math.sqrt(sum((a - b) ** 2 for a, b in zip(row, query.tolist(), strict=True)))
-        if distance < best_distance:  # strict: the earliest row wins a tie
-            best, best_distance = i, distance
-    return best if best_distance < epsilon_d else None
+        key = (distance, -float(trust[i]))
+        if key < best_key:  # strict: the earliest row wins a full tie
+            best, best_key = i, key
+    return best if best_key[0] < epsilon_d else None
 
 
 @settings(max_examples=300, deadline=None)

@@ -7,12 +7,14 @@ import pytest
 
 from d2cbrl.cbr import Case, OwnTCB
 from d2cbrl.comm import Channel, apply_case_budget, delivery_step, in_range
+from d2cbrl.config import ChannelConfig
 
 ORIGIN = np.zeros((3, 2))  # three agents on one cell
 
 
 def channel(n_agents: int = 3, seed: int = 0, **faults: object) -> Channel[Case]:
-    return Channel(n_agents, rng=np.random.default_rng(seed), **faults)  # type: ignore[arg-type]
+    config = ChannelConfig(**faults)  # type: ignore[arg-type]
+    return Channel(n_agents, rng=np.random.default_rng(seed), config=config)
 
 
 def trajectory(n: int = 4, source: int = 0) -> list[Case]:
@@ -20,7 +22,7 @@ def trajectory(n: int = 4, source: int = 0) -> list[Case]:
     own = OwnTCB()
     for i in range(n):
         own.add(bytes([i, source]), i % 4)
-    return own.to_cases(trust=0.5, source=source, episode=0)
+    return own.to_cases(source=source, episode=0)
 
 
 def test_delivered_at_the_next_step_never_the_same_one() -> None:
@@ -104,8 +106,9 @@ def test_same_seed_same_drops_different_seed_different_drops() -> None:
 def test_drop_draws_do_not_depend_on_range() -> None:
     # One uniform per other agent per broadcast, whatever the positions.
     rng_a, rng_b = np.random.default_rng(4), np.random.default_rng(4)
-    near = Channel(3, rng=rng_a, drop_prob=0.5, range_limit=1.0)
-    far = Channel(3, rng=rng_b, drop_prob=0.5, range_limit=1.0)
+    faults = ChannelConfig(drop_prob=0.5, range_limit=1.0)
+    near = Channel(3, rng=rng_a, config=faults)
+    far = Channel(3, rng=rng_b, config=faults)
     near.broadcast(0, 0, trajectory(), ORIGIN)
     far.broadcast(0, 0, trajectory(), np.array([[0.0, 0.0], [9.0, 9.0], [9.0, 0.0]]))
     assert far.deliver(1) == {}
@@ -166,7 +169,7 @@ def test_receivers_get_a_snapshot_independent_of_the_sender() -> None:
     own = OwnTCB()
     for i in range(3):
         own.add(bytes([i]), i)
-    cases = own.to_cases(trust=0.5, source=0, episode=4)
+    cases = own.to_cases(source=0, episode=4)
     expected = [(c.problem, c.action, c.steps_to_go) for c in cases]
     ch = channel(n_agents=3)
     ch.broadcast(10, 0, cases, ORIGIN)
@@ -190,9 +193,6 @@ def test_single_agent_sends_to_nobody() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"n_agents": 0}, "n_agents"),
-        ({"rng": np.random.RandomState(0)}, "rng"),
-        ({"rng": 0}, "rng"),
         ({"drop_prob": -0.1}, "drop_prob"),
         ({"drop_prob": 1.5}, "drop_prob"),
         ({"drop_prob": math.nan}, "drop_prob"),
@@ -202,6 +202,21 @@ def test_single_agent_sends_to_nobody() -> None:
         ({"range_limit": math.nan}, "range_limit"),
         ({"case_budget": 0}, "case_budget"),
         ({"case_budget": 2.0}, "case_budget"),
+        ({"in_flight_at_end": "keep"}, "in_flight_at_end"),
+    ],
+)
+def test_fault_config_rejects_bad_values(kwargs: dict[str, object], match: str) -> None:
+    with pytest.raises(ValueError, match=f"channel.{match}"):
+        ChannelConfig(**kwargs)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"n_agents": 0}, "n_agents"),
+        ({"rng": np.random.RandomState(0)}, "rng"),
+        ({"rng": 0}, "rng"),
+        ({"config": {"drop_prob": 0.5}}, "ChannelConfig"),
     ],
 )
 def test_constructor_rejects_bad_arguments(kwargs: dict[str, object], match: str) -> None:
@@ -211,27 +226,28 @@ def test_constructor_rejects_bad_arguments(kwargs: dict[str, object], match: str
         Channel(n_agents, **arguments)  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize(
-    ("args", "match"),
-    [
-        ((-1, 0, None, ORIGIN), "step"),
-        ((0, 3, None, ORIGIN), "sender"),
-        ((0, -1, None, ORIGIN), "sender"),
-        ((0, 0, None, np.zeros((2, 2))), "positions"),
-        ((0, 0, None, np.zeros(6)), "positions"),
-        ((0, 0, None, np.array([[0, 0], [1, np.nan], [0, 0]])), "positions"),
-        ((0, 0, None, [["a", "b"]] * 3), "positions"),
-        ((0, 0, "not cases", ORIGIN), "cases"),
-        ((0, 0, [object()], ORIGIN), "steps_to_go"),
-    ],
-)
-def test_broadcast_rejects_bad_arguments_without_side_effects(args: tuple, match: str) -> None:
-    rng = np.random.default_rng(0)
-    ch = Channel(3, rng=rng, drop_prob=0.5)
-    step, sender, cases, positions = args
-    with pytest.raises(ValueError, match=match):
-        ch.broadcast(step, sender, trajectory() if cases is None else cases, positions)
-    assert ch.in_flight == 0 and ch.messages_sent.sum() == 0
-    assert rng.random() == np.random.default_rng(0).random()  # no draw was made
-    with pytest.raises(ValueError, match="step"):
-        ch.deliver(-1)
+def test_flush_delivers_everything_in_flight_whatever_its_delay() -> None:
+    ch = channel(delay=20)
+    first, second = trajectory(3, source=0), trajectory(2, source=1)
+    ch.broadcast(4, 0, first, ORIGIN)
+    ch.broadcast(9, 1, second, ORIGIN)
+    assert ch.deliver(10) == {}  # both still 20 steps away
+    delivered = ch.flush()
+    assert delivered == {0: second, 1: first, 2: first + second}
+    assert list(delivered) == [0, 1, 2]  # receivers ascending, cases in send order
+    assert ch.in_flight == 0 and ch.flush() == {}
+    assert ch.messages_received.tolist() == [1, 1, 2]
+
+
+def test_flush_drops_in_flight_messages_under_the_literal_reading() -> None:
+    ch = channel(in_flight_at_end="drop")
+    ch.broadcast(4, 0, trajectory(), ORIGIN)
+    assert ch.flush() == {}
+    assert ch.in_flight == 0 and ch.messages_received.sum() == 0
+    assert ch.messages_sent.tolist() == [1, 0, 0]
+
+
+def test_flush_keeps_drops_and_range_decided_at_send_time() -> None:
+    ch = channel(range_limit=1.0)
+    ch.broadcast(0, 0, trajectory(), np.array([[0.0, 0.0], [0.0, 1.0], [5.0, 5.0]]))
+    assert list(ch.flush()) == [1]  # agent 2 was out of range when the message left

@@ -72,7 +72,7 @@ def test_distributed_bases_are_revised_and_retained_per_agent() -> None:
     memory.case_bases[1].retain([case(1)])
     own, others = tcbs(2)
     own[0].add(problem(5), 3)
-    others[1].receive(own[0].to_cases(trust=0.5, source=0, episode=0))  # agent 1 received it
+    others[1].receive(own[0].to_cases(source=0, episode=0))  # agent 1 received it
     memory.end_episode(0, own, others, reused=[set(), {problem(1)}], success=[True, False])
     t0 = {c.problem[0]: c.trust for c in memory.case_bases[0].cases()}
     t1 = {c.problem[0]: c.trust for c in memory.case_bases[1].cases()}

@@ -10,13 +10,23 @@ from d2cbrl.learners import Branch, decay_epsilon, select_action
 
 CASE = Case(problem=b"\x00" * 4, action=3, trust=0.5, steps_to_go=2, source=1, episode=0)
 TRIALS = 20_000
+GREEDY = 2  # what a stub argmax Q answers
+
+
+def _greedy() -> int:
+    return GREEDY
 
 
 def _branches(retrieve, epsilon_case: float, epsilon_dqn: float, seed: int = 0) -> Counter:
     rng = np.random.default_rng(seed)
     return Counter(
         select_action(
-            rng, epsilon_case=epsilon_case, epsilon_dqn=epsilon_dqn, retrieve=retrieve
+            rng,
+            epsilon_case=epsilon_case,
+            epsilon_dqn=epsilon_dqn,
+            retrieve=retrieve,
+            greedy=_greedy,
+            n_actions=4,
         ).branch
         for _ in range(TRIALS)
     )
@@ -41,7 +51,12 @@ def test_case_found_probabilities_and_action() -> None:
     assert _close(counts[Branch.CASE], 0.7)
     assert counts[Branch.DQN] == counts[Branch.RANDOM_DQN] == 0
     choice = select_action(
-        np.random.default_rng(1), epsilon_case=0.0, epsilon_dqn=1.0, retrieve=lambda: CASE
+        np.random.default_rng(1),
+        epsilon_case=0.0,
+        epsilon_dqn=1.0,
+        retrieve=lambda: CASE,
+        greedy=_greedy,
+        n_actions=4,
     )
     assert (choice.branch, choice.action, choice.case) == (Branch.CASE, 3, CASE)
 
@@ -57,20 +72,43 @@ def test_retrieve_is_not_consulted_on_the_epsilon_case_branch() -> None:
     calls = []
     rng = np.random.default_rng(0)
     for _ in range(200):
-        select_action(rng, epsilon_case=1.0, epsilon_dqn=0.0, retrieve=lambda: calls.append(1))
+        select_action(
+            rng,
+            epsilon_case=1.0,
+            epsilon_dqn=0.0,
+            retrieve=lambda: calls.append(1),
+            greedy=_greedy,
+            n_actions=4,
+        )
     assert calls == []
 
 
-def test_random_actions_are_uniform_and_dqn_leaf_has_no_action() -> None:
+def test_random_actions_are_uniform_and_the_dqn_leaf_asks_argmax_q_only() -> None:
     rng = np.random.default_rng(2)
+    asked: list[int] = []
+
+    def greedy() -> int:
+        asked.append(1)
+        return GREEDY
+
     actions = Counter(
-        select_action(rng, epsilon_case=1.0, epsilon_dqn=0.0, retrieve=lambda: None).action
+        select_action(
+            rng,
+            epsilon_case=1.0,
+            epsilon_dqn=0.0,
+            retrieve=lambda: None,
+            greedy=greedy,
+            n_actions=4,
+        ).action
         for _ in range(TRIALS)
     )
     assert set(actions) == {0, 1, 2, 3}
     assert all(_close(actions[a], 0.25) for a in range(4))
-    greedy = select_action(rng, epsilon_case=0.0, epsilon_dqn=0.0, retrieve=lambda: None)
-    assert greedy.branch is Branch.DQN and greedy.action is None
+    assert asked == []  # a random leaf never evaluates the network
+    choice = select_action(
+        rng, epsilon_case=0.0, epsilon_dqn=0.0, retrieve=lambda: None, greedy=greedy, n_actions=4
+    )
+    assert (choice.branch, choice.action, asked) == (Branch.DQN, GREEDY, [1])
 
 
 def test_decay_schedule() -> None:

@@ -15,7 +15,6 @@ from d2cbrl.cbr.rules import (
     replaces_existing,
     retained_mask,
     revise_trust,
-    revise_trust_array,
 )
 from d2cbrl.cbr.temporary import OthersTCB, OwnTCB, loop_erased
 
@@ -33,5 +32,4 @@ __all__ = [
     "replaces_existing",
     "retained_mask",
     "revise_trust",
-    "revise_trust_array",
 ]

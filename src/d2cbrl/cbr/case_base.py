@@ -19,15 +19,15 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from d2cbrl.cbr._checks import as_bool, as_float, as_int
 from d2cbrl.cbr.case import Case
 from d2cbrl.cbr.rules import (
     exact_case_index,
     nearest_case_index,
     replaces_existing,
     retained_mask,
-    revise_trust_array,
+    revise_trust,
 )
+from d2cbrl.config import CBRConfig
 
 __all__ = ["CaseBase"]
 
@@ -57,34 +57,24 @@ class CaseBase:
     Args:
         problem_size: length in bytes of every problem.
         exact: True with global coordinates (Eq. 4 exact match), False for the
-            trust-filtered nearest neighbour within ``epsilon_d``.
-        theta_min: θ_min, minimum trust to be retrieved and to stay in the base.
-        epsilon_d: ε_d, retrieval radius (strict: distance < ε_d); on 0/1 views the
-            default 1.5 allows at most two differing cells.
-        t_init: trust given to every case that enters (or replaces one in) the base.
-        delta_plus, delta_minus, delta_zero: δ⁺, δ⁻, δ⁰ of Eq. 6.
+            trust-filtered nearest neighbour within ``config.epsilon_d``.
+        config: θ_min, ε_d, t_init, δ⁺, δ⁻, δ⁰ and the retrieval tie rule (validated there).
     """
 
-    def __init__(
-        self,
-        problem_size: int,
-        *,
-        exact: bool,
-        theta_min: float = 0.1,
-        epsilon_d: float = 1.5,
-        t_init: float = 0.5,
-        delta_plus: float = 0.1,
-        delta_minus: float = 0.1,
-        delta_zero: float = 0.1,
-    ) -> None:
-        self.problem_size: int = as_int(problem_size, "problem_size", minimum=1)
-        self.exact: bool = as_bool(exact, "exact")
-        self.theta_min: float = as_float(theta_min, "theta_min", low=0.0, high=1.0)
-        self.epsilon_d: float = as_float(epsilon_d, "epsilon_d", low=0.0, low_open=True)
-        self.t_init: float = as_float(t_init, "t_init", low=0.0, high=1.0)
-        self.delta_plus: float = as_float(delta_plus, "delta_plus", low=0.0)
-        self.delta_minus: float = as_float(delta_minus, "delta_minus", low=0.0)
-        self.delta_zero: float = as_float(delta_zero, "delta_zero", low=0.0)
+    def __init__(self, problem_size: int, *, exact: bool, config: CBRConfig | None = None) -> None:
+        config = CBRConfig() if config is None else config
+        if not isinstance(config, CBRConfig):
+            raise ValueError(f"config must be a CBRConfig, got {type(config).__name__}")
+        if isinstance(problem_size, bool) or not isinstance(problem_size, int) or problem_size < 1:
+            raise ValueError(f"problem_size must be an integer >= 1, got {problem_size!r}")
+        if not isinstance(exact, bool):
+            raise ValueError(f"exact must be a bool, got {exact!r}")
+        self.problem_size = problem_size
+        self.exact = exact
+        self.config = config
+        self.theta_min = config.theta_min
+        self.epsilon_d = config.epsilon_d
+        self.t_init = config.t_init
         self._allocate(_INITIAL_CAPACITY)
 
     # ------------------------------------------------------------------ storage
@@ -182,9 +172,8 @@ class CaseBase:
 
         Exact mode: the case with exactly this problem, if trusted (trust >= θ_min).
         Nearest mode: among trusted cases, the nearest (Euclidean) to ``problem``, if
-        closer than ε_d; ties go to the earliest inserted case.
+        closer than ε_d; ties go to the more trusted, then the earliest inserted case.
         """
-        self._check_problem(problem, "problem")
         n = self._n
         # Also right in nearest mode: problems are unique, so an exact hit is the one
         # case at distance 0 — the unique nearest — and the scan can be skipped.
@@ -198,6 +187,7 @@ class CaseBase:
                 query,
                 self.theta_min,
                 self.epsilon_d,
+                ties_to_trust=self.config.retrieval_ties == "trust",
             )
         return None if row is None else self._case_at(row)
 
@@ -210,21 +200,17 @@ class CaseBase:
                 removed by an earlier Retain of a shared base) are ignored.
             success: whether that agent reached the target.
         """
-        success = as_bool(success, "success")
-        reused = list(reused)
-        for problem in reused:
-            self._check_problem(problem, "reused problem")
-        n = self._n
-        was_reused = np.zeros(n, dtype=np.bool_)  # (n_cases,)
-        was_reused[[self._rows[p] for p in reused if p in self._rows]] = True
-        self._trust[:n] = revise_trust_array(
-            self._trust[:n],
-            reused=was_reused,
-            success=success,
-            delta_plus=self.delta_plus,
-            delta_minus=self.delta_minus,
-            delta_zero=self.delta_zero,
-        )
+        reused_rows = {self._rows[p] for p in reused if p in self._rows}
+        c = self.config
+        for row in range(self._n):
+            self._trust[row] = revise_trust(
+                float(self._trust[row]),
+                reused=row in reused_rows,
+                success=success,
+                delta_plus=c.delta_plus,
+                delta_minus=c.delta_minus,
+                delta_zero=c.delta_zero,
+            )
 
     def retain(self, candidates: Iterable[Case]) -> None:
         """Retain: store candidates (one case per problem), then drop untrusted cases.
@@ -236,11 +222,6 @@ class CaseBase:
         in insertion order — only by a candidate with strictly smaller steps_to_go.
         Finally every case with trust < θ_min is removed.
         """
-        candidates = list(candidates)
-        for candidate in candidates:  # validate all before changing anything
-            if not isinstance(candidate, Case):
-                raise ValueError(f"candidates must be Case objects, got {type(candidate).__name__}")
-            self._check_problem(candidate.problem, "candidate problem")
         for candidate in candidates:
             row = self._rows.get(candidate.problem)
             if row is None:
@@ -289,7 +270,7 @@ class CaseBase:
             "version": _STATE_VERSION,
             "problem_size": self.problem_size,
             "exact": self.exact,
-            **{name: getattr(self, name) for name in _HYPERPARAMETERS},
+            **{name: getattr(self.config, name) for name in _HYPERPARAMETERS},
             "problems": problems.reshape(n, self.problem_size).copy(),
             "action": self._action[:n].copy(),
             "trust": self._trust[:n].copy(),
@@ -315,10 +296,10 @@ class CaseBase:
         if state["version"] != _STATE_VERSION:
             raise ValueError(f"state_dict version {state['version']!r} is not {_STATE_VERSION}")
         for name in ("problem_size", "exact", *_HYPERPARAMETERS):
-            if state[name] != getattr(self, name):
+            mine = getattr(self.config if name in _HYPERPARAMETERS else self, name)
+            if state[name] != mine:
                 raise ValueError(
-                    f"state_dict has {name}={state[name]!r}, this case base has "
-                    f"{getattr(self, name)!r}"
+                    f"state_dict has {name}={state[name]!r}, this case base has {mine!r}"
                 )
         for name, dtype in _STATE_ARRAYS.items():
             array = state[name]

@@ -26,22 +26,10 @@ __all__ = [
     "replaces_existing",
     "retained_mask",
     "revise_trust",
-    "revise_trust_array",
 ]
 
 TRUST_DECIMALS = 12
 """Trust values are rounded to this many decimals after each Revise (see module doc)."""
-
-
-def _check_deltas(delta_plus: float, delta_minus: float, delta_zero: float) -> None:
-    """Raise ValueError unless every δ is a finite number >= 0."""
-    for name, value in (
-        ("delta_plus", delta_plus),
-        ("delta_minus", delta_minus),
-        ("delta_zero", delta_zero),
-    ):
-        if not (0.0 <= value < np.inf):
-            raise ValueError(f"{name} must be a finite number >= 0, got {value}")
 
 
 def revise_trust(
@@ -58,7 +46,6 @@ def revise_trust(
     reused & success → +δ⁺; reused & failure → −δ⁻; not reused & success → −δ⁰
     (the decay that removes rarely used cases); not reused & failure → unchanged.
     """
-    _check_deltas(delta_plus, delta_minus, delta_zero)
     if reused and success:
         revised = trust + delta_plus
     elif reused:
@@ -68,38 +55,6 @@ def revise_trust(
     else:
         return trust
     return float(np.round(np.clip(revised, 0.0, 1.0), TRUST_DECIMALS))
-
-
-def revise_trust_array(
-    trust: npt.NDArray[np.float64],
-    *,
-    reused: npt.NDArray[np.bool_],
-    success: bool,
-    delta_plus: float,
-    delta_minus: float,
-    delta_zero: float,
-) -> npt.NDArray[np.float64]:
-    """Eq. 6 for a whole case base: :func:`revise_trust` applied elementwise.
-
-    Args:
-        trust: ``(n_cases,)`` trust values.
-        reused: ``(n_cases,)`` whether each case's action was executed this episode.
-        success: whether the episode (of the agent whose outcome this is) succeeded.
-
-    Returns:
-        A new ``(n_cases,)`` float64 array; the input is not modified.
-    """
-    _check_deltas(delta_plus, delta_minus, delta_zero)
-    trust = np.asarray(trust, dtype=np.float64)
-    reused = np.asarray(reused, dtype=np.bool_)
-    if trust.shape != reused.shape:
-        raise ValueError(f"reused has shape {reused.shape}, trust has {trust.shape}")
-    if not success:
-        # Failed episode: reused cases lose δ⁻, the others are left exactly as they are.
-        revised = np.clip(trust - delta_minus, 0.0, 1.0)
-        return np.where(reused, np.round(revised, TRUST_DECIMALS), trust)
-    revised = np.clip(trust + np.where(reused, delta_plus, -delta_zero), 0.0, 1.0)
-    return np.round(revised, TRUST_DECIMALS)
 
 
 def merge_temporary(own_cases: Iterable[Case], others_cases: Iterable[Case]) -> list[Case]:
@@ -143,11 +98,15 @@ def nearest_case_index(
     query: npt.NDArray[np.float32],
     theta_min: float,
     epsilon_d: float,
+    *,
+    ties_to_trust: bool = True,
 ) -> int | None:
     """Eq. 4 without global coordinates: trust-filtered nearest neighbour within ε_d.
 
     ``argmin_{c: tv_c >= θ_min} ‖query − p_c‖``, returned only if that distance is
-    strictly below ε_d; ties go to the lowest row (the earliest inserted case).
+    strictly below ε_d. Equal distances go to the higher trust ("the most reliable case
+    within a distance threshold", Section V-A), then to the lowest row (the earliest
+    inserted case); ``ties_to_trust=False`` skips the trust step.
 
     Args:
         matrix: ``(n_cases, problem_size)`` float32 problems, one row per case.
@@ -164,7 +123,10 @@ def nearest_case_index(
     sq_dist = sq_norms - 2.0 * (matrix @ query)  # (n_cases,)
     sq_dist += np.float32(query @ query)
     sq_dist[trust < theta_min] = np.inf
-    row = int(np.argmin(sq_dist))  # first minimum: the earliest inserted case wins ties
+    row = int(np.argmin(sq_dist))  # first minimum: the earliest inserted case
     if not sq_dist[row] < epsilon_d * epsilon_d:
         return None
+    if ties_to_trust:
+        tied = np.flatnonzero(sq_dist == sq_dist[row])  # (n_tied,) ascending rows
+        row = int(tied[np.argmax(trust[tied])])  # first maximum: the oldest of the most trusted
     return row

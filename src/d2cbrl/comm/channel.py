@@ -19,7 +19,6 @@ import :mod:`d2cbrl.cbr` (the two packages are independent layers).
 
 from __future__ import annotations
 
-import numbers
 import typing
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -27,6 +26,8 @@ from typing import Any, Generic, Protocol
 
 import numpy as np
 import numpy.typing as npt
+
+from d2cbrl.config import ChannelConfig
 
 __all__ = ["Channel", "RankedCase", "apply_case_budget", "delivery_step", "in_range"]
 
@@ -85,60 +86,35 @@ class _InFlight(Generic[CaseT]):
     cases: tuple[CaseT, ...]
 
 
-def _check_int(value: object, name: str, *, minimum: int, maximum: int | None = None) -> int:
-    """``value`` as a Python int in ``[minimum, maximum]``, or ValueError naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    as_python_int = int(value)
-    if as_python_int < minimum or (maximum is not None and as_python_int > maximum):
-        upper = "" if maximum is None else f" and <= {maximum}"
-        raise ValueError(f"{name} must be >= {minimum}{upper}, got {as_python_int}")
-    return as_python_int
-
-
 class Channel(Generic[CaseT]):
     """Broadcast of successful trajectories between ``n_agents`` agents (Eqs. 8–9).
 
     Args:
         n_agents: number of agents, indexed ``0 … n_agents − 1``.
         rng: generator for the drops (see the module doc for the draw pattern).
-        drop_prob: probability that a message is lost, independently per receiver.
-        delay: extra steps before delivery (0: received at the next step, as the paper).
-        range_limit: maximum sender–receiver distance in cells, or None (unlimited).
-        case_budget: maximum cases per message, or None (unlimited).
+        config: the fault model (validated there): ``drop_prob`` (a message is lost,
+            independently per receiver), ``delay`` (extra steps before delivery; 0: the
+            next step, as the paper), ``range_limit`` (max sender–receiver distance in
+            cells, None: unlimited), ``case_budget`` (max cases per message, None:
+            unlimited), ``in_flight_at_end`` (what :meth:`flush` does).
     """
 
     def __init__(
-        self,
-        n_agents: int,
-        *,
-        rng: np.random.Generator,
-        drop_prob: float = 0.0,
-        delay: int = 0,
-        range_limit: float | None = None,
-        case_budget: int | None = None,
+        self, n_agents: int, *, rng: np.random.Generator, config: ChannelConfig | None = None
     ) -> None:
-        self.n_agents: int = _check_int(n_agents, "n_agents", minimum=1)
+        config = ChannelConfig() if config is None else config
+        if not isinstance(config, ChannelConfig):
+            raise ValueError(f"config must be a ChannelConfig, got {type(config).__name__}")
+        if isinstance(n_agents, bool) or not isinstance(n_agents, int) or n_agents < 1:
+            raise ValueError(f"n_agents must be an integer >= 1, got {n_agents!r}")
         if not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-        if (
-            isinstance(drop_prob, bool)
-            or not isinstance(drop_prob, numbers.Real)
-            or not 0.0 <= drop_prob <= 1.0
-        ):
-            raise ValueError(f"drop_prob must be a number in [0, 1], got {drop_prob!r}")
-        if range_limit is not None and (
-            isinstance(range_limit, bool)
-            or not isinstance(range_limit, numbers.Real)
-            or not range_limit > 0.0  # also rejects NaN
-        ):
-            raise ValueError(f"range_limit must be a number > 0 or None, got {range_limit!r}")
-        self.delay: int = _check_int(delay, "delay", minimum=0)
-        self.case_budget: int | None = (
-            None if case_budget is None else _check_int(case_budget, "case_budget", minimum=1)
-        )
-        self.drop_prob: float = float(drop_prob)
-        self.range_limit: float | None = None if range_limit is None else float(range_limit)
+        self.n_agents = n_agents
+        self.config = config
+        self.drop_prob = config.drop_prob
+        self.delay = config.delay
+        self.range_limit = config.range_limit
+        self.case_budget = config.case_budget
         self._rng: np.random.Generator = rng
         self._in_flight: list[_InFlight[CaseT]] = []  # in send order
         self._messages_sent: npt.NDArray[np.int64] = np.zeros(self.n_agents, dtype=np.int64)
@@ -156,20 +132,7 @@ class Channel(Generic[CaseT]):
         Args:
             positions: ``(n_agents, 2)`` agent positions at send time (for the range limit).
         """
-        step = _check_int(step, "step", minimum=0)
-        sender = _check_int(sender, "sender", minimum=0, maximum=self.n_agents - 1)
-        if isinstance(cases, str | bytes) or not isinstance(cases, Sequence):
-            raise ValueError(f"cases must be a sequence of cases, got {type(cases).__name__}")
-        for case in cases:
-            steps_to_go = getattr(case, "steps_to_go", None)
-            if isinstance(steps_to_go, bool) or not isinstance(steps_to_go, numbers.Integral):
-                raise ValueError(f"cases must have an integer steps_to_go, got {case!r}")
-        where = np.asarray(positions, dtype=np.float64) if _is_numeric(positions) else None
-        if where is None or where.shape != (self.n_agents, 2) or not np.isfinite(where).all():
-            raise ValueError(
-                f"positions must be finite numbers of shape ({self.n_agents}, 2), got {positions!r}"
-            )
-
+        where = np.asarray(positions, dtype=np.float64)
         message = apply_case_budget(cases, self.case_budget)
         receivers = np.array([j for j in range(self.n_agents) if j != sender], dtype=np.int64)
         delivered = in_range(where, sender, self.range_limit)[receivers]  # (n_agents - 1,)
@@ -187,19 +150,31 @@ class Channel(Generic[CaseT]):
             ``{receiver: cases}`` for receivers that got at least one message, receivers
             ascending; a receiver's cases are its messages concatenated in send order.
         """
-        step = _check_int(step, "step", minimum=0)
         due_now = [message for message in self._in_flight if message.due <= step]
         if not due_now:
             return {}
         self._in_flight = [message for message in self._in_flight if message.due > step]
+        return self._hand_over(due_now)
+
+    def flush(self) -> dict[int, list[CaseT]]:
+        """End of episode: every message still in flight (the last finishers' broadcasts)
+        is delivered now, as :meth:`deliver` would, or — ``in_flight_at_end="drop"``, Eq. 9
+        read literally — lost. Either way nothing is left in flight."""
+        pending, self._in_flight = self._in_flight, []
+        if self.config.in_flight_at_end == "drop":
+            return {}
+        return self._hand_over(pending)
+
+    def _hand_over(self, messages: list[_InFlight[CaseT]]) -> dict[int, list[CaseT]]:
+        """``{receiver: cases}`` of ``messages``, receivers ascending, cases in send order."""
         received: dict[int, list[CaseT]] = {}
-        for message in due_now:
+        for message in messages:
             received.setdefault(message.receiver, []).extend(message.cases)
             self._messages_received[message.receiver] += 1
         return dict(sorted(received.items()))
 
     def clear(self) -> None:
-        """End of episode: messages still in flight are lost (counters are kept)."""
+        """Forget anything still in flight (counters are kept)."""
         self._in_flight.clear()
 
     @property
@@ -228,12 +203,3 @@ class Channel(Generic[CaseT]):
             f"Channel(n_agents={self.n_agents}, drop_prob={self.drop_prob}, delay={self.delay}, "
             f"range_limit={self.range_limit}, case_budget={self.case_budget})"
         )
-
-
-def _is_numeric(values: object) -> bool:
-    """Whether ``values`` converts to a real-valued numpy array (bools excluded)."""
-    try:
-        array = np.asarray(values)
-    except (TypeError, ValueError):
-        return False
-    return array.dtype.kind in "iuf"

@@ -30,7 +30,9 @@ value  name       effect
 =====  =========  ================
 
 A move off the grid leaves the agent in place. A move into an obstacle leaves it in place and
-is a *collision*. Agents never block each other and may share a cell.
+is a *collision*; with ``collision="terminate"`` the colliding agent's episode also ends there,
+unsuccessful (the default ``"stay"`` lets it continue). Agents never block each other and may
+share a cell.
 
 Rewards (per agent and step, Section VI-A)
 
@@ -43,7 +45,8 @@ colliding with an obstacle      ``-50``
 Termination and truncation
 
 - An agent that reaches the target is *terminated* and leaves the grid: it is no longer shown
-  to the others and leaves ``env.agents`` after that step (PettingZoo's contract).
+  to the others and leaves ``env.agents`` after that step (PettingZoo's contract). With
+  ``collision="terminate"`` so does an agent that collides (reward ``-51``, no success).
 - After ``max_steps`` steps every agent still on the grid is *truncated* and ``env.agents``
   becomes empty. An agent that reaches the target on that last step is terminated, not
   truncated.
@@ -89,6 +92,8 @@ Arguments
 - ``shift_every`` (100): episodes per layout, ≥ 1.
 - ``max_steps`` (500): truncation horizon, ≥ 1 (the paper states none).
 - ``global_coords`` (False): add ``position`` to the observation.
+- ``collision`` (``"stay"``): what a collision does besides its penalty: ``"stay"`` (the agent
+  stays put and goes on) or ``"terminate"`` (its episode ends, unsuccessful).
 - ``render_mode`` (None): ``"rgb_array"`` or ``"ansi"``.
 - ``shift_schedule`` (None → ``FullResample()``): what changes at a shift.
 
@@ -122,6 +127,7 @@ from d2cbrl.env.render import render_ansi, render_rgb
 __all__ = ["ShiftGrid"]
 
 N_ACTIONS = len(Action)
+COLLISION_RULES = ("stay", "terminate")  # what a collision does besides its −50
 Observation = dict[str, np.ndarray]
 
 
@@ -166,6 +172,7 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
         shift_every: int = 100,
         max_steps: int = 500,
         global_coords: bool = False,
+        collision: str = "stay",
         render_mode: str | None = None,
         shift_schedule: ShiftSchedule | None = None,
     ) -> None:
@@ -191,6 +198,9 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
         if not isinstance(global_coords, bool):
             raise ValueError(f"global_coords must be a bool, got {global_coords!r}")
         self.global_coords = global_coords
+        if collision not in COLLISION_RULES:
+            raise ValueError(f"collision must be one of {COLLISION_RULES}, got {collision!r}")
+        self.collision = collision
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, "
@@ -319,19 +329,21 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
         after, collided = move(before, chosen, layout.obstacles)
         reached = reached_target(after, layout.target)
         rewards = step_reward(collided, reached)  # (M,)
+        # Agents leaving the grid this step: at the target, or (terminate rule) at an obstacle.
+        leaving = reached | collided if self.collision == "terminate" else reached
 
         self._positions[acting] = after
         self._step_count += 1
         truncated = self._step_count >= self.max_steps
-        # Agents that reached the target leave the grid: they vanish from the others' views.
-        self._move_occupancy(before, after[~reached])
-        self._on_grid[acting[reached]] = False
-        self._live = acting[~reached]
+        # Agents that leave the grid vanish from the others' views.
+        self._move_occupancy(before, after[~leaving])
+        self._on_grid[acting[leaving]] = False
+        self._live = acting[~leaving]
 
         names = [self.possible_agents[i] for i in acting.tolist()]
         observations = self._observe(acting)
         infos = self._infos(acting, collided, reached)
-        reached_list = reached.tolist()
+        reached_list = leaving.tolist()
         terminations = dict(zip(names, reached_list, strict=True))
         truncations = {
             name: truncated and not done for name, done in zip(names, reached_list, strict=True)
@@ -395,7 +407,8 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
             f"ShiftGrid(grid_size={self.grid_size}, n_agents={self.n_agents}, "
             f"view_size={self.view_size}, n_obstacles={self.n_obstacles}, "
             f"shift_every={self.shift_every}, max_steps={self.max_steps}, "
-            f"global_coords={self.global_coords}, render_mode={self.render_mode!r}, "
+            f"global_coords={self.global_coords}, collision={self.collision!r}, "
+            f"render_mode={self.render_mode!r}, "
             f"shift_schedule={self.shift_schedule!r})"
         )
 

@@ -33,6 +33,10 @@ class CaseMemory(Protocol):
         """Number of cases ``agent`` can retrieve from."""
         ...
 
+    def team_size(self) -> int:
+        """Number of cases the whole team stores."""
+        ...
+
     def end_episode(
         self,
         episode: int,
@@ -53,24 +57,11 @@ class CaseMemory(Protocol):
         ...
 
 
-def _new_case_base(problem_size: int, exact: bool, cbr: CBRConfig) -> CaseBase:
-    return CaseBase(
-        problem_size,
-        exact=exact,
-        theta_min=cbr.theta_min,
-        epsilon_d=cbr.epsilon_d,
-        t_init=cbr.t_init,
-        delta_plus=cbr.delta_plus,
-        delta_minus=cbr.delta_minus,
-        delta_zero=cbr.delta_zero,
-    )
-
-
 def retain_candidates(
-    own: OwnTCB, others: OthersTCB, *, success: bool, agent: int, episode: int, t_init: float
+    own: OwnTCB, others: OthersTCB, *, success: bool, agent: int, episode: int
 ) -> list[Case]:
     """Eq. 7's TCB_i: the own trajectory if the agent succeeded, then the received cases."""
-    own_cases = own.to_cases(trust=t_init, source=agent, episode=episode) if success else []
+    own_cases = own.to_cases(source=agent, episode=episode) if success else []
     return merge_temporary(own_cases, others.cases())
 
 
@@ -84,6 +75,10 @@ class NoCaseMemory:
         return None
 
     def size(self, agent: int) -> int:
+        """Always 0."""
+        return 0
+
+    def team_size(self) -> int:
         """Always 0."""
         return 0
 
@@ -113,8 +108,7 @@ class SharedCaseMemory:
     uses_cases = True
 
     def __init__(self, problem_size: int, *, exact: bool, cbr: CBRConfig) -> None:
-        self.case_base = _new_case_base(problem_size, exact, cbr)
-        self._t_init = cbr.t_init
+        self.case_base = CaseBase(problem_size, exact=exact, config=cbr)
 
     def retrieve(self, agent: int, problem: bytes) -> Case | None:
         """Every agent retrieves from the one shared base."""
@@ -122,6 +116,10 @@ class SharedCaseMemory:
 
     def size(self, agent: int) -> int:
         """Size of the shared base."""
+        return len(self.case_base)
+
+    def team_size(self) -> int:
+        """Size of the one shared base (not N times it)."""
         return len(self.case_base)
 
     def end_episode(
@@ -144,7 +142,6 @@ class SharedCaseMemory:
                 success=success[agent],
                 agent=agent,
                 episode=episode,
-                t_init=self._t_init,
             )
         self.case_base.retain(candidates)
 
@@ -165,8 +162,7 @@ class DistributedCaseMemory:
     uses_cases = True
 
     def __init__(self, n_agents: int, problem_size: int, *, exact: bool, cbr: CBRConfig) -> None:
-        self.case_bases = [_new_case_base(problem_size, exact, cbr) for _ in range(n_agents)]
-        self._t_init = cbr.t_init
+        self.case_bases = [CaseBase(problem_size, exact=exact, config=cbr) for _ in range(n_agents)]
 
     def retrieve(self, agent: int, problem: bytes) -> Case | None:
         """Each agent retrieves from its own base only."""
@@ -175,6 +171,10 @@ class DistributedCaseMemory:
     def size(self, agent: int) -> int:
         """Size of the agent's own base."""
         return len(self.case_bases[agent])
+
+    def team_size(self) -> int:
+        """Sum of the N own bases (a case held by two agents counts twice)."""
+        return sum(len(case_base) for case_base in self.case_bases)
 
     def end_episode(
         self,
@@ -194,7 +194,6 @@ class DistributedCaseMemory:
                     success=success[agent],
                     agent=agent,
                     episode=episode,
-                    t_init=self._t_init,
                 )
             )
 

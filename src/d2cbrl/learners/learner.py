@@ -17,8 +17,8 @@ numerically the same as N separate networks.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -27,16 +27,15 @@ import torch
 from d2cbrl.cbr import OthersTCB, OwnTCB
 from d2cbrl.comm import Channel
 from d2cbrl.config import TrainConfig
+from d2cbrl.env.core import Action
 from d2cbrl.learners.case_memory import (
     CaseMemory,
     DistributedCaseMemory,
     NoCaseMemory,
     SharedCaseMemory,
 )
-from d2cbrl.learners.selection import Branch, Choice, decay_epsilon, select_action
-from d2cbrl.rl import BatchedDQN, DQNHyper
-
-N_ACTIONS = 4
+from d2cbrl.learners.selection import Choice, decay_epsilon, select_action
+from d2cbrl.rl import BatchedDQN, Transition
 
 
 def problem_size(view_size: int, global_coords: bool) -> int:
@@ -45,7 +44,7 @@ def problem_size(view_size: int, global_coords: bool) -> int:
 
 
 def make_case_memory(config: TrainConfig) -> CaseMemory:
-    """The case memory of ``config.algo``; exact retrieval with global coordinates."""
+    """The case memory of ``config.algo``; exact retrieval (Eq. 4) iff global coordinates."""
     env = config.env
     size = problem_size(env.view_size, env.global_coords)
     if config.algo == "idqn":
@@ -60,7 +59,7 @@ def _generator_state(rng: np.random.Generator) -> dict[str, Any]:
 
 
 class Learner:
-    """All N agents of one run. The training loop (``d2cbrl.train``) drives it step by step."""
+    """All N agents of one run. The training loop (``d2cbrl.training``) talks to it only."""
 
     def __init__(self, config: TrainConfig, seeds: np.random.SeedSequence) -> None:
         env = config.env
@@ -75,36 +74,34 @@ class Learner:
             env.view_size,
             env.grid_size,
             global_coords=env.global_coords,
-            hyper=DQNHyper(**dataclasses.asdict(config.dqn)),
+            config=config.dqn,
             torch_generator=torch_generator,
             rng=np.random.default_rng(replay_seed),
         )
         self.memory = make_case_memory(config)
-        self.channel: Channel | None = None
         self._channel_rng = np.random.default_rng(channel_seed)
+        self.channel: Channel | None = None
         if config.algo == "d2cbrl" and config.sharing:
-            c = config.channel
-            self.channel = Channel(
-                env.n_agents,
-                rng=self._channel_rng,
-                drop_prob=c.drop_prob,
-                delay=c.delay,
-                range_limit=c.range_limit,
-                case_budget=c.case_budget,
-            )
+            self.channel = Channel(env.n_agents, rng=self._channel_rng, config=config.channel)
         self.rng = np.random.default_rng(action_seed)
-        self.own_tcbs = [OwnTCB() for _ in range(env.n_agents)]
+        self.own_tcbs = [OwnTCB(config.cbr.t_init) for _ in range(env.n_agents)]
         self.others_tcbs = [OthersTCB() for _ in range(env.n_agents)]
         self.reused: list[set[bytes]] = [set() for _ in range(env.n_agents)]
+        # Without coordinates the agent knows "the same state" from its own displacement.
+        self._erase_by_displacement = (
+            not env.global_coords and config.cbr.loop_erasure == "displacement"
+        )
+        self._start_cells = np.zeros((env.n_agents, 2), dtype=np.int64)
         self.epsilon_case = config.exploration.epsilon_case
         self.epsilon_dqn = config.exploration.epsilon_dqn
         self.episode = 0
 
     # -- Algorithm 1, line 5: a new episode ------------------------------------------------
 
-    def begin_episode(self, episode: int) -> None:
-        """Clear the temporary memories and anything still in flight."""
+    def begin_episode(self, episode: int, cells: np.ndarray) -> None:
+        """Clear the temporary memories; ``cells`` (N, 2) are the agents' start cells."""
         self.episode = episode
+        self._start_cells[:] = cells
         for own, others, reused in zip(self.own_tcbs, self.others_tcbs, self.reused, strict=True):
             own.clear()
             others.clear()
@@ -117,16 +114,18 @@ class Learner:
 
     def receive(self, step: int) -> None:
         """Messages due at ``step`` enter the receivers' ``others_tcb`` (Eq. 5, second line)."""
-        if self.channel is None:
-            return
-        for receiver, cases in self.channel.deliver(step).items():
+        if self.channel is not None:
+            self._file(self.channel.deliver(step))
+
+    def _file(self, delivered: dict[int, list[Any]]) -> None:
+        for receiver, cases in delivered.items():
             self.others_tcbs[receiver].receive(cases)
 
     # -- Fig. 2: action selection -----------------------------------------------------------
 
     def select_actions(
         self,
-        problems: list[bytes | None],
+        problems: Sequence[bytes | None],
         views: np.ndarray,
         positions: np.ndarray | None,
         *,
@@ -134,62 +133,83 @@ class Learner:
     ) -> list[Choice | None]:
         """Fig. 2 for every active agent (``problems[i] is None`` ⇒ agent i is done).
 
-        ``views`` (N, 4, F, F) uint8 and ``positions`` (N, 2) feed one batched forward pass for
-        all agents that reach the DQN leaf. ``explore=False`` sets ε1 = ε2 = 0 (evaluation).
+        ``views`` (N, 4, F, F) uint8 and ``positions`` (N, 2) feed one batched forward pass,
+        made the first time an agent reaches the DQN leaf. ``explore=False`` sets
+        ε1 = ε2 = 0 (evaluation).
         """
         epsilon_case = self.epsilon_case if explore else 0.0
         epsilon_dqn = self.epsilon_dqn if explore else 0.0
+        greedy: list[np.ndarray] = []  # (N,) argmax Q, once computed
+
+        def greedy_action(agent: int) -> int:
+            if not greedy:
+                greedy.append(self.dqn.greedy_actions(views, positions))
+            return int(greedy[0][agent])
+
         choices: list[Choice | None] = []
         for agent, problem in enumerate(problems):
             if problem is None:
                 choices.append(None)
                 continue
-            retrieve = None
-            if self.memory.uses_cases:
-                retrieve = functools.partial(self.memory.retrieve, agent, problem)
             choices.append(
                 select_action(
                     self.rng,
                     epsilon_case=epsilon_case,
                     epsilon_dqn=epsilon_dqn,
-                    retrieve=retrieve,
-                    n_actions=N_ACTIONS,
+                    retrieve=(
+                        functools.partial(self.memory.retrieve, agent, problem)
+                        if self.memory.uses_cases
+                        else None
+                    ),
+                    greedy=functools.partial(greedy_action, agent),
+                    n_actions=len(Action),
                 )
             )
-        if any(c is not None and c.branch is Branch.DQN for c in choices):
-            greedy = self.dqn.greedy_actions(views, positions)  # (N,)
-            choices = [
-                dataclasses.replace(c, action=int(greedy[i]))
-                if c is not None and c.branch is Branch.DQN
-                else c
-                for i, c in enumerate(choices)
-            ]
         return choices
 
     # -- Eq. 5: Reuse -------------------------------------------------------------------------
 
-    def reuse(self, agent: int, problem: bytes, choice: Choice) -> None:
-        """Record the executed (problem, action) in ``own_tcb``; remember a reused case."""
-        assert choice.action is not None
-        self.own_tcbs[agent].add(problem, choice.action)
-        if choice.case is not None:
-            self.reused[agent].add(choice.case.problem)
+    def reuse(
+        self, problems: Sequence[bytes | None], choices: Sequence[Choice | None], cells: np.ndarray
+    ) -> None:
+        """Record each active agent's executed (problem, action) in its ``own_tcb`` and
+        remember a reused case; ``cells`` (N, 2) are where the actions were taken."""
+        for agent, (problem, choice) in enumerate(zip(problems, choices, strict=True)):
+            if problem is None or choice is None:
+                continue
+            state = None  # with coordinates: the problem, which holds the cell
+            if self._erase_by_displacement:
+                state = (cells[agent] - self._start_cells[agent]).tobytes()
+            self.own_tcbs[agent].add(problem, choice.action, state)
+            if choice.case is not None:
+                self.reused[agent].add(choice.case.problem)
+
+    # -- Algorithm 1, lines 25–26 -----------------------------------------------------------
+
+    def store(self, transition: Transition, agent_mask: np.ndarray) -> None:
+        """Line 25: the step's transition of every agent in ``agent_mask`` enters its replay."""
+        self.dqn.store(transition, agent_mask)
+
+    def update(self) -> None:
+        """Line 26, Eq. 10: one gradient step for every agent, once every replay is ready."""
+        if self.dqn.ready():
+            self.dqn.update()
 
     # -- Eq. 8: communication action ----------------------------------------------------------
 
-    def communicate(self, step: int, agent: int, positions: np.ndarray) -> None:
+    def communicate(self, step: int, agent: int, cells: np.ndarray) -> None:
         """``agent`` reached the target at ``step``: broadcast its ``own_tcb`` once."""
-        if self.channel is None:
-            return
-        cases = self.own_tcbs[agent].to_cases(
-            trust=self.config.cbr.t_init, source=agent, episode=self.episode
-        )
-        self.channel.broadcast(step, agent, cases, positions)
+        if self.channel is not None:
+            cases = self.own_tcbs[agent].to_cases(source=agent, episode=self.episode)
+            self.channel.broadcast(step, agent, cases, cells)
 
     # -- Algorithm 1, lines 29–33 -----------------------------------------------------------
 
     def end_episode(self, success: list[bool]) -> None:
-        """Revise and Retain (Eqs. 6–7), then decay ε1 and ε2."""
+        """Messages still in flight arrive (or not, per the channel's config); Revise and
+        Retain (Eqs. 6–7); then decay ε1 and ε2."""
+        if self.channel is not None:
+            self._file(self.channel.flush())
         self.memory.end_episode(self.episode, self.own_tcbs, self.others_tcbs, self.reused, success)
         schedule = self.config.exploration
         self.epsilon_case = decay_epsilon(
@@ -204,6 +224,10 @@ class Learner:
     def case_base_size(self, agent: int) -> int:
         """Cases ``agent`` can retrieve from."""
         return self.memory.size(agent)
+
+    def team_case_base_size(self) -> int:
+        """Cases the whole team stores (one shared base, or the sum of the N own bases)."""
+        return self.memory.team_size()
 
     def messages(self) -> tuple[np.ndarray, np.ndarray]:
         """Per-agent messages sent and received this episode."""

@@ -22,7 +22,7 @@ class Branch(IntEnum):
     RANDOM_CASE = 0  # ε1 branch: random instead of consulting the case base
     CASE = 1  # a retrieved case's action (f = 1 in Eq. 10)
     RANDOM_DQN = 2  # ε2 branch: random instead of argmax Q
-    DQN = 3  # argmax Q (the action is filled in by the batched forward pass)
+    DQN = 3  # argmax Q
 
     @property
     def is_random(self) -> bool:
@@ -32,10 +32,10 @@ class Branch(IntEnum):
 
 @dataclass(frozen=True)
 class Choice:
-    """One agent's decision: the branch, and the action unless the branch is DQN."""
+    """One agent's decision: the leaf of Fig. 2, the action, and the reused case if any."""
 
     branch: Branch
-    action: int | None
+    action: int
     case: Case | None = None
 
 
@@ -45,12 +45,13 @@ def select_action(
     epsilon_case: float,
     epsilon_dqn: float,
     retrieve: Callable[[], Case | None] | None,
-    n_actions: int = 4,
+    greedy: Callable[[], int],
+    n_actions: int,
 ) -> Choice:
     """Fig. 2 for one agent. ``retrieve=None`` (no case base) is plain ε2-greedy (IDQN).
 
-    The DQN leaf returns ``action=None``: the caller evaluates all agents that reached it in one
-    batched forward pass.
+    ``greedy()`` is argmax Q, called only on the DQN leaf (the learner evaluates it for all
+    agents in one batched forward pass, the first time an agent needs it).
     """
     if retrieve is not None:
         if rng.random() < epsilon_case:
@@ -60,7 +61,7 @@ def select_action(
             return Choice(Branch.CASE, case.action, case)
     if rng.random() < epsilon_dqn:
         return Choice(Branch.RANDOM_DQN, int(rng.integers(n_actions)))
-    return Choice(Branch.DQN, None)
+    return Choice(Branch.DQN, greedy())
 
 
 def decay_epsilon(epsilon: float, *, decay: float, floor: float) -> float:
