@@ -24,14 +24,15 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from d2cbrl.rl import BatchedDQN, DQNHyper, QNetwork, cbr_weighted_td_loss, td_target
+from d2cbrl.config import DQNConfig
+from d2cbrl.rl import BatchedDQN, QNetwork, Transition, cbr_weighted_td_loss, td_target
 
 VIEW_SIZE = 9
 GRID_SIZE = 30
 AGENT_COUNTS = (1, 2, 4, 8)
 ROUNDS = 7  # interleaved timing rounds; the best is reported
 UPDATES_PER_ROUND = 15
-HYPER = DQNHyper()  # the paper's / DESIGN's values: batch 32, learning starts at 500
+HYPER = DQNConfig()  # the paper's / DESIGN's values: batch 32, learning starts at 500
 
 
 def network_flops_per_sample(view_size: int = VIEW_SIZE, n_actions: int = 4) -> dict[str, int]:
@@ -74,21 +75,20 @@ def _seconds(fn: Callable[[], object], repeats: int) -> float:
     return (time.perf_counter() - start) / repeats
 
 
-def random_transitions(rng: np.random.Generator, n_agents: int, count: int) -> list[dict]:
+def random_transitions(rng: np.random.Generator, n_agents: int, count: int) -> list[Transition]:
     """``count`` steps of random transitions for N agents (views with 30% cells set)."""
     shape = (n_agents, 4, VIEW_SIZE, VIEW_SIZE)
     return [
-        {
-            "agent_mask": np.ones(n_agents, dtype=bool),
-            "view": (rng.random(shape) < 0.3).astype(np.uint8),
-            "position": None,
-            "action": rng.integers(0, 4, n_agents),
-            "reward": rng.normal(size=n_agents).astype(np.float32),
-            "next_view": (rng.random(shape) < 0.3).astype(np.uint8),
-            "next_position": None,
-            "terminated": rng.random(n_agents) < 0.1,
-            "from_case": rng.random(n_agents) < 0.3,
-        }
+        Transition(
+            view=(rng.random(shape) < 0.3).astype(np.uint8),
+            position=None,
+            action=rng.integers(0, 4, n_agents),
+            reward=rng.normal(size=n_agents).astype(np.float32),
+            next_view=(rng.random(shape) < 0.3).astype(np.uint8),
+            next_position=None,
+            terminated=rng.random(n_agents) < 0.1,
+            from_case=rng.random(n_agents) < 0.3,
+        )
         for _ in range(count)
     ]
 
@@ -113,10 +113,10 @@ class NaiveAgent:
         self.n_updates = 0
         self.rng = rng
 
-    def store(self, i: int, step: dict) -> None:
+    def store(self, i: int, step: Transition) -> None:
         slot = self.size % HYPER.replay_capacity
         for name in ("view", "next_view", "action", "reward", "terminated", "from_case"):
-            getattr(self, name)[slot] = step[name][i]
+            getattr(self, name)[slot] = getattr(step, name)[i]
         self.size = min(self.size + 1, HYPER.replay_capacity)
 
     def update(self) -> float:
@@ -153,14 +153,15 @@ def measure(n_agents: int) -> tuple[float, float]:
         VIEW_SIZE,
         GRID_SIZE,
         global_coords=False,
-        hyper=HYPER,
+        config=HYPER,
         torch_generator=torch.Generator().manual_seed(0),
         rng=np.random.default_rng(0),
     )
     generator = torch.Generator().manual_seed(0)
     naive = [NaiveAgent(generator, np.random.default_rng(i)) for i in range(n_agents)]
+    everyone = np.ones(n_agents, dtype=bool)
     for step in steps:
-        batched.store(**step)
+        batched.store(step, everyone)
         for i, agent in enumerate(naive):
             agent.store(i, step)
     assert batched.ready()

@@ -25,7 +25,7 @@ import torch
 
 from d2cbrl.config import TrainConfig
 from d2cbrl.learners import make_learner
-from d2cbrl.rl import BatchedDQN
+from d2cbrl.rl import BatchedDQN, Transition
 from d2cbrl.training import make_env, run_episode, run_streams
 
 
@@ -33,7 +33,7 @@ class NaiveDQN:
     """Reference: N independent single-agent DQNs (same math as BatchedDQN, no batching)."""
 
     def __init__(self, batched: BatchedDQN, rng: np.random.Generator) -> None:
-        hyper = batched.hyper
+        hyper = batched.config
         self.hyper = hyper
         self.n_agents = batched.n_agents
         self.grid_size = batched.grid_size
@@ -77,9 +77,8 @@ class NaiveDQN:
                 out[i] = int(net(view, pos).argmax(dim=1)[0])
         return out
 
-    def store(
-        self, mask, view, position, action, reward, next_view, next_position, terminated, from_case
-    ) -> None:
+    def store(self, t: Transition, mask: np.ndarray) -> None:
+        view, position, action, reward, next_view, next_position, terminated, from_case = t
         for i in np.flatnonzero(mask):
             b, p = self.buffers[i], self.pointers[i]
             b["view"][p], b["next_view"][p] = view[i], next_view[i]
@@ -184,15 +183,17 @@ def update_gflops(n_agents: int, repeats: int) -> float:
     for _ in range(config.dqn.learning_starts):
         views = rng.integers(0, 2, (n_agents, 4, f, f), dtype=np.uint8)
         dqn.store(
+            Transition(
+                view=views,
+                position=None,
+                action=rng.integers(0, 4, n_agents),
+                reward=np.zeros(n_agents, np.float32),
+                next_view=views,
+                next_position=None,
+                terminated=np.zeros(n_agents, bool),
+                from_case=np.zeros(n_agents, bool),
+            ),
             mask,
-            views,
-            None,
-            rng.integers(0, 4, n_agents),
-            np.zeros(n_agents, np.float32),
-            views,
-            None,
-            np.zeros(n_agents, bool),
-            np.zeros(n_agents, bool),
         )
     for _ in range(5):
         dqn.update()

@@ -35,6 +35,7 @@ from d2cbrl.config import TrainConfig
 from d2cbrl.env import ShiftGrid
 from d2cbrl.io import atomic_write_json, read_json
 from d2cbrl.learners import Branch, Choice, Learner, make_learner
+from d2cbrl.rl import Transition
 
 CHECKPOINT_FORMAT = 1
 
@@ -204,15 +205,17 @@ def run_episode(
                 observations, names, active, config.view_size, config.global_coords
             )
             learner.dqn.store(
+                Transition(
+                    view=views,
+                    position=positions,
+                    action=action_arr,
+                    reward=reward_arr,
+                    next_view=next_views,
+                    next_position=next_positions,
+                    terminated=terminated_arr,
+                    from_case=from_case,
+                ),
                 active,
-                views,
-                positions,
-                action_arr,
-                reward_arr,
-                next_views,
-                next_positions,
-                terminated_arr,
-                from_case,
             )  # line 25
             for i in reached:  # Eq. 8: CommA_i(t) = OwnTCB_i(t) when the objective is reached
                 learner.communicate(step, i, positions_now)

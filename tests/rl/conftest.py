@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import torch
 
-from d2cbrl.rl import BatchedDQN, DQNHyper
+from d2cbrl.config import DQNConfig
+from d2cbrl.rl import BatchedDQN, Transition
 
-Step = dict[str, Any]
-MakeStep = Callable[..., Step]
+MakeStep = Callable[..., Transition]
 MakeDQN = Callable[..., BatchedDQN]
 
 
@@ -23,36 +23,34 @@ def random_step(
     *,
     grid_size: int = 10,
     global_coords: bool = False,
-    mask: np.ndarray | None = None,
-) -> Step:
-    """One environment step's worth of ``store`` arguments for N agents (raw grid positions)."""
+) -> Transition:
+    """One random environment step for N agents (raw grid positions)."""
     shape = (n_agents, 4, view_size, view_size)
 
     def positions() -> np.ndarray | None:
         return rng.integers(0, grid_size, (n_agents, 2)) if global_coords else None
 
-    return {
-        "agent_mask": np.ones(n_agents, dtype=bool) if mask is None else mask,
-        "view": (rng.random(shape) < 0.3).astype(np.uint8),
-        "position": positions(),
-        "action": rng.integers(0, 4, n_agents),
-        "reward": rng.normal(size=n_agents).astype(np.float32),
-        "next_view": (rng.random(shape) < 0.3).astype(np.uint8),
-        "next_position": positions(),
-        "terminated": rng.random(n_agents) < 0.3,
-        "from_case": rng.random(n_agents) < 0.5,
-    }
+    return Transition(
+        view=(rng.random(shape) < 0.3).astype(np.uint8),
+        position=positions(),
+        action=rng.integers(0, 4, n_agents),
+        reward=rng.normal(size=n_agents).astype(np.float32),
+        next_view=(rng.random(shape) < 0.3).astype(np.uint8),
+        next_position=positions(),
+        terminated=rng.random(n_agents) < 0.3,
+        from_case=rng.random(n_agents) < 0.5,
+    )
 
 
 @pytest.fixture
 def make_step() -> MakeStep:
-    """``make_step(rng, n_agents, view_size=9, *, grid_size, global_coords, mask)``."""
+    """``make_step(rng, n_agents, view_size=9, *, grid_size, global_coords)``."""
     return random_step
 
 
 @pytest.fixture
 def make_dqn() -> MakeDQN:
-    """``make_dqn(n_agents, *, global_coords=False, fill=0, seed=0, data_seed=99, **hyper)``:
+    """``make_dqn(n_agents, *, global_coords=False, fill=0, seed=0, data_seed=99, **dqn)``:
     a small-view DQN whose replays hold ``fill`` random transitions per agent."""
 
     def build(
@@ -65,27 +63,27 @@ def make_dqn() -> MakeDQN:
         data_seed: int = 99,
         view_size: int = 9,
         grid_size: int = 10,
-        **hyper: Any,
+        **dqn: Any,
     ) -> BatchedDQN:
-        hyper.setdefault("replay_capacity", 200)
-        hyper.setdefault("learning_starts", 20)
-        hyper.setdefault("batch_size", 8)
-        dqn = BatchedDQN(
+        dqn.setdefault("replay_capacity", 200)
+        dqn.setdefault("learning_starts", 20)
+        dqn.setdefault("batch_size", 8)
+        batched = BatchedDQN(
             n_agents,
             view_size,
             grid_size,
             global_coords=global_coords,
-            hyper=DQNHyper(**hyper),
+            config=DQNConfig(**dqn),
             torch_generator=torch.Generator().manual_seed(seed),
             rng=np.random.default_rng(seed if rng_seed is None else rng_seed),
         )
         data = np.random.default_rng(data_seed)
+        everyone = np.ones(n_agents, dtype=bool)
         for _ in range(fill):
-            dqn.store(
-                **random_step(
-                    data, n_agents, view_size, grid_size=grid_size, global_coords=global_coords
-                )
+            step = random_step(
+                data, n_agents, view_size, grid_size=grid_size, global_coords=global_coords
             )
-        return dqn
+            batched.store(step, everyone)
+        return batched
 
     return build

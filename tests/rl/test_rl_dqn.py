@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-import dataclasses
 import io
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 import pytest
 import torch
 
-from d2cbrl.rl import BatchedDQN, DQNHyper, td_target
+from d2cbrl.config import DQNConfig
+from d2cbrl.rl import BatchedDQN, Transition, td_target
 
 MakeDQN = Callable[..., BatchedDQN]  # the conftest fixtures
-MakeStep = Callable[..., dict[str, Any]]
+MakeStep = Callable[..., Transition]
+BOTH = np.array([True, True])
 
 
 def _weights(module: torch.nn.Module) -> dict[str, torch.Tensor]:
@@ -46,11 +46,11 @@ def test_update_equals_n_separate_dqns(
     )
     online = [dqn.online.agent_module(i) for i in range(n_agents)]
     target = [dqn.target.agent_module(i) for i in range(n_agents)]
-    optimizers = [torch.optim.Adam(m.parameters(), lr=dqn.hyper.lr) for m in online]
+    optimizers = [torch.optim.Adam(m.parameters(), lr=dqn.config.lr) for m in online]
     reference_rng = np.random.default_rng(5)  # replays the DQN's minibatch draws
 
     for step in range(1, 8):
-        batch = dqn.replay.sample(dqn.hyper.batch_size, reference_rng)
+        batch = dqn.replay.sample(dqn.config.batch_size, reference_rng)
         losses = dqn.update()
         for i in range(n_agents):
 
@@ -102,20 +102,21 @@ def test_td_target_in_update_bootstraps_truncation_and_cuts_termination(
 ) -> None:
     """With one stored transition per agent, the update's loss is exactly Eq. 10 on it."""
     dqn = make_dqn(2, learning_starts=1, batch_size=4, gamma=0.5)
-    step = make_step(np.random.default_rng(0), 2)
-    step["terminated"] = np.array([False, True])  # agent 0: truncated or mid-episode
-    step["from_case"] = np.array([True, False])
-    dqn.store(**step)
-    views = torch.from_numpy(step["view"]).float()[:, None]
-    next_views = torch.from_numpy(step["next_view"]).float()[:, None]
+    step = make_step(np.random.default_rng(0), 2)._replace(
+        terminated=np.array([False, True]),  # agent 0: truncated or mid-episode
+        from_case=np.array([True, False]),
+    )
+    dqn.store(step, BOTH)
+    views = torch.from_numpy(step.view).float()[:, None]
+    next_views = torch.from_numpy(step.next_view).float()[:, None]
     with torch.no_grad():
         q = dqn.online(views, None)[:, 0]  # (N, 4)
         next_max = dqn.target(next_views, None)[:, 0].amax(1)
-    q_taken = q[torch.arange(2), torch.from_numpy(step["action"])]
-    y = torch.from_numpy(step["reward"]) + torch.tensor([0.5, 0.0]) * next_max
+    q_taken = q[torch.arange(2), torch.from_numpy(step.action)]
+    y = torch.from_numpy(step.reward) + torch.tensor([0.5, 0.0]) * next_max
     expected = torch.tensor([2.0, 1.0]) * (q_taken - y) ** 2
     np.testing.assert_allclose(dqn.update(), expected.numpy(), rtol=1e-5)
-    y_fn = td_target(torch.from_numpy(step["reward"]), next_max, torch.tensor([False, True]), 0.5)
+    y_fn = td_target(torch.from_numpy(step.reward), next_max, torch.tensor([False, True]), 0.5)
     torch.testing.assert_close(y_fn, y)
 
 
@@ -125,9 +126,7 @@ def test_case_samples_weigh_w_cbr_in_the_update(make_dqn: MakeDQN, make_step: Ma
         dqn = make_dqn(2, learning_starts=10, w_cbr=3.0)
         data = np.random.default_rng(1)
         for _ in range(10):
-            step = make_step(data, 2)
-            step["from_case"] = np.full(2, from_case)
-            dqn.store(**step)
+            dqn.store(make_step(data, 2)._replace(from_case=np.full(2, from_case)), BOTH)
         losses.append(dqn.update())
     np.testing.assert_allclose(losses[1], 3.0 * losses[0], rtol=1e-5)
 
@@ -138,14 +137,14 @@ def test_learning_starts_only_when_every_agent_has_enough(
     dqn = make_dqn(2, learning_starts=5)
     data = np.random.default_rng(0)
     for _ in range(6):
-        dqn.store(**make_step(data, 2, mask=np.array([True, False])))
+        dqn.store(make_step(data, 2), np.array([True, False]))
     assert not dqn.ready()
     with pytest.raises(RuntimeError, match="ready"):
         dqn.update()
     for _ in range(4):
-        dqn.store(**make_step(data, 2, mask=np.array([False, True])))
+        dqn.store(make_step(data, 2), np.array([False, True]))
     assert not dqn.ready()
-    dqn.store(**make_step(data, 2, mask=np.array([False, True])))
+    dqn.store(make_step(data, 2), np.array([False, True]))
     assert dqn.ready()
     assert dqn.update().shape == (2,)
     assert dqn.n_updates == 1
@@ -180,8 +179,9 @@ def test_checkpoint_round_trip_continues_bit_identically(
     assert resumed.n_updates == 3
     data_a, data_b = np.random.default_rng(7), np.random.default_rng(7)
     for _ in range(6):  # crosses the target copy at update 4 and 8
-        original.store(**make_step(data_a, 3, global_coords=True))
-        resumed.store(**make_step(data_b, 3, global_coords=True))
+        everyone = np.ones(3, dtype=bool)
+        original.store(make_step(data_a, 3, global_coords=True), everyone)
+        resumed.store(make_step(data_b, 3, global_coords=True), everyone)
         np.testing.assert_array_equal(original.update(), resumed.update())
     for a, b in ((original.online, resumed.online), (original.target, resumed.target)):
         _assert_same(_weights(a), _weights(b))
@@ -232,65 +232,25 @@ def test_greedy_actions_are_the_online_argmax_with_ties_to_the_lowest(make_dqn: 
     assert dqn.greedy_actions(views, positions).tolist() == [1, 1, 1]
 
 
-def test_store_rejects_bad_values_before_storing(make_dqn: MakeDQN, make_step: MakeStep) -> None:
-    dqn = make_dqn(2, global_coords=True)
-    data = np.random.default_rng(0)
-    step = make_step(data, 2, global_coords=True)
-    with pytest.raises(ValueError, match="action"):
-        dqn.store(**{**step, "action": np.array([0, 4])})
-    with pytest.raises(ValueError, match="position"):
-        dqn.store(**{**step, "position": np.array([[0, 10], [0, 0]])})  # grid_size 10
-    with pytest.raises(ValueError, match="next_position"):
-        dqn.store(**{**step, "next_position": None})
-    with pytest.raises(ValueError, match="view"):
-        dqn.store(**{**step, "view": step["view"][:, :3]})
-    assert dqn.replay.sizes().tolist() == [0, 0]
-    dqn.store(**{**step, "action": np.array([0, 9]), "agent_mask": np.array([True, False])})
+def test_store_ignores_masked_out_rows_and_normalises_positions(
+    make_dqn: MakeDQN, make_step: MakeStep
+) -> None:
+    dqn = make_dqn(2, global_coords=True, grid_size=10)
+    step = make_step(np.random.default_rng(0), 2, global_coords=True)
+    dqn.store(step._replace(action=np.array([0, 9])), np.array([True, False]))
     assert dqn.replay.sizes().tolist() == [1, 0]  # a masked-out row is ignored
-    without = make_dqn(2)
-    with pytest.raises(ValueError, match="global_coords"):
-        without.greedy_actions(step["view"], step["position"])
+    dqn.store(make_step(np.random.default_rng(1), 2, global_coords=True), np.array([False, True]))
+    batch = dqn.replay.sample(3, np.random.default_rng(0))  # agent 0 holds one transition
+    assert batch.position is not None and batch.next_position is not None
+    np.testing.assert_allclose(batch.position[0, 0].numpy(), step.position[0] / 9)
+    np.testing.assert_allclose(batch.next_position[0, 0].numpy(), step.next_position[0] / 9)
 
 
-@pytest.mark.parametrize(
-    ("field", "value"),
-    [
-        ("lr", 0.0),
-        ("lr", float("nan")),
-        ("gamma", 1.5),
-        ("gamma", -0.1),
-        ("batch_size", 0),
-        ("batch_size", 2.0),
-        ("batch_size", True),
-        ("replay_capacity", 0),
-        ("replay_capacity", 16),  # < batch_size 32
-        ("learning_starts", 0),
-        ("learning_starts", 20_001),  # > replay_capacity
-        ("target_update_every", 0),
-        ("w_cbr", -1.0),
-        ("w_cbr", float("inf")),
-    ],
-)
-def test_bad_hyper_parameters_raise_value_error_naming_the_field(field: str, value: object) -> None:
-    with pytest.raises(ValueError, match=field):
-        DQNHyper(**{field: value})
-
-
-def test_numpy_numbers_are_stored_as_python_numbers() -> None:
-    hyper = DQNHyper(lr=np.float32(0.01), batch_size=np.int64(16))
-    assert type(hyper.lr) is float and type(hyper.batch_size) is int and hyper.batch_size == 16
-
-
-def test_defaults_are_the_papers_and_designs() -> None:
-    assert dataclasses.asdict(DQNHyper()) == {
-        "lr": 1e-3,
-        "gamma": 0.9,
-        "batch_size": 32,
-        "replay_capacity": 20_000,
-        "learning_starts": 500,
-        "target_update_every": 500,
-        "w_cbr": 2.0,
-    }
+def test_takes_the_run_config_and_checkpoints_it_as_plain_numbers(make_dqn: MakeDQN) -> None:
+    dqn = make_dqn(2, lr=0.01, batch_size=16)
+    assert dqn.config == DQNConfig(lr=0.01, batch_size=16, replay_capacity=200, learning_starts=20)
+    hyper = dqn.state_dict()["config"]["hyper"]
+    assert hyper["lr"] == 0.01 and type(hyper["lr"]) is float and hyper["batch_size"] == 16
 
 
 def test_learns_a_one_step_problem() -> None:
@@ -302,7 +262,7 @@ def test_learns_a_one_step_problem() -> None:
         5,
         5,
         global_coords=False,
-        hyper=DQNHyper(batch_size=32, replay_capacity=400, learning_starts=400),
+        config=DQNConfig(batch_size=32, replay_capacity=400, learning_starts=400),
         torch_generator=torch.Generator().manual_seed(0),
         rng=np.random.default_rng(0),
     )
@@ -310,17 +270,9 @@ def test_learns_a_one_step_problem() -> None:
     for _ in range(400):
         views = (data.random((2, 4, 5, 5)) < 0.3).astype(np.uint8)
         action = data.integers(0, 4, 2)
-        dqn.store(
-            np.ones(2, dtype=bool),
-            views,
-            None,
-            action,
-            (action == rewarded).astype(np.float32),
-            views,
-            None,
-            np.ones(2, dtype=bool),
-            np.zeros(2, dtype=bool),
-        )
+        reward = (action == rewarded).astype(np.float32)
+        terminated, from_case = np.ones(2, dtype=bool), np.zeros(2, dtype=bool)
+        dqn.store(Transition(views, None, action, reward, views, None, terminated, from_case), BOTH)
     first = dqn.update()
     for _ in range(300):
         last = dqn.update()

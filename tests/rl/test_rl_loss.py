@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import pytest
 import torch
 
 from d2cbrl.rl import cbr_weighted_td_loss, td_target
@@ -42,10 +41,3 @@ def test_td_target_cuts_bootstrap_only_on_termination() -> None:
     terminated = torch.tensor([[False, True, False]])  # a truncated step is simply not terminated
     y = td_target(reward, next_max, terminated, gamma=0.9)
     torch.testing.assert_close(y, torch.tensor([[1.0 + 9.0, 1.0, -1.0 + 4.5]]))
-
-
-def test_shape_mismatch_raises_value_error() -> None:
-    with pytest.raises(ValueError, match="one shape"):
-        cbr_weighted_td_loss(torch.zeros(2, 3), torch.zeros(2, 4), torch.zeros(2, 3), 2.0)
-    with pytest.raises(ValueError, match="one shape"):
-        td_target(torch.zeros(2), torch.zeros(3), torch.zeros(2, dtype=torch.bool), 0.9)

@@ -93,7 +93,7 @@ def test_agent_module_holds_a_copy() -> None:
     assert not torch.equal(module.conv1.weight, net.agent_module(1).conv1.weight)
 
 
-def test_bad_construction_and_inputs_raise_value_error() -> None:
+def test_bad_construction_raises_value_error() -> None:
     g = torch.Generator().manual_seed(0)
     with pytest.raises(ValueError, match="n_agents"):
         BatchedQNetwork(0, 9, generator=g)
@@ -102,10 +102,5 @@ def test_bad_construction_and_inputs_raise_value_error() -> None:
     with pytest.raises(ValueError, match="generator"):
         BatchedQNetwork(2, 9, generator=None)
     net = BatchedQNetwork(2, 9, position_dim=2, generator=g)
-    views, positions = _inputs(2, 4, 9, 2)
-    with pytest.raises(ValueError, match="views"):
-        net(views[:1], positions)
-    with pytest.raises(ValueError, match="positions"):
-        net(views, None)
     with pytest.raises(ValueError, match="agent index"):
         net.agent_module(2)

@@ -6,28 +6,28 @@ import numpy as np
 import pytest
 import torch
 
-from d2cbrl.rl import BatchedReplay
+from d2cbrl.rl import BatchedReplay, ReplayBatch, Transition
 
 F = 5
 
 
-def _step(n: int, marker: float, position_dim: int = 0) -> dict:
+def _step(n: int, marker: float, position_dim: int = 0) -> Transition:
     """A transition whose every field encodes ``marker`` (to check which one was sampled)."""
     m = int(marker)
-    return {
-        "view": np.full((n, 4, F, F), m % 2, dtype=np.uint8),
-        "position": np.full((n, position_dim), marker, np.float32) if position_dim else None,
-        "action": np.full(n, m % 4),
-        "reward": np.full(n, marker, np.float32),
-        "next_view": np.full((n, 4, F, F), (m + 1) % 2, dtype=np.uint8),
-        "next_position": np.full((n, position_dim), -marker, np.float32) if position_dim else None,
-        "terminated": np.full(n, m % 3 == 0),
-        "from_case": np.full(n, m % 5 == 0),
-    }
+    return Transition(
+        view=np.full((n, 4, F, F), m % 2, dtype=np.uint8),
+        position=np.full((n, position_dim), marker, np.float32) if position_dim else None,
+        action=np.full(n, m % 4),
+        reward=np.full(n, marker, np.float32),
+        next_view=np.full((n, 4, F, F), (m + 1) % 2, dtype=np.uint8),
+        next_position=np.full((n, position_dim), -marker, np.float32) if position_dim else None,
+        terminated=np.full(n, m % 3 == 0),
+        from_case=np.full(n, m % 5 == 0),
+    )
 
 
 def _add(replay: BatchedReplay, mask: list[bool], marker: float, position_dim: int = 0) -> None:
-    replay.add(np.array(mask), **_step(len(mask), marker, position_dim))
+    replay.add(_step(len(mask), marker, position_dim), np.array(mask))
 
 
 def test_ring_buffer_wraps_and_keeps_the_newest_transitions() -> None:
@@ -88,9 +88,9 @@ def test_sampled_fields_belong_to_the_same_transition(position_dim: int) -> None
 def test_stored_and_sampled_arrays_do_not_alias() -> None:
     replay = BatchedReplay(1, 4, (4, F, F))
     step = _step(1, 3)
-    replay.add(np.array([True]), **step)
-    step["view"][:] = 7  # the caller reuses its buffer
-    step["reward"][:] = -1
+    replay.add(step, np.array([True]))
+    step.view[:] = 7  # the caller reuses its buffer
+    step.reward[:] = -1
     batch = replay.sample(1, np.random.default_rng(0))
     assert batch.view.max().item() == 1 and batch.reward.item() == 3.0
     batch.view.fill_(9)
@@ -128,32 +128,19 @@ def test_state_dict_round_trip_restores_contents_and_pointers() -> None:
         assert torch.equal(x, y)
 
 
-def test_bad_input_raises_value_error_and_changes_nothing() -> None:
+def test_transition_has_the_fields_of_replay_batch() -> None:
+    assert Transition._fields == ReplayBatch._fields
+
+
+def test_bad_construction_state_or_empty_sampling_raises_value_error() -> None:
     replay = BatchedReplay(2, 5, (4, F, F), 2)
     _add(replay, [True, True], 1, 2)
-    good = _step(2, 2, 2)
-    bad_cases: dict[str, tuple[dict[str, object], str]] = {
-        "agent_mask": ({"agent_mask": np.array([1, 0])}, "agent_mask"),
-        "view shape": ({"view": np.zeros((2, 4, F, F + 1), np.uint8)}, "view"),
-        "view dtype": ({"view": np.zeros((2, 4, F, F), np.float32)}, "view"),
-        "action dtype": ({"action": np.zeros(2, np.float32)}, "action"),
-        "missing position": ({"position": None}, "position"),
-        "reward nan": ({"reward": np.array([np.nan, 0.0], np.float32)}, "reward"),
-        "terminated dtype": ({"terminated": np.zeros(2)}, "terminated"),
-    }
-    for override, field in bad_cases.values():
-        kwargs = {"agent_mask": np.array([True, True]), **good, **override}
-        with pytest.raises(ValueError, match=field):
-            replay.add(**kwargs)
-    assert replay.sizes().tolist() == [1, 1]
-    assert set(replay.sample(20, np.random.default_rng(0)).reward.flatten().tolist()) == {1.0}
-    with pytest.raises(ValueError, match="position"):
-        BatchedReplay(1, 5, (4, F, F)).add(np.array([True]), **_step(1, 1, 2))
     with pytest.raises(ValueError, match="empty"):
         BatchedReplay(2, 5, (4, F, F)).sample(4, np.random.default_rng(0))
     with pytest.raises(ValueError, match="capacity"):
         BatchedReplay(2, 0, (4, F, F))
+    state = replay.state_dict()
+    state["size"] = torch.tensor([9, 1])
     with pytest.raises(ValueError, match="replay size"):
-        state = replay.state_dict()
-        state["size"] = torch.tensor([9, 1])
         replay.load_state_dict(state)
+    assert replay.sizes().tolist() == [1, 1]  # a rejected state changes nothing

@@ -34,7 +34,7 @@ from d2cbrl.learners.case_memory import (
     SharedCaseMemory,
 )
 from d2cbrl.learners.selection import Branch, Choice, decay_epsilon, select_action
-from d2cbrl.rl import BatchedDQN, DQNHyper
+from d2cbrl.rl import BatchedDQN
 
 N_ACTIONS = 4
 
@@ -75,7 +75,7 @@ class Learner:
             env.view_size,
             env.grid_size,
             global_coords=env.global_coords,
-            hyper=DQNHyper(**dataclasses.asdict(config.dqn)),
+            config=config.dqn,
             torch_generator=torch_generator,
             rng=np.random.default_rng(replay_seed),
         )

@@ -7,18 +7,18 @@
 - :mod:`~d2cbrl.rl.dqn`: :class:`BatchedDQN`, acting, storing and updating all agents at once.
 """
 
-from d2cbrl.rl.dqn import BatchedDQN, DQNHyper
+from d2cbrl.rl.dqn import BatchedDQN
 from d2cbrl.rl.loss import cbr_weighted_td_loss, td_target
 from d2cbrl.rl.network import BatchedQNetwork, QNetwork, default_init_, normalise_position
-from d2cbrl.rl.replay import BatchedReplay, ReplayBatch
+from d2cbrl.rl.replay import BatchedReplay, ReplayBatch, Transition
 
 __all__ = [
     "BatchedDQN",
     "BatchedQNetwork",
     "BatchedReplay",
-    "DQNHyper",
     "QNetwork",
     "ReplayBatch",
+    "Transition",
     "cbr_weighted_td_loss",
     "default_init_",
     "normalise_position",

@@ -18,20 +18,19 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import math
 import numbers
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 from torch import Tensor
 
+from d2cbrl.config import DQNConfig
+from d2cbrl.env.core import Action
 from d2cbrl.rl.loss import cbr_weighted_td_loss, td_target
 from d2cbrl.rl.network import VIEW_CHANNELS, BatchedQNetwork, normalise_position
-from d2cbrl.rl.replay import BatchedReplay
+from d2cbrl.rl.replay import BatchedReplay, Transition
 
-N_ACTIONS = 4  # up, down, left, right (DESIGN §1)
 POSITION_DIM = 2  # (row, col) when global coordinates are observed
 STATE_FORMAT = "d2cbrl.rl.BatchedDQN/1"
 
@@ -41,55 +40,14 @@ def _require_int(name: str, value: object, minimum: int) -> None:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
 
 
-def _require_real(name: str, value: object, low: float, high: float, *, low_open: bool) -> None:
-    if isinstance(value, numbers.Real) and not isinstance(value, bool):
-        x = float(value)
-        if math.isfinite(x) and (x > low if low_open else x >= low) and x <= high:
-            return
-    bounds = f"{'(' if low_open else '['}{low}, {high}]"
-    raise ValueError(f"{name} must be a finite number in {bounds}, got {value!r}")
-
-
-@dataclass(frozen=True)
-class DQNHyper:
-    """DQN hyper-parameters (DESIGN §2 defaults, the paper's where it states them)."""
-
-    lr: float = 1e-3  # Adam learning rate α1
-    gamma: float = 0.9  # discount factor γ
-    batch_size: int = 32  # minibatch B per agent and update
-    replay_capacity: int = 20_000  # transitions per agent
-    learning_starts: int = 500  # transitions EVERY agent must hold before updates start
-    target_update_every: int = 500  # updates between hard target-network copies
-    w_cbr: float = 2.0  # Eq. 10 weight of samples whose action came from a case
-
-    def __post_init__(self) -> None:
-        _require_real("lr", self.lr, 0.0, math.inf, low_open=True)
-        _require_real("gamma", self.gamma, 0.0, 1.0, low_open=False)
-        _require_int("batch_size", self.batch_size, 1)
-        _require_int("replay_capacity", self.replay_capacity, 1)
-        if self.replay_capacity < self.batch_size:
-            raise ValueError(
-                f"replay_capacity must be >= batch_size ({self.batch_size}), "
-                f"got {self.replay_capacity}"
-            )
-        _require_int("learning_starts", self.learning_starts, 1)
-        if self.learning_starts > self.replay_capacity:
-            raise ValueError(
-                f"learning_starts must be <= replay_capacity ({self.replay_capacity}), "
-                f"got {self.learning_starts}"
-            )
-        _require_int("target_update_every", self.target_update_every, 1)
-        _require_real("w_cbr", self.w_cbr, 0.0, math.inf, low_open=False)
-        # Plain Python numbers (not numpy scalars), so a checkpoint loads with weights_only=True.
-        for name in ("batch_size", "replay_capacity", "learning_starts", "target_update_every"):
-            object.__setattr__(self, name, int(getattr(self, name)))
-        for name in ("lr", "gamma", "w_cbr"):
-            object.__setattr__(self, name, float(getattr(self, name)))
-
-
 class BatchedDQN:
     """N agents' DQNs: act greedily for all agents in one forward, store one step for all
-    agents, and make one Eq. 10 update for all agents at once."""
+    agents, and make one Eq. 10 update for all agents at once.
+
+    ``config`` is the run's validated :class:`~d2cbrl.config.DQNConfig`. Inputs of the
+    per-step methods (:meth:`greedy_actions`, :meth:`store`, :meth:`update`) are trusted: they
+    come from the environment and the learner, which validate them where they enter.
+    """
 
     def __init__(
         self,
@@ -98,39 +56,33 @@ class BatchedDQN:
         grid_size: int,
         *,
         global_coords: bool,
-        hyper: DQNHyper,
+        config: DQNConfig,
         torch_generator: torch.Generator,
         rng: np.random.Generator,
     ) -> None:
         _require_int("grid_size", grid_size, 2)  # G − 1 > 0 normalises positions
-        if not isinstance(global_coords, bool):
-            raise ValueError(f"global_coords must be a bool, got {global_coords!r}")
-        if not isinstance(hyper, DQNHyper):
-            raise ValueError(f"hyper must be a DQNHyper, got {type(hyper).__name__}")
-        if not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng must be a numpy Generator, got {type(rng).__name__}")
         self.n_agents = n_agents
         self.view_size = view_size
         self.grid_size = int(grid_size)
-        self.global_coords = global_coords
-        self.hyper = hyper
+        self.global_coords = bool(global_coords)
+        self.config = config
         self.position_dim = POSITION_DIM if global_coords else 0
         self.online = BatchedQNetwork(
             n_agents,
             view_size,
             position_dim=self.position_dim,
-            n_actions=N_ACTIONS,
+            n_actions=len(Action),
             generator=torch_generator,
         )
         self.target = copy.deepcopy(self.online).requires_grad_(False)
         # fused: one kernel over all stacked tensors (about 2× the per-tensor loop on CPU).
-        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=hyper.lr, fused=True)
+        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, fused=True)
         view_shape = (VIEW_CHANNELS, view_size, view_size)
-        self.replay = BatchedReplay(n_agents, hyper.replay_capacity, view_shape, self.position_dim)
+        self.replay = BatchedReplay(n_agents, config.replay_capacity, view_shape, self.position_dim)
         self._rng = rng  # draws the replay minibatches
         self._n_updates = 0
         # float32 inputs for the update, reused so that no update allocates them: (N, B, 4, F, F)
-        input_shape = (n_agents, hyper.batch_size, *view_shape)
+        input_shape = (n_agents, config.batch_size, *view_shape)
         self._view_input = torch.empty(input_shape)
         self._next_view_input = torch.empty(input_shape)
 
@@ -140,91 +92,37 @@ class BatchedDQN:
         return self._n_updates
 
     # ----------------------------------------------------------------------------------- acting
-    def _checked_views(self, name: str, views: np.ndarray) -> np.ndarray:
-        views = np.asarray(views)
-        f = self.view_size
-        expected = (self.n_agents, VIEW_CHANNELS, f, f)
-        if views.shape != expected or views.dtype != np.uint8:
-            raise ValueError(
-                f"{name} must be uint8 of shape {expected}, got {views.dtype} {views.shape}"
-            )
-        return views
-
-    def _normalised(self, name: str, positions: np.ndarray | None) -> np.ndarray | None:
-        """Raw (N, 2) grid coordinates → (N, 2) float32 in [0, 1], or None without coords."""
-        if not self.global_coords:
-            if positions is not None:
-                raise ValueError(f"{name} must be None: global_coords is False")
-            return None
-        if positions is None:
-            raise ValueError(f"{name} is required: global_coords is True")
-        positions = np.asarray(positions)
-        if positions.shape != (self.n_agents, POSITION_DIM) or not np.issubdtype(
-            positions.dtype, np.integer
-        ):
-            raise ValueError(
-                f"{name} must be integer grid coordinates of shape ({self.n_agents}, 2), "
-                f"got {positions.dtype} {positions.shape}"
-            )
-        if np.any(positions < 0) or np.any(positions > self.grid_size - 1):
-            raise ValueError(
-                f"{name} must lie in [0, {self.grid_size - 1}], got {positions.tolist()}"
-            )
-        return normalise_position(positions, self.grid_size)
+    def _normalised(self, positions: np.ndarray | None) -> np.ndarray | None:
+        """Raw (N, 2) grid coordinates → (N, 2) float32 in [0, 1]; None without coordinates."""
+        return None if positions is None else normalise_position(positions, self.grid_size)
 
     def greedy_actions(self, views: np.ndarray, positions: np.ndarray | None) -> np.ndarray:
         """argmax_a Q_online(s, a) for every agent: ``views`` (N, 4, F, F) uint8, ``positions``
         (N, 2) raw grid coordinates or None → (N,) int64. Ties go to the lowest action index."""
-        view_in = torch.tensor(self._checked_views("views", views), dtype=torch.float32)
-        position = self._normalised("positions", positions)
+        view_in = torch.tensor(views, dtype=torch.float32)
+        position = self._normalised(positions)
         position_in = None if position is None else torch.from_numpy(position).unsqueeze(1)
         with torch.no_grad():
             q = self.online(view_in.unsqueeze(1), position_in)  # (N, 1, n_actions)
         return q[:, 0].argmax(dim=1).numpy()  # torch.argmax returns the first maximum
 
     # ---------------------------------------------------------------------------------- storing
-    def store(
-        self,
-        agent_mask: np.ndarray,
-        view: np.ndarray,
-        position: np.ndarray | None,
-        action: np.ndarray,
-        reward: np.ndarray,
-        next_view: np.ndarray,
-        next_position: np.ndarray | None,
-        terminated: np.ndarray,
-        from_case: np.ndarray,
-    ) -> None:
+    def store(self, transition: Transition, agent_mask: np.ndarray) -> None:
         """Store one transition (s, a, r, s', terminated, f) for each agent in ``agent_mask``.
 
-        Arrays have leading dim N; positions are raw grid coordinates (or None without
-        global coordinates); ``from_case`` is Eq. 10's f (the action came from a case).
+        ``transition`` has leading dim N and raw grid positions (None without global
+        coordinates); ``from_case`` is Eq. 10's f (the action came from a case).
         """
-        # Shapes and dtypes are checked by the replay; the action range needs n_actions.
-        mask, action = np.asarray(agent_mask), np.asarray(action)
-        if (
-            mask.shape == action.shape == (self.n_agents,)
-            and mask.dtype == np.bool_
-            and np.issubdtype(action.dtype, np.integer)
-            and np.any(mask & ((action < 0) | (action >= N_ACTIONS)))
-        ):
-            raise ValueError(f"action must be in [0, {N_ACTIONS}), got {action.tolist()}")
-        self.replay.add(
-            agent_mask,
-            view,
-            self._normalised("position", position),
-            action,
-            reward,
-            next_view,
-            self._normalised("next_position", next_position),
-            terminated,
-            from_case,
+        normalised = transition._replace(
+            position=self._normalised(transition.position),
+            next_position=self._normalised(transition.next_position),
         )
+        self.replay.add(normalised, agent_mask)
 
     # --------------------------------------------------------------------------------- learning
     def ready(self) -> bool:
         """True once every agent's replay holds at least ``learning_starts`` transitions."""
-        return bool(np.all(self.replay.sizes() >= self.hyper.learning_starts))
+        return self.replay.min_size() >= self.config.learning_starts
 
     def update(self) -> np.ndarray:
         """One Eq. 10 gradient step for every agent; returns the (N,) per-agent losses.
@@ -234,10 +132,10 @@ class BatchedDQN:
         """
         if not self.ready():
             raise RuntimeError(
-                f"update() before every agent holds {self.hyper.learning_starts} transitions "
+                f"update() before every agent holds {self.config.learning_starts} transitions "
                 f"(replay sizes {self.replay.sizes().tolist()}); check ready() first"
             )
-        h = self.hyper
+        h = self.config
         batch = self.replay.sample(h.batch_size, self._rng)
         view = self._view_input.copy_(batch.view)  # (N, B, 4, F, F) 0/1 floats
         next_view = self._next_view_input.copy_(batch.next_view)
@@ -265,7 +163,12 @@ class BatchedDQN:
             "view_size": self.view_size,
             "grid_size": self.grid_size,
             "global_coords": self.global_coords,
-            "hyper": dataclasses.asdict(self.hyper),
+            # Plain Python numbers (a numpy float is a float too), for weights_only loading;
+            # the key is "hyper" as before, so that earlier checkpoints stay loadable.
+            "hyper": {
+                k: float(v) if isinstance(v, float) else v
+                for k, v in dataclasses.asdict(self.config).items()
+            },
         }
 
     def state_dict(self) -> dict[str, Any]:

@@ -14,11 +14,6 @@ def td_target(
     ``max_steps`` horizon) still bootstraps from ``s'``, whose value is not zero.
     All inputs share one shape, e.g. (N, B); ``terminated`` is bool or 0/1.
     """
-    if not reward.shape == next_q_target_max.shape == terminated.shape:
-        raise ValueError(
-            "reward, next_q_target_max and terminated must have one shape, got "
-            f"{tuple(reward.shape)}, {tuple(next_q_target_max.shape)}, {tuple(terminated.shape)}"
-        )
     not_terminated = 1.0 - terminated.to(reward.dtype)
     return reward + gamma * not_terminated * next_q_target_max
 
@@ -32,10 +27,5 @@ def cbr_weighted_td_loss(
     the result has the leading dims, e.g. (N, B) → (N,). ``td_target`` is a constant of the
     loss (semi-gradient TD), so no gradient flows into it.
     """
-    if not q_taken.shape == td_target.shape == from_case.shape:
-        raise ValueError(
-            "q_taken, td_target and from_case must have one shape, got "
-            f"{tuple(q_taken.shape)}, {tuple(td_target.shape)}, {tuple(from_case.shape)}"
-        )
     weight = 1.0 + from_case.to(q_taken.dtype) * (w_cbr - 1.0)  # w_CBR where f=1, 1 where f=0
     return (weight * (q_taken - td_target.detach()).square()).mean(dim=-1)

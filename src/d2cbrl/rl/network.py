@@ -21,6 +21,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from d2cbrl.env.core import Action
+
 VIEW_CHANNELS = 4  # obstacle, target, other agents, outside-grid (DESIGN §1)
 CONV1_CHANNELS = 16
 CONV2_CHANNELS = 32
@@ -76,7 +78,7 @@ class QNetwork(nn.Module):
         view_size: int,
         *,
         position_dim: int = 0,
-        n_actions: int = 4,
+        n_actions: int = len(Action),
         generator: torch.Generator | None = None,
     ) -> None:
         super().__init__()
@@ -126,7 +128,7 @@ class BatchedQNetwork(nn.Module):
         view_size: int,
         *,
         position_dim: int = 0,
-        n_actions: int = 4,
+        n_actions: int = len(Action),
         generator: torch.Generator,
     ) -> None:
         super().__init__()
@@ -195,20 +197,7 @@ class BatchedQNetwork(nn.Module):
         """``views`` (N, B, 4, F, F) float, ``positions`` (N, B, 2) normalised or None
         → Q-values (N, B, n_actions)."""
         n, f = self.n_agents, self.view_size
-        if views.dim() != 5 or views.shape[0] != n or views.shape[2:] != (VIEW_CHANNELS, f, f):
-            raise ValueError(
-                f"views must have shape ({n}, B, 4, {f}, {f}), got {tuple(views.shape)}"
-            )
         b = views.shape[1]
-        if self.position_dim:
-            if positions is None or positions.shape != (n, b, self.position_dim):
-                got = None if positions is None else tuple(positions.shape)
-                raise ValueError(
-                    f"positions must have shape ({n}, {b}, {self.position_dim}), got {got}"
-                )
-        elif positions is not None:
-            raise ValueError("positions must be None: this network was built with position_dim=0")
-
         x = views.transpose(0, 1).reshape(b, n * VIEW_CHANNELS, f, f)  # (B, N·4, F, F)
         h = F.relu(F.conv2d(x, self.conv1_weight, self.conv1_bias, groups=n))  # (B, N·16, F−2, F−2)
         h = F.relu(F.conv2d(h, self.conv2_weight, self.conv2_bias, groups=n))  # (B, N·32, F−4, F−4)

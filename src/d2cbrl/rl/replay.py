@@ -15,6 +15,24 @@ import torch
 from torch import Tensor
 
 
+class Transition(NamedTuple):
+    """One environment step for every agent, as stored: every field has leading dim N.
+
+    The fields are those of :class:`ReplayBatch`. Positions are raw grid coordinates when
+    given to :meth:`d2cbrl.rl.BatchedDQN.store` (which normalises them), or None without global
+    coordinates; rows of agents that did not act are ignored by the mask they are stored with.
+    """
+
+    view: np.ndarray  # (N, 4, F, F) uint8: s
+    position: np.ndarray | None  # (N, 2) grid coordinates of s, or None
+    action: np.ndarray  # (N,) int: a
+    reward: np.ndarray  # (N,) float32: r
+    next_view: np.ndarray  # (N, 4, F, F) uint8: s'
+    next_position: np.ndarray | None  # (N, 2) grid coordinates of s', or None
+    terminated: np.ndarray  # (N,) bool; truncation is not termination
+    from_case: np.ndarray  # (N,) bool: the action came from a case (f of Eq. 10)
+
+
 class ReplayBatch(NamedTuple):
     """A minibatch for every agent; every field has leading dims (N, B)."""
 
@@ -85,76 +103,28 @@ class BatchedReplay:
         """Transitions held per agent, (N,) int64 (a copy)."""
         return self._size.copy()
 
-    def _checked(self, name: str, value: object) -> np.ndarray | None:
-        """``value`` as an (N, …) array of field ``name``'s dtype, or ValueError naming it."""
-        dtype, kind = _FIELDS[name]
-        if kind == "position" and self.position_dim == 0:
-            if value is not None:
-                raise ValueError(f"{name} must be None when position_dim == 0")
-            return None
-        if value is None:
-            raise ValueError(f"{name} is required (position_dim={self.position_dim})")
-        array = np.asarray(value)
-        expected = (self.n_agents, *self._shapes[kind])
-        if array.shape != expected:
-            raise ValueError(f"{name} must have shape {expected}, got {array.shape}")
-        if dtype is np.int64 and not np.issubdtype(array.dtype, np.integer):
-            raise ValueError(f"{name} must hold integers, got dtype {array.dtype}")
-        if dtype is np.bool_ and array.dtype != np.bool_:
-            raise ValueError(f"{name} must be a bool array, got dtype {array.dtype}")
-        if dtype is np.uint8 and array.dtype != np.uint8:
-            raise ValueError(f"{name} must be a uint8 array, got dtype {array.dtype}")
-        if dtype is np.float32 and not np.all(np.isfinite(array)):
-            raise ValueError(f"{name} must be finite")
-        return array
+    def min_size(self) -> int:
+        """The fewest transitions any agent holds."""
+        return int(self._size.min())
 
-    def add(
-        self,
-        agent_mask: np.ndarray,
-        view: np.ndarray,
-        position: np.ndarray | None,
-        action: np.ndarray,
-        reward: np.ndarray,
-        next_view: np.ndarray,
-        next_position: np.ndarray | None,
-        terminated: np.ndarray,
-        from_case: np.ndarray,
-    ) -> None:
-        """Store one transition for each agent whose ``agent_mask`` entry is True.
+    def add(self, transition: Transition, agent_mask: np.ndarray) -> None:
+        """Store ``transition``'s row for each agent whose ``agent_mask`` entry is True.
 
-        Every array has leading dim N (rows of masked-out agents are ignored); positions are
-        None when ``position_dim == 0``. The data is copied into the buffer.
+        Every array has leading dim N and the storage's per-transition shape; positions are
+        None when ``position_dim == 0``. The data is copied into the buffer. Not validated:
+        this runs every step, on data the environment and the learner already checked.
         """
-        mask = np.asarray(agent_mask)
-        if mask.shape != (self.n_agents,) or mask.dtype != np.bool_:
-            raise ValueError(
-                f"agent_mask must be a bool array of shape ({self.n_agents},), "
-                f"got {mask.dtype} {mask.shape}"
-            )
-        given = {
-            "view": view,
-            "position": position,
-            "action": action,
-            "reward": reward,
-            "next_view": next_view,
-            "next_position": next_position,
-            "terminated": terminated,
-            "from_case": from_case,
-        }
-        checked = {name: self._checked(name, value) for name, value in given.items()}  # all first
-        rows = np.flatnonzero(mask)  # (M,) agents storing this step
+        rows = np.flatnonzero(agent_mask)  # (M,) agents storing this step
         slots = self._next_slot[rows]  # (M,)
-        for name, array in checked.items():  # a loop over the 8 fields, not over agents
-            if array is not None:
-                self._storage[name][rows, slots] = array[rows]
+        for name, storage in self._storage.items():  # a loop over the 8 fields, not over agents
+            storage[rows, slots] = getattr(transition, name)[rows]
         self._next_slot[rows] = (slots + 1) % self.capacity
         self._size[rows] = np.minimum(self._size[rows] + 1, self.capacity)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> ReplayBatch:
         """``batch_size`` transitions per agent, drawn uniformly with replacement from that
         agent's filled slots (one ``rng.integers`` call for all agents). Copies, not views."""
-        batch_size = _positive_int(batch_size, "batch_size")
-        if np.any(self._size == 0):
+        if self._size.min() == 0:
             empty = np.flatnonzero(self._size == 0).tolist()
             raise ValueError(f"cannot sample: the replay of agents {empty} is empty")
         index = rng.integers(0, self._size[:, None], size=(self.n_agents, batch_size))  # (N, B)
