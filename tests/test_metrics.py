@@ -4,18 +4,14 @@ from __future__ import annotations
 
 import json
 import math
-import re
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
+from d2cbrl.episodes import check_table
 from d2cbrl.metrics import (
-    EPISODE_COLUMNS,
-    FLOAT_COLUMNS,
     aggregate_over_seeds,
-    append_episode_rows,
     average_episode_length,
     average_recovery_after_shift,
     average_reward,
@@ -25,45 +21,16 @@ from d2cbrl.metrics import (
     mean_std,
     per_agent_average_reward,
     per_agent_success_rate,
-    read_episodes_csv,
     recovery_after_shift,
     steps_to_convergence,
     stored_cases,
+    stored_cases_team,
     success_rate,
     summarize,
-    table_to_arrays,
     total_steps,
     trim_mean,
-    write_episodes_csv,
 )
-
-Row = dict[str, Any]
-
-
-def make_row(episode: int, agent: int, **overrides: Any) -> Row:
-    """A valid row; overrides set the columns a test is about."""
-    row: Row = {
-        "episode": episode,
-        "agent": agent,
-        "return": 0.0,
-        "length": 10,
-        "success": 1,
-        "collisions": 0,
-        "n_random": 0,
-        "n_case": 0,
-        "n_dqn": 10,
-        "cases_reused": 0,
-        "case_base_size": 0,
-        "messages_sent": 0,
-        "messages_received": 0,
-        "epsilon_case": 0.5,
-        "epsilon_dqn": 0.5,
-        "layout": 0,
-        "shortest_path": 10,
-    }
-    row.update(overrides)
-    assert set(row) == set(EPISODE_COLUMNS)
-    return row
+from episode_rows import Row, make_row
 
 
 def agent_rows(
@@ -129,9 +96,47 @@ def test_total_steps_sums_the_longest_agent_of_each_episode() -> None:
 
 def test_metrics_accept_rows_and_column_arrays_alike() -> None:
     rows = simple_table()
-    arrays = table_to_arrays(rows)
-    assert average_reward(arrays) == average_reward(rows)
-    assert summarize(arrays) == summarize(rows)
+    columns = {name: [row[name] for row in rows] for name in rows[0]}
+    checked = check_table(rows)
+    assert average_reward(columns) == average_reward(checked) == average_reward(rows)
+    assert summarize(columns) == summarize(checked) == summarize(rows)
+
+
+def test_stored_cases_per_agent_and_for_the_team() -> None:
+    # d2cbrl-like: each agent's own base; the team holds their sum.
+    rows = [
+        make_row(0, 0, case_base_size=2, team_case_base_size=5),
+        make_row(0, 1, case_base_size=3, team_case_base_size=5),
+        make_row(1, 0, case_base_size=4, team_case_base_size=9),
+        make_row(1, 1, case_base_size=5, team_case_base_size=9),
+    ]
+    assert stored_cases(rows) == pytest.approx(3.5)
+    assert stored_cases_team(rows) == pytest.approx(7.0)
+    assert summarize(rows)["stored_cases_team"] == pytest.approx(7.0)
+
+
+def test_a_table_from_before_the_team_count_has_no_team_value() -> None:
+    rows = [make_row(e, a, v1=True, case_base_size=e + a) for e in range(2) for a in range(2)]
+    assert stored_cases(rows) == pytest.approx(1.0)
+    assert stored_cases_team(rows) is None
+    summary = summarize(rows)
+    assert summary["stored_cases_team"] is None
+    assert summary["stored_cases"] == pytest.approx(1.0)
+
+
+def test_summarize_validates_the_table_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    import d2cbrl.episodes
+
+    calls = []
+    check = d2cbrl.episodes._check_rows
+    monkeypatch.setattr(d2cbrl.episodes, "_check_rows", lambda a: calls.append(1) or check(a))
+    summarize(simple_table())
+    assert len(calls) == 1  # at the entry; every metric inside trusts the checked table
+    checked = check_table(simple_table())
+    calls.clear()
+    summarize(checked)
+    average_reward(checked)
+    assert calls == []
 
 
 # --------------------------------------------------------------------------------------------
@@ -323,6 +328,7 @@ SUMMARY_KEYS = {
     "recovery_after_shift",
     "censored_recoveries",
     "stored_cases",
+    "stored_cases_team",
     "n_episodes",
     "n_agents",
     "total_steps",
@@ -430,52 +436,6 @@ def test_bad_arguments_are_rejected_before_looking_at_the_table() -> None:
         summarize([], recovery_threshold=2.0)
 
 
-def test_rows_with_a_missing_or_unknown_column_are_rejected() -> None:
-    row = make_row(0, 0)
-    del row["collisions"]
-    with pytest.raises(ValueError, match="missing column 'collisions'"):
-        table_to_arrays([make_row(0, 1), row])
-    with pytest.raises(ValueError, match="unknown column 'reward'"):
-        table_to_arrays([{**make_row(0, 0), "reward": 1.0}])
-    renamed = make_row(0, 0)
-    renamed["steps"] = renamed.pop("length")
-    with pytest.raises(ValueError, match="missing column 'length'"):
-        average_reward([renamed])
-
-
-def test_table_to_arrays_types_columns() -> None:
-    arrays = table_to_arrays([make_row(0, 0, success=True, length=7.0), make_row(1, 0)])
-    assert tuple(arrays) == EPISODE_COLUMNS
-    for name, column in arrays.items():
-        assert column.dtype == (np.float64 if name in FLOAT_COLUMNS else np.int64), name
-    assert arrays["success"].tolist() == [1, 1]
-    assert arrays["length"].tolist() == [7, 10]
-    with pytest.raises(ValueError, match="'length' must hold integers"):
-        table_to_arrays([make_row(0, 0, length=7.5)])
-
-
-@pytest.mark.parametrize(
-    ("rows", "message"),
-    [
-        ([make_row(0, 0), make_row(0, 0)], "more than one row for agent 0 in episode 0"),
-        ([make_row(0, 0), make_row(0, 1), make_row(1, 0)], "not rectangular"),
-        ([make_row(0, 0, layout=0), make_row(0, 1, layout=1)], "layout of episode 0"),
-        ([make_row(0, 0, success=2)], "'success' must be 0 or 1"),
-        ([make_row(0, 0, length=-1)], "'length' must be >= 0"),
-    ],
-)
-def test_malformed_tables_are_rejected(rows: list[Row], message: str) -> None:
-    with pytest.raises(ValueError, match=message):
-        summarize(rows)
-
-
-def test_column_arrays_of_different_lengths_are_rejected() -> None:
-    arrays = table_to_arrays(simple_table())
-    arrays["return"] = arrays["return"][:-1]
-    with pytest.raises(ValueError, match="differ in length"):
-        average_reward(arrays)
-
-
 # --------------------------------------------------------------------------------------------
 # Aggregation over seeds
 # --------------------------------------------------------------------------------------------
@@ -550,6 +510,15 @@ def test_bootstrap_ci_higher_confidence_is_wider() -> None:
 
 def test_bootstrap_ci_of_constant_values_is_a_point() -> None:
     assert bootstrap_ci([2.5, 2.5, 2.5], np.mean, np.random.default_rng(0)) == (2.5, 2.5)
+    assert bootstrap_ci([4.0], iqm, np.random.default_rng(0)) == (4.0, 4.0)  # one seed
+
+
+def test_bootstrap_ci_is_the_percentile_bootstrap_of_these_draws() -> None:
+    """The numbers of the hand-written bootstrap it replaced: same draws, same quantiles."""
+    values = np.array([0.1, 0.5, 0.45, 0.9, 0.3, 0.62, 0.71, 0.2])
+    draws = np.random.default_rng(5).integers(0, values.size, size=(2000, values.size))
+    expected = np.quantile([iqm(values[d]) for d in draws], [0.025, 0.975])
+    assert bootstrap_ci(values, iqm, np.random.default_rng(5)) == pytest.approx(expected)
 
 
 def test_bootstrap_ci_rejects_bad_arguments() -> None:
@@ -571,149 +540,3 @@ def test_aggregate_over_seeds() -> None:
     assert result.iqm == pytest.approx(11.0)  # cut 1 each end -> 10, 11, 12
     assert result.iqm_ci_low <= result.iqm <= result.iqm_ci_high
     assert json.dumps(result._asdict())
-
-
-# --------------------------------------------------------------------------------------------
-# episodes.csv
-# --------------------------------------------------------------------------------------------
-
-
-def csv_rows() -> list[Row]:
-    rows = []
-    for e in range(3):
-        for agent in range(2):
-            rows.append(
-                make_row(
-                    e,
-                    agent,
-                    length=17 + e,
-                    success=agent,
-                    epsilon_case=0.9 * 0.95**e,
-                    epsilon_dqn=1.0 / 3.0 + agent,
-                    **{"return": [-0.0, 0.1, -123.456789, 1e-300, 2.5, -7.0][2 * e + agent]},
-                )
-            )
-    return rows
-
-
-def test_csv_round_trip_is_lossless(tmp_path: Path) -> None:
-    path = tmp_path / "episodes.csv"
-    rows = csv_rows()
-    write_episodes_csv(rows, path)
-    back = read_episodes_csv(path)
-    assert back == rows
-    for original, read in zip(rows, back, strict=True):
-        for name in EPISODE_COLUMNS:
-            assert type(read[name]) is (float if name in FLOAT_COLUMNS else int), name
-            assert read[name] == original[name]
-    assert math.copysign(1.0, back[0]["return"]) == -1.0  # -0.0 survives
-
-
-def test_csv_rewrite_is_byte_identical(tmp_path: Path) -> None:
-    first, second = tmp_path / "a.csv", tmp_path / "b.csv"
-    write_episodes_csv(csv_rows(), first)
-    write_episodes_csv(read_episodes_csv(first), second)
-    assert first.read_bytes() == second.read_bytes()
-    data = first.read_bytes()
-    assert data.split(b"\n")[0] == ",".join(EPISODE_COLUMNS).encode()
-    assert b"\r" not in data  # "\n" line ends on every platform
-
-
-def test_csv_format_ignores_value_types(tmp_path: Path) -> None:
-    """numpy scalars, bools and integral floats in int columns give the same bytes."""
-    plain, numpy_typed = tmp_path / "plain.csv", tmp_path / "numpy.csv"
-    rows = csv_rows()
-    write_episodes_csv(rows, plain)
-    converted = [
-        {
-            k: (np.float64(v) if k in FLOAT_COLUMNS else np.int64(v) if k != "length" else float(v))
-            for k, v in r.items()
-        }
-        for r in rows
-    ]
-    converted[0]["success"] = False
-    write_episodes_csv(converted, numpy_typed)
-    assert plain.read_bytes() == numpy_typed.read_bytes()
-    assert "np." not in plain.read_text()
-
-
-def test_csv_writer_rejects_bad_rows_and_keeps_the_old_file(tmp_path: Path) -> None:
-    path = tmp_path / "episodes.csv"
-    write_episodes_csv(csv_rows(), path)
-    before = path.read_bytes()
-    bad = [*csv_rows(), make_row(3, 0, length=2.5)]
-    with pytest.raises(ValueError, match="row 6: column 'length' must be an integer"):
-        write_episodes_csv(bad, path)
-    missing = make_row(3, 0)
-    del missing["layout"]
-    with pytest.raises(ValueError, match="missing column 'layout'"):
-        write_episodes_csv([missing], path)
-    with pytest.raises(ValueError, match="'epsilon_dqn' must be a real number"):
-        write_episodes_csv([make_row(3, 0, epsilon_dqn="0.5")], path)
-    assert path.read_bytes() == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["episodes.csv"]  # no temp files left
-
-
-def test_append_then_read(tmp_path: Path) -> None:
-    path = tmp_path / "episodes.csv"
-    rows = csv_rows()
-    append_episode_rows(rows[:2], path)  # new file: header first
-    append_episode_rows(rows[2:5], path)
-    append_episode_rows([], path)
-    append_episode_rows(rows[5:], path)
-    assert read_episodes_csv(path) == rows
-    whole = tmp_path / "whole.csv"
-    write_episodes_csv(rows, whole)
-    assert path.read_bytes() == whole.read_bytes()
-
-
-def test_append_refuses_a_foreign_or_truncated_file(tmp_path: Path) -> None:
-    foreign = tmp_path / "foreign.csv"
-    foreign.write_text("episode,agent,reward\n1,0,3\n")
-    with pytest.raises(ValueError, match="header"):
-        append_episode_rows(csv_rows(), foreign)
-    assert foreign.read_text() == "episode,agent,reward\n1,0,3\n"
-    truncated = tmp_path / "truncated.csv"
-    write_episodes_csv(csv_rows(), truncated)
-    truncated.write_bytes(truncated.read_bytes()[:-5])  # a crash mid-row
-    with pytest.raises(ValueError, match="partial line"):
-        append_episode_rows(csv_rows(), truncated)
-
-
-def write_text(tmp_path: Path, text: str) -> Path:
-    path = tmp_path / "episodes.csv"
-    path.write_text(text)
-    return path
-
-
-def test_reader_rejects_a_bad_header(tmp_path: Path) -> None:
-    header = list(EPISODE_COLUMNS)
-    good_line = "0,0,1.0,5,1,0,0,0,5,0,0,0,0,0.5,0.5,0,5\n"
-    cases = {
-        "missing column 'collisions'": [c for c in header if c != "collisions"],
-        "unknown column 'steps'": [*header, "steps"],
-        "missing column 'return'": ["reward" if c == "return" else c for c in header],
-        "out of order": [header[1], header[0], *header[2:]],
-        "repeats": [*header[:-1], "episode"],
-    }
-    for message, columns in cases.items():
-        path = write_text(tmp_path, ",".join(columns) + "\n" + good_line)
-        with pytest.raises(ValueError, match=message):
-            read_episodes_csv(path)
-    with pytest.raises(ValueError, match="empty"):
-        read_episodes_csv(write_text(tmp_path, ""))
-
-
-def test_reader_rejects_malformed_rows(tmp_path: Path) -> None:
-    header = ",".join(EPISODE_COLUMNS) + "\n"
-    good = "0,0,1.0,5,1,0,0,0,5,0,0,0,0,0.5,0.5,0,5\n"
-    assert len(read_episodes_csv(write_text(tmp_path, header + good))) == 1
-    short = good.rsplit(",", 1)[0] + "\n"
-    with pytest.raises(ValueError, match="line 3 has 16 fields, expected 17"):
-        read_episodes_csv(write_text(tmp_path, header + good + short))
-    with pytest.raises(
-        ValueError, match=re.escape("line 2: column 'length' must be an integer, got '5.5'")
-    ):
-        read_episodes_csv(write_text(tmp_path, header + good.replace(",5,1,", ",5.5,1,", 1)))
-    with pytest.raises(ValueError, match="line 2: column 'return' must be a real number"):
-        read_episodes_csv(write_text(tmp_path, header + good.replace("1.0", "x", 1)))

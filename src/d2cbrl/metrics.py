@@ -1,8 +1,8 @@
 """The paper's metrics, computed from the episode table (paper §VI-A; DESIGN §3).
 
-The training loop logs one row per agent and episode with exactly the columns of
-:data:`EPISODE_COLUMNS`. This module turns such a table into the numbers of the
-paper's Tables I/II and figures, and aggregates them over seeds:
+The episode table (its schema, validation and file format) is :mod:`d2cbrl.episodes`. This
+module turns a table into the numbers of the paper's Tables I/II and figures, and aggregates
+them over seeds:
 
 ===============================  ===========================================================
 metric                           definition (per run)
@@ -13,48 +13,50 @@ metric                           definition (per run)
                                  episodes (success and length ≤ 2 × shortest path)
 :func:`recovery_after_shift`     per (agent, layout ≥ 1): episodes from the shift until the
                                  rolling success rate over W episodes first reaches 0.8
-:func:`stored_cases`             mean case-base size over all rows
+:func:`stored_cases`             mean case-base size over all rows (per agent)
+:func:`stored_cases_team`        mean number of cases the whole team holds, over episodes
 ===============================  ===========================================================
 
 Over seeds: :func:`mean_std` (the paper's "±"), :func:`iqm` and :func:`bootstrap_ci`
-(rliable's interquartile mean with a percentile-bootstrap confidence interval).
+(rliable's interquartile mean, ``scipy.stats.trim_mean``, with a percentile-bootstrap
+confidence interval, ``scipy.stats.bootstrap``).
 
-A *table* is either a sequence of rows (mappings column → number, as written by the
-training loop or returned by :func:`read_episodes_csv`) or the dict of columns returned
-by :func:`table_to_arrays`. Only numpy is used.
+Every metric takes a table as rows, as columns or as validated :class:`~d2cbrl.episodes.Episodes`;
+it is validated once (:func:`~d2cbrl.episodes.check_table`), and :func:`summarize` hands the
+validated table to each metric, so nothing is checked twice.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import numbers
-import os
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from pathlib import Path
+from collections.abc import Callable, Iterator
 from typing import Any, NamedTuple, TypeAlias
 
 import numpy as np
 import numpy.typing as npt
+from scipy import stats
 
-from d2cbrl.io import atomic_write_bytes
+# Until training.py imports d2cbrl.episodes (issue 6) and writes the columns of issue 8: the
+# names it takes from here, with the schema it writes today. Remove with that change.
+from d2cbrl.episodes import V1_COLUMNS as EPISODE_COLUMNS
+from d2cbrl.episodes import (
+    Episodes,
+    EpisodeTable,
+    append_episode_rows,
+    check_table,
+    read_episodes_csv,
+    write_episodes_csv,
+)
 
 __all__ = [
-    "EPISODE_COLUMNS",
-    "FLOAT_COLUMNS",
-    "INT_COLUMNS",
-    "NON_NEGATIVE_COLUMNS",
+    "EPISODE_COLUMNS",  # compatibility, see above
     "Convergence",
     "ConvergenceSummary",
-    "EpisodeArrays",
-    "EpisodeRow",
-    "EpisodeTable",
     "Recovery",
     "RecoverySummary",
     "SeedAggregate",
     "aggregate_over_seeds",
-    "append_episode_rows",
     "average_episode_length",
     "average_recovery_after_shift",
     "average_reward",
@@ -64,171 +66,24 @@ __all__ = [
     "mean_std",
     "per_agent_average_reward",
     "per_agent_success_rate",
-    "read_episodes_csv",
     "recovery_after_shift",
     "steps_to_convergence",
     "stored_cases",
+    "stored_cases_team",
     "success_rate",
     "summarize",
-    "table_to_arrays",
     "total_steps",
     "trim_mean",
-    "write_episodes_csv",
 ]
+__all__ += ["append_episode_rows", "read_episodes_csv", "write_episodes_csv"]  # compatibility
 
-# ---------------------------------------------------------------------------------------------
-# The episode table
-# ---------------------------------------------------------------------------------------------
-
-#: The columns of the episode table, in file order (one row per agent and episode).
-EPISODE_COLUMNS: tuple[str, ...] = (
-    "episode",
-    "agent",
-    "return",
-    "length",
-    "success",
-    "collisions",
-    "n_random",
-    "n_case",
-    "n_dqn",
-    "cases_reused",
-    "case_base_size",
-    "messages_sent",
-    "messages_received",
-    "epsilon_case",
-    "epsilon_dqn",
-    "layout",
-    "shortest_path",
-)
-
-#: Columns holding real numbers; written with ``repr`` so that a CSV round trip is exact.
-#: ``return`` is real so that reward shaping other than the paper's integers stays loggable.
-FLOAT_COLUMNS: frozenset[str] = frozenset({"return", "epsilon_case", "epsilon_dqn"})
-
-#: Columns holding integers (counts, indices, 0/1 flags).
-INT_COLUMNS: frozenset[str] = frozenset(EPISODE_COLUMNS) - FLOAT_COLUMNS
-
-#: Columns that can never be negative: every one but the episode return.
-NON_NEGATIVE_COLUMNS: frozenset[str] = frozenset(EPISODE_COLUMNS) - {"return"}
-
-_COLUMN_SET = frozenset(EPISODE_COLUMNS)
-
-EpisodeRow: TypeAlias = Mapping[str, int | float]
-#: Column name → 1-D array (int64 for :data:`INT_COLUMNS`, float64 for :data:`FLOAT_COLUMNS`).
-EpisodeArrays: TypeAlias = dict[str, npt.NDArray[Any]]
-#: What every metric accepts: rows, or columns as returned by :func:`table_to_arrays`.
-EpisodeTable: TypeAlias = Sequence[EpisodeRow] | Mapping[str, npt.ArrayLike]
-
+Table: TypeAlias = EpisodeTable | Episodes
 IntArray: TypeAlias = npt.NDArray[np.int64]
 FloatArray: TypeAlias = npt.NDArray[np.float64]
 BoolArray: TypeAlias = npt.NDArray[np.bool_]
 
 
-def _check_column_names(names: set[str] | frozenset[str], where: str) -> None:
-    """Raise a ValueError naming the first missing or unknown column."""
-    missing = [c for c in EPISODE_COLUMNS if c not in names]
-    if missing:
-        raise ValueError(f"{where}: missing column {missing[0]!r} (missing: {missing})")
-    extra = sorted(names - _COLUMN_SET)
-    if extra:
-        raise ValueError(f"{where}: unknown column {extra[0]!r} (unknown: {extra})")
-
-
-def _check_row(row: object, index: int) -> None:
-    """Raise a ValueError unless ``row`` is a mapping with exactly :data:`EPISODE_COLUMNS`."""
-    if not isinstance(row, Mapping):
-        raise ValueError(f"row {index} must be a mapping column -> value, got {row!r}")
-    # Same size and every column present means no unknown column either.
-    if len(row) != len(EPISODE_COLUMNS) or not all(c in row for c in EPISODE_COLUMNS):
-        _check_column_names(set(row), f"row {index}")
-
-
-def _as_column(name: str, values: npt.ArrayLike) -> npt.NDArray[Any]:
-    """One column as a 1-D int64 or float64 array; integral floats are accepted in int columns."""
-    arr = np.asarray(values)
-    if arr.ndim != 1:
-        raise ValueError(f"column {name!r} must be 1-D, got shape {arr.shape}")
-    if arr.dtype.kind not in "biuf":
-        raise ValueError(f"column {name!r} must be numeric, got dtype {arr.dtype}")
-    if name in FLOAT_COLUMNS:
-        return arr.astype(np.float64)
-    if arr.dtype.kind == "f":
-        bad = np.flatnonzero(~np.isfinite(arr) | (arr != np.round(arr)))
-        if bad.size:
-            i = int(bad[0])
-            raise ValueError(f"column {name!r} must hold integers, got {arr[i]!r} at row {i}")
-    return arr.astype(np.int64)
-
-
-def table_to_arrays(rows: Sequence[EpisodeRow]) -> EpisodeArrays:
-    """Turn rows into one 1-D array per column of :data:`EPISODE_COLUMNS`.
-
-    Every row must have exactly these columns (ValueError naming the first missing or
-    unknown column and the row). Int columns become int64 (integral floats and bools are
-    accepted), float columns float64. An empty sequence gives empty arrays.
-    """
-    for i, row in enumerate(rows):
-        _check_row(row, i)
-    return {name: _as_column(name, [row[name] for row in rows]) for name in EPISODE_COLUMNS}
-
-
-def _arrays_from(table: EpisodeTable) -> EpisodeArrays:
-    """Rows or columns → validated column arrays of equal length (may be empty)."""
-    if isinstance(table, Mapping):
-        _check_column_names(set(table), "table")
-        arrays = {name: _as_column(name, table[name]) for name in EPISODE_COLUMNS}
-        lengths = {name: arr.shape[0] for name, arr in arrays.items()}
-        if len(set(lengths.values())) > 1:
-            raise ValueError(f"table columns differ in length: {lengths}")
-        return arrays
-    if isinstance(table, str | bytes) or not isinstance(table, Sequence):
-        raise ValueError(f"table must be a sequence of rows or a mapping of columns, got {table!r}")
-    return table_to_arrays(table)
-
-
-def _checked_table(table: EpisodeTable) -> EpisodeArrays:
-    """Column arrays of a non-empty, well-formed table.
-
-    Well-formed: one row per (agent, episode) and every agent has a row in every episode;
-    all agents of an episode share its layout; ``success`` ∈ {0, 1}; ``length`` and
-    ``shortest_path`` ≥ 0.
-    """
-    a = _arrays_from(table)
-    n_rows = a["episode"].shape[0]
-    if n_rows == 0:
-        raise ValueError("table is empty: no (agent, episode) rows")
-    bad = np.flatnonzero((a["success"] != 0) & (a["success"] != 1))
-    if bad.size:
-        raise ValueError(
-            f"column 'success' must be 0 or 1, got {a['success'][bad[0]]} at row {bad[0]}"
-        )
-    for name in ("length", "shortest_path"):
-        bad = np.flatnonzero(a[name] < 0)
-        if bad.size:
-            raise ValueError(f"column {name!r} must be >= 0, got {a[name][bad[0]]} at row {bad[0]}")
-    pairs = np.stack([a["agent"], a["episode"]], axis=1)  # (n_rows, 2)
-    unique_pairs, counts = np.unique(pairs, axis=0, return_counts=True)
-    if np.any(counts > 1):
-        agent, episode = unique_pairs[np.argmax(counts > 1)]
-        raise ValueError(f"table has more than one row for agent {agent} in episode {episode}")
-    agents = np.unique(a["agent"])
-    episodes, episode_index = np.unique(a["episode"], return_inverse=True)
-    if n_rows != agents.size * episodes.size:
-        raise ValueError(
-            f"table is not rectangular: {n_rows} rows for {agents.size} agents × "
-            f"{episodes.size} episodes (every agent needs a row in every episode)"
-        )
-    layout_min = np.full(episodes.size, np.iinfo(np.int64).max, dtype=np.int64)
-    layout_max = np.full(episodes.size, np.iinfo(np.int64).min, dtype=np.int64)
-    np.minimum.at(layout_min, episode_index, a["layout"])
-    np.maximum.at(layout_max, episode_index, a["layout"])
-    mixed = np.flatnonzero(layout_min != layout_max)
-    if mixed.size:
-        raise ValueError(f"agents disagree on the layout of episode {episodes[mixed[0]]}")
-    return a
-
-
-def _agent_layout_groups(a: EpisodeArrays) -> Iterator[tuple[int, int, IntArray]]:
+def _agent_layout_groups(a: Episodes) -> Iterator[tuple[int, int, IntArray]]:
     """Yield (agent, layout, row indices in episode order) for each (agent, layout) pair.
 
     Pairs come sorted by agent, then layout index.
@@ -274,54 +129,60 @@ def _check_length_factor(length_factor: float) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
-def average_reward(table: EpisodeTable) -> float:
+def average_reward(table: Table) -> float:
     """Average Reward (paper §VI-A (i)): mean of ``return`` over all (agent, episode) rows."""
-    return float(np.mean(_checked_table(table)["return"]))
+    return float(np.mean(check_table(table)["return"]))
 
 
-def success_rate(table: EpisodeTable) -> float:
+def success_rate(table: Table) -> float:
     """Average Success Rate (paper §VI-A (iii)): fraction of (agent, episode) rows with success."""
-    return float(np.mean(_checked_table(table)["success"]))
+    return float(np.mean(check_table(table)["success"]))
 
 
-def stored_cases(table: EpisodeTable) -> float:
-    """Stored cases (paper Fig. 5): mean ``case_base_size`` over all (agent, episode) rows.
-
-    ``case_base_size`` is the size of the case base the agent uses at episode end, so with
-    ``dqn_sh_cbr`` every agent reports the one shared base.
-    """
-    return float(np.mean(_checked_table(table)["case_base_size"]))
+def stored_cases(table: Table) -> float:
+    """Stored cases per agent (paper Fig. 5): mean ``case_base_size`` over all (agent, episode)
+    rows — the size of the case base the agent uses at episode end, so with ``dqn_sh_cbr``
+    every agent reports the one shared base."""
+    return float(np.mean(check_table(table)["case_base_size"]))
 
 
-def average_episode_length(table: EpisodeTable) -> float:
+def stored_cases_team(table: Table) -> float | None:
+    """Stored cases of the team: mean over episodes of ``team_case_base_size`` (the one shared
+    base of ``dqn_sh_cbr``, the sum of the N bases of ``d2cbrl``); None for a table written
+    before that column existed."""
+    a = check_table(table)
+    return float(np.mean(a["team_case_base_size"])) if a.has("team_case_base_size") else None
+
+
+def average_episode_length(table: Table) -> float:
     """Mean ``length`` (steps an agent was active) over all (agent, episode) rows."""
-    return float(np.mean(_checked_table(table)["length"]))
+    return float(np.mean(check_table(table)["length"]))
 
 
-def total_steps(table: EpisodeTable) -> int:
+def total_steps(table: Table) -> int:
     """Environment steps of the run: per episode the longest agent ``length``, summed."""
-    a = _checked_table(table)
+    a = check_table(table)
     episodes, episode_index = np.unique(a["episode"], return_inverse=True)
     longest = np.zeros(episodes.size, dtype=np.int64)  # (n_episodes,)
     np.maximum.at(longest, episode_index, a["length"])
     return int(longest.sum())
 
 
-def _per_agent_mean(a: EpisodeArrays, column: str) -> FloatArray:
+def _per_agent_mean(a: Episodes, column: str) -> FloatArray:
     """Mean of ``column`` per agent, agents in ascending index order."""
     agents, agent_index = np.unique(a["agent"], return_inverse=True)
     sums = np.bincount(agent_index, weights=a[column].astype(np.float64), minlength=agents.size)
     return sums / np.bincount(agent_index, minlength=agents.size)
 
 
-def per_agent_average_reward(table: EpisodeTable) -> FloatArray:
+def per_agent_average_reward(table: Table) -> FloatArray:
     """Mean ``return`` over episodes for each agent, in ascending agent index order."""
-    return _per_agent_mean(_checked_table(table), "return")
+    return _per_agent_mean(check_table(table), "return")
 
 
-def per_agent_success_rate(table: EpisodeTable) -> FloatArray:
+def per_agent_success_rate(table: Table) -> FloatArray:
     """Fraction of successful episodes for each agent, in ascending agent index order."""
-    return _per_agent_mean(_checked_table(table), "success")
+    return _per_agent_mean(check_table(table), "success")
 
 
 class Convergence(NamedTuple):
@@ -353,9 +214,7 @@ def _first_stable_run(good: BoolArray, window: int) -> int | None:
     return int(hits[0]) if hits.size else None
 
 
-def steps_to_convergence(
-    table: EpisodeTable, window: int = 10, length_factor: float = 2.0
-) -> Convergence:
+def steps_to_convergence(table: Table, window: int = 10, length_factor: float = 2.0) -> Convergence:
     """Steps to convergence (paper §VI-A (ii), made precise in DESIGN §3), per (agent, layout).
 
     An episode is *good* when it succeeded and ``length ≤ length_factor × shortest_path``.
@@ -367,7 +226,7 @@ def steps_to_convergence(
     """
     _check_window(window)
     _check_length_factor(length_factor)
-    a = _checked_table(table)
+    a = check_table(table)
     good = (a["success"] == 1) & (a["length"] <= length_factor * a["shortest_path"])
     agents: list[int] = []
     layouts: list[int] = []
@@ -389,7 +248,7 @@ def steps_to_convergence(
 
 
 def average_steps_to_convergence(
-    table: EpisodeTable, window: int = 10, length_factor: float = 2.0
+    table: Table, window: int = 10, length_factor: float = 2.0
 ) -> ConvergenceSummary:
     """Average Steps to Convergence: mean of :func:`steps_to_convergence` over all (agent,
     layout) pairs (unconverged pairs count all their steps), and the unconverged count."""
@@ -428,7 +287,7 @@ def _episodes_to_recover(success: IntArray, window: int, threshold: float) -> in
     return int(hits[0]) + window if hits.size else None
 
 
-def recovery_after_shift(table: EpisodeTable, window: int = 10, threshold: float = 0.8) -> Recovery:
+def recovery_after_shift(table: Table, window: int = 10, threshold: float = 0.8) -> Recovery:
     """Recovery after a shift (DESIGN §3), per agent and layout k ≥ 1.
 
     Layout k ≥ 1 starts with a distributional shift. Over the agent's episodes of that
@@ -440,7 +299,7 @@ def recovery_after_shift(table: EpisodeTable, window: int = 10, threshold: float
     """
     _check_window(window)
     _check_threshold(threshold)
-    a = _checked_table(table)
+    a = check_table(table)
     agents: list[int] = []
     layouts: list[int] = []
     episodes: list[int] = []
@@ -462,7 +321,7 @@ def recovery_after_shift(table: EpisodeTable, window: int = 10, threshold: float
 
 
 def average_recovery_after_shift(
-    table: EpisodeTable, window: int = 10, threshold: float = 0.8
+    table: Table, window: int = 10, threshold: float = 0.8
 ) -> RecoverySummary:
     """Mean of :func:`recovery_after_shift` over (agent, layout ≥ 1) pairs, censored values
     included at the layout's length; None when the table holds no shift."""
@@ -472,7 +331,7 @@ def average_recovery_after_shift(
 
 
 def summarize(
-    table: EpisodeTable,
+    table: Table,
     *,
     convergence_window: int = 10,
     length_factor: float = 2.0,
@@ -483,7 +342,8 @@ def summarize(
 
     Keys: ``average_reward``, ``success_rate``, ``average_steps_to_convergence``,
     ``unconverged_layouts`` ((agent, layout) pairs), ``recovery_after_shift`` (None without
-    a shift), ``censored_recoveries``, ``stored_cases``, ``n_episodes``, ``n_agents``,
+    a shift), ``censored_recoveries``, ``stored_cases`` (per agent), ``stored_cases_team``
+    (None for a table without ``team_case_base_size``), ``n_episodes``, ``n_agents``,
     ``total_steps``, and per agent (ascending index) ``per_agent_average_reward`` and
     ``per_agent_success_rate``.
     """
@@ -491,7 +351,7 @@ def summarize(
     _check_length_factor(length_factor)
     _check_window(recovery_window, "recovery_window")
     _check_threshold(recovery_threshold, "recovery_threshold")
-    a = _checked_table(table)
+    a = check_table(table)
     convergence = average_steps_to_convergence(a, convergence_window, length_factor)
     recovery = average_recovery_after_shift(a, recovery_window, recovery_threshold)
     return {
@@ -502,6 +362,7 @@ def summarize(
         "recovery_after_shift": recovery.mean,
         "censored_recoveries": recovery.censored,
         "stored_cases": stored_cases(a),
+        "stored_cases_team": stored_cases_team(a),
         "n_episodes": int(np.unique(a["episode"]).size),
         "n_agents": int(np.unique(a["agent"]).size),
         "total_steps": total_steps(a),
@@ -540,16 +401,13 @@ def mean_std(values: npt.ArrayLike) -> tuple[float, float]:
 
 
 def trim_mean(values: npt.ArrayLike, proportion_to_cut: float) -> float:
-    """``scipy.stats.trim_mean(values, proportion_to_cut)`` in numpy.
-
-    Sort, drop ``int(proportion_to_cut × n)`` values from each end, average the rest.
-    """
+    """``scipy.stats.trim_mean``: sort, drop ``int(proportion_to_cut × n)`` values from each
+    end, average the rest."""
     arr = _as_values(values)
     p = _check_real(proportion_to_cut, "proportion_to_cut")
     if not 0.0 <= p < 0.5:
         raise ValueError(f"proportion_to_cut must be in [0, 0.5), got {proportion_to_cut!r}")
-    cut = int(p * arr.size)  # scipy truncates, so it cuts conservatively
-    return float(np.mean(np.sort(arr)[cut : arr.size - cut]))
+    return float(stats.trim_mean(arr, p))
 
 
 def iqm(values: npt.ArrayLike) -> float:
@@ -566,9 +424,9 @@ def bootstrap_ci(
 ) -> tuple[float, float]:
     """Percentile-bootstrap confidence interval of ``statistic`` over ``values``.
 
-    Draws ``n_resamples`` resamples of len(values) with replacement from ``rng`` and returns
-    the (1 − confidence)/2 and (1 + confidence)/2 quantiles (numpy's linear interpolation)
-    of the statistic over the resamples.
+    ``scipy.stats.bootstrap(method="percentile")``: ``n_resamples`` resamples of len(values)
+    with replacement drawn from ``rng``, and the (1 − confidence)/2 and (1 + confidence)/2
+    quantiles (linear interpolation) of the statistic over them.
     """
     arr = _as_values(values)
     if not isinstance(rng, np.random.Generator):
@@ -576,11 +434,19 @@ def bootstrap_ci(
     _check_window(n_resamples, "n_resamples")
     if not 0.0 < _check_real(confidence, "confidence") < 1.0:
         raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
-    resamples = arr[rng.integers(0, arr.size, size=(n_resamples, arr.size))]  # (n_res, n)
-    stats = np.array([statistic(sample) for sample in resamples], dtype=np.float64)
-    alpha = 1.0 - confidence
-    low, high = np.quantile(stats, [alpha / 2.0, 1.0 - alpha / 2.0])
-    return float(low), float(high)
+    if arr.size == 1:  # every resample is the one value (scipy refuses a single sample)
+        value = float(statistic(arr))
+        return value, value
+    result = stats.bootstrap(
+        (arr,),
+        statistic,
+        n_resamples=n_resamples,
+        confidence_level=confidence,
+        method="percentile",
+        vectorized=False,
+        rng=rng,
+    )
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
 class SeedAggregate(NamedTuple):
@@ -608,132 +474,3 @@ def aggregate_over_seeds(
     return SeedAggregate(
         n=int(arr.size), mean=mean, std=std, iqm=iqm(arr), iqm_ci_low=low, iqm_ci_high=high
     )
-
-
-# ---------------------------------------------------------------------------------------------
-# episodes.csv
-# ---------------------------------------------------------------------------------------------
-
-
-def _format_value(name: str, value: object, row: int) -> str:
-    """One cell: ints as ints, floats as ``repr`` (shortest exact round-trip form)."""
-    if name in FLOAT_COLUMNS:
-        if isinstance(value, numbers.Real | np.bool_):
-            return repr(float(value))  # float() first: numpy scalars repr as np.float64(…)
-    elif isinstance(value, numbers.Integral | np.bool_):
-        return str(int(value))
-    elif isinstance(value, numbers.Real) and float(value).is_integer():
-        return str(int(float(value)))
-    kind = "a real number" if name in FLOAT_COLUMNS else "an integer"
-    raise ValueError(f"row {row}: column {name!r} must be {kind}, got {value!r}")
-
-
-def _format_rows(rows: Sequence[EpisodeRow]) -> list[list[str]]:
-    """All rows as CSV cells, validated before anything is written."""
-    cells = []
-    for i, row in enumerate(rows):
-        _check_row(row, i)
-        cells.append([_format_value(name, row[name], i) for name in EPISODE_COLUMNS])
-    return cells
-
-
-def _writer(stream: Any) -> Any:
-    # "\n" rather than csv's default "\r\n": the same bytes on every platform.
-    return csv.writer(stream, lineterminator="\n")
-
-
-def write_episodes_csv(rows: Sequence[EpisodeRow], path: str | os.PathLike[str]) -> None:
-    """Write the episode table to ``path`` atomically (temp file + fsync + ``os.replace``).
-
-    Header = :data:`EPISODE_COLUMNS`; int columns as ints, float columns as ``repr(float)``,
-    so the same rows always give the same bytes and :func:`read_episodes_csv` gives them back
-    exactly. All rows are validated first; on a ValueError nothing is written.
-    """
-    cells = _format_rows(rows)
-    text = io.StringIO(newline="")
-    writer = _writer(text)
-    writer.writerow(EPISODE_COLUMNS)
-    writer.writerows(cells)
-    atomic_write_bytes(Path(path), text.getvalue().encode("utf-8"))
-
-
-def append_episode_rows(rows: Sequence[EpisodeRow], path: str | os.PathLike[str]) -> None:
-    """Append rows to ``path`` in the format of :func:`write_episodes_csv`.
-
-    Writes the header first when the file is new or empty. An existing file must have the
-    expected header and end with a complete line (ValueError otherwise, nothing written), so
-    appending in chunks gives the same bytes as writing all rows at once.
-    """
-    target = Path(path)
-    cells = _format_rows(rows)
-    needs_header = not target.exists() or target.stat().st_size == 0
-    if not needs_header:
-        with target.open("rb") as stream:
-            first_line = stream.readline()
-            stream.seek(-1, os.SEEK_END)
-            last_byte = stream.read(1)
-        header = first_line.decode("utf-8", errors="replace").rstrip("\r\n").split(",")
-        _check_header(header, target)
-        if last_byte != b"\n":
-            raise ValueError(f"{target}: ends in a partial line; refusing to append to it")
-    with target.open("a", newline="", encoding="utf-8") as stream:
-        writer = _writer(stream)
-        if needs_header:
-            writer.writerow(EPISODE_COLUMNS)
-        writer.writerows(cells)
-
-
-def _check_header(header: list[str], path: Path) -> None:
-    if tuple(header) == EPISODE_COLUMNS:
-        return
-    names = set(header)
-    if len(names) != len(header):
-        duplicated = sorted({c for c in header if header.count(c) > 1})
-        raise ValueError(f"{path}: header repeats column(s) {duplicated}")
-    _check_column_names(names, f"{path}: header")
-    raise ValueError(
-        f"{path}: header columns are out of order: {header}, expected {list(EPISODE_COLUMNS)}"
-    )
-
-
-def _parse_value(name: str, text: str, line: int, path: Path) -> int | float:
-    try:
-        return float(text) if name in FLOAT_COLUMNS else int(text)
-    except ValueError:
-        kind = "a real number" if name in FLOAT_COLUMNS else "an integer"
-        raise ValueError(
-            f"{path}: line {line}: column {name!r} must be {kind}, got {text!r}"
-        ) from None
-
-
-def read_episodes_csv(path: str | os.PathLike[str]) -> list[dict[str, int | float]]:
-    """Read a file written by :func:`write_episodes_csv` / :func:`append_episode_rows`.
-
-    Returns one dict per row (int columns as int, float columns as float). A missing,
-    unknown, repeated or misordered header column, a row with the wrong number of fields or a
-    cell that does not parse gives a ValueError naming the file, line and column.
-    """
-    source = Path(path)
-    with source.open(newline="", encoding="utf-8") as stream:
-        reader = csv.reader(stream)
-        header = next(reader, None)
-        if header is None:
-            raise ValueError(
-                f"{source}: file is empty, expected the header {list(EPISODE_COLUMNS)}"
-            )
-        _check_header(header, source)
-        rows: list[dict[str, int | float]] = []
-        for fields in reader:
-            line = reader.line_num
-            if len(fields) != len(EPISODE_COLUMNS):
-                expected = len(EPISODE_COLUMNS)
-                raise ValueError(
-                    f"{source}: line {line} has {len(fields)} fields, expected {expected}"
-                )
-            rows.append(
-                {
-                    name: _parse_value(name, text, line, source)
-                    for name, text in zip(EPISODE_COLUMNS, fields, strict=True)
-                }
-            )
-    return rows

@@ -1,0 +1,40 @@
+"""Hand-made episode rows for the tests of d2cbrl.episodes and d2cbrl.metrics."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from d2cbrl.episodes import ADDED_COLUMNS, EPISODE_COLUMNS, V1_COLUMNS
+
+Row = dict[str, Any]
+
+
+def make_row(episode: int, agent: int, *, v1: bool = False, **overrides: Any) -> Row:
+    """A valid row of the current schema (``v1=True``: of the schema before issue 8);
+    overrides set the columns a test is about."""
+    row: Row = {
+        "episode": episode,
+        "agent": agent,
+        "return": 0.0,
+        "length": 10,
+        "success": 1,
+        "collisions": 0,
+        "case_collisions": 0,
+        "n_random": 0,
+        "n_case": 0,
+        "n_dqn": 10,
+        "cases_reused": 0,
+        "case_base_size": 0,
+        "team_case_base_size": 0,
+        "messages_sent": 0,
+        "messages_received": 0,
+        "epsilon_case": 0.5,
+        "epsilon_dqn": 0.5,
+        "layout": 0,
+        "shortest_path": 10,
+    }
+    if v1:
+        row = {k: v for k, v in row.items() if k not in ADDED_COLUMNS}
+    row.update(overrides)
+    assert tuple(row) == (V1_COLUMNS if v1 else EPISODE_COLUMNS)
+    return row
