@@ -13,7 +13,7 @@ import pytest
 import torch
 
 from d2cbrl import TrainConfig, train
-from d2cbrl.metrics import EPISODE_COLUMNS
+from d2cbrl.episodes import EPISODE_COLUMNS
 from d2cbrl.runs import load_learner, load_result, run_streams
 from tiny_configs import tiny
 

@@ -37,20 +37,19 @@ import numpy as np
 import numpy.typing as npt
 from scipy import stats
 
-# Until training.py imports d2cbrl.episodes (issue 6) and writes the columns of issue 8: the
-# names it takes from here, with the schema it writes today. Remove with that change.
-from d2cbrl.episodes import V1_COLUMNS as EPISODE_COLUMNS
-from d2cbrl.episodes import (
+# Compatibility for the report until it imports d2cbrl.episodes itself.
+from d2cbrl.episodes import (  # noqa: F401
+    NON_NEGATIVE_COLUMNS,
+    EpisodeArrays,
     Episodes,
     EpisodeTable,
-    append_episode_rows,
     check_table,
     read_episodes_csv,
+    table_to_arrays,
     write_episodes_csv,
 )
 
 __all__ = [
-    "EPISODE_COLUMNS",  # compatibility, see above
     "Convergence",
     "ConvergenceSummary",
     "Recovery",
@@ -75,7 +74,6 @@ __all__ = [
     "total_steps",
     "trim_mean",
 ]
-__all__ += ["append_episode_rows", "read_episodes_csv", "write_episodes_csv"]  # compatibility
 
 Table: TypeAlias = EpisodeTable | Episodes
 IntArray: TypeAlias = npt.NDArray[np.int64]

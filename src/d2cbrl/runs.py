@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from d2cbrl import metrics
+from d2cbrl import episodes
 from d2cbrl.checkpoint import load_checkpoint, save_checkpoint
 from d2cbrl.config import TrainConfig
 from d2cbrl.io import atomic_write_json, read_json
@@ -39,7 +39,7 @@ class TrainResult:
 
     config: TrainConfig
     run_id: str
-    episodes: EpisodeRows  # one row per agent and episode (metrics.EPISODE_COLUMNS)
+    episodes: EpisodeRows  # one row per agent and episode (episodes.EPISODE_COLUMNS)
     summary: dict[str, Any]  # metrics.summarize(episodes)
     run_dir: Path | None = None
 
@@ -81,7 +81,7 @@ def _state(
         "run_id": config.run_id(),
         "next_episode": next_episode,
         "learner": learner.state_dict(),
-        "rows": [[row[c] for c in metrics.EPISODE_COLUMNS] for row in rows],
+        "rows": [[row[c] for c in episodes.EPISODE_COLUMNS] for row in rows],
     }
 
 
@@ -103,7 +103,7 @@ def restore_run_state(path: Path, config: TrainConfig, learner: Learner) -> tupl
     if not isinstance(next_episode, int) or not 0 <= next_episode <= config.episodes:
         raise ValueError(f"{path}: invalid next_episode {next_episode!r}")
     learner.load_state_dict(state["learner"])
-    rows = [dict(zip(metrics.EPISODE_COLUMNS, values, strict=True)) for values in state["rows"]]
+    rows = [dict(zip(episodes.EPISODE_COLUMNS, values, strict=True)) for values in state["rows"]]
     return next_episode, rows
 
 
@@ -118,7 +118,7 @@ def load_result(run_dir: Path | str) -> TrainResult:
     """The stored result of a finished run folder."""
     run_dir = Path(run_dir)
     config = read_config(run_dir)
-    rows = metrics.read_episodes_csv(run_dir / "episodes.csv")
+    rows = episodes.read_episodes_csv(run_dir / "episodes.csv")
     summary = read_json(run_dir / "summary.json")
     return TrainResult(config, config.run_id(), rows, summary, run_dir)
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from d2cbrl import metrics
+from d2cbrl import episodes, metrics
 from d2cbrl.cbr import make_problem
 from d2cbrl.config import TrainConfig
 from d2cbrl.env import ShiftGrid
@@ -204,7 +204,7 @@ def _episode_rows(
     layout: int,
     shortest_path: list[int],
 ) -> EpisodeRows:
-    """The episode's rows of ``episodes.csv``, one per agent (metrics.EPISODE_COLUMNS)."""
+    """The episode's rows of ``episodes.csv``, one per agent (episodes.EPISODE_COLUMNS)."""
     sent, received = learner.messages()
     uses_cases = learner.memory.uses_cases
     team_cases = learner.team_case_base_size()
@@ -309,7 +309,7 @@ def train(
         if resume and checkpoint.exists():
             start, rows = restore_run_state(checkpoint, config, learner)
         write_config(run_dir, config)
-        metrics.write_episodes_csv(rows, run_dir / "episodes.csv")
+        episodes.write_episodes_csv(rows, run_dir / "episodes.csv")
 
     bar = _Progress(progress, start, config.episodes, f"{config.algo} {run_id}")
     for episode in range(start, config.episodes):
@@ -318,7 +318,7 @@ def train(
         )
         rows += episode_rows
         if run_dir is not None:
-            metrics.append_episode_rows(episode_rows, run_dir / "episodes.csv")
+            episodes.append_episode_rows(episode_rows, run_dir / "episodes.csv")
             done = episode + 1
             if (
                 checkpoint_every is not None
@@ -332,7 +332,7 @@ def train(
     summary = metrics.summarize(rows)
     if run_dir is not None:
         save_run_state(run_dir / "model.pt", config, learner, config.episodes, [])
-        metrics.write_episodes_csv(rows, run_dir / "episodes.csv")
+        episodes.write_episodes_csv(rows, run_dir / "episodes.csv")
         atomic_write_json(run_dir / "summary.json", summary)  # last: marks the run finished
         (run_dir / "checkpoint.pt").unlink(missing_ok=True)
     return TrainResult(config, run_id, rows, summary, run_dir)

@@ -301,15 +301,16 @@ def test_one_episode_end_to_end_with_own_tcb() -> None:
 
 
 def _reference_retrieve(base: CaseBase, problem: bytes) -> Case | None:
-    """Eq. 4 read literally over ``cases()``, with exact integer arithmetic."""
-    best, best_sq = None, math.inf
+    """Eq. 4 read literally over ``cases()`` (oldest first), with exact integer arithmetic;
+    equal distances go to the more trusted, then the older case."""
+    best, best_key = None, (math.inf, 0.0)
     for stored in base.cases():
         if stored.trust < base.theta_min:
             continue
         sq = sum((a - b) ** 2 for a, b in zip(stored.problem, problem, strict=True))
-        if sq < best_sq:
-            best, best_sq = stored, sq
-    return best if math.sqrt(best_sq) < base.epsilon_d else None
+        if (sq, -stored.trust) < best_key:
+            best, best_key = stored, (sq, -stored.trust)
+    return best if math.sqrt(best_key[0]) < base.epsilon_d else None
 
 
 _problems = st.lists(st.integers(0, 1), min_size=SIZE, max_size=SIZE).map(bytes)
