@@ -195,7 +195,9 @@ def _cmd_render(args: argparse.Namespace, parser: argparse.ArgumentParser) -> in
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``d2cbrl`` console script."""
     parser = _build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # named by the subcommand that got them ("d2cbrl report: error: …")
+        getattr(args, "subparser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
     if args.command == "train":
         return _cmd_train(args, args.subparser)
     if args.command == "render":

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from d2cbrl import metrics
+from d2cbrl import episodes, metrics
 from d2cbrl.config import TrainConfig
 from d2cbrl.io import atomic_write_json
 
@@ -21,8 +21,14 @@ QUALITY = {("idqn", True): 0.15, ("dqn_sh_cbr", True): 0.6, ("d2cbrl", True): 0.
 QUALITY[("d2cbrl", False)] = 0.45
 
 
-def synthetic_rows(config: TrainConfig, quality: float) -> list[dict[str, int | float]]:
-    """One row per agent and episode; ``quality`` in (0, 1] sets how fast and how well it learns."""
+def synthetic_rows(
+    config: TrainConfig, quality: float, team: bool = False
+) -> list[dict[str, int | float]]:
+    """One row per agent and episode; ``quality`` in (0, 1] sets how fast and how well it learns.
+
+    17 columns, as train writes them today; ``team=True``: also ``case_collisions`` and
+    ``team_case_base_size`` (the sum of the agents' bases, as for d2cbrl), the current schema.
+    """
     rng = np.random.default_rng([config.seed, int(quality * 1000), config.env.n_agents])
     # (seeded by the run and its quality only: the same run always gets the same rows)
     env = config.env
@@ -67,6 +73,14 @@ def synthetic_rows(config: TrainConfig, quality: float) -> list[dict[str, int | 
                     "shortest_path": shortest,
                 }
             )
+        if team:
+            episode_rows = rows[-env.n_agents :]
+            total = sum(int(r["case_base_size"]) for r in episode_rows)
+            for r in episode_rows:
+                r["case_collisions"] = min(int(r["collisions"]), 1)
+                r["team_case_base_size"] = total
+    if team:
+        rows = [{c: r[c] for c in episodes.EPISODE_COLUMNS} for r in rows]
     return rows
 
 
@@ -76,6 +90,7 @@ def write_run(
     *,
     finished: bool = True,
     quality: float | None = None,
+    team: bool = False,
 ) -> Path:
     """A run folder as ``train`` writes it; unfinished = no summary.json and half the rows."""
     run_dir = experiment_dir / config.run_id()
@@ -84,16 +99,16 @@ def write_run(
         # Exp. 3's harder settings: more agents and bigger grids; sharing helps with them.
         hardness = (config.env.n_agents - 2) / 12 + (config.env.grid_size - 10) / 40
         quality *= 1 - hardness * (0.3 if config.sharing else 0.8)
-    rows = synthetic_rows(config, quality)
+    rows = synthetic_rows(config, quality, team)
     atomic_write_json(
         run_dir / "config.json",
         {"run_id": config.run_id(), "config": config.to_dict(), "versions": {"python": "3"}},
     )
     if finished:
-        metrics.write_episodes_csv(rows, run_dir / "episodes.csv")
+        episodes.write_episodes_csv(rows, run_dir / "episodes.csv")
         atomic_write_json(run_dir / "summary.json", metrics.summarize(rows))
     else:
-        metrics.write_episodes_csv(rows[: len(rows) // 2], run_dir / "episodes.csv")
+        episodes.write_episodes_csv(rows[: len(rows) // 2], run_dir / "episodes.csv")
     return run_dir
 
 

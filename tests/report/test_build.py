@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -23,7 +24,7 @@ def test_every_table_and_figure_is_written(built: tuple[Path, list[Path]]) -> No
     out, paths = built
     expected = {f"{t}.{ext}" for t in TABLES for ext in ("md", "csv", "tex")}
     expected |= {f"{f}.{ext}" for f in FIGURES for ext in ("png", "pdf")}
-    expected.add("report.md")
+    expected |= {"report.md", "readme_tables.md"}
     assert {p.name for p in paths} == expected
     assert paths[-1] == out / "report.md"
     assert {p.name for p in out.iterdir()} == expected  # and nothing else (no temp files)
@@ -64,7 +65,7 @@ def test_report_md_indexes_what_was_found(built: tuple[Path, list[Path]]) -> Non
         assert f"]({name}.png)" in text and f"]({name}.pdf)" in text
     for link in re.findall(r"\]\(([^)]+)\)", text):
         assert (out / link).is_file(), link
-    assert "| Avg Reward | IDQN | 2 |" in text  # the tables are inline
+    assert re.search(r"^\| Avg Reward +\| IDQN +\| +2 \|", text, re.MULTILINE)  # tables inline
 
 
 def test_an_unknown_experiment_gets_a_summary_table_and_curves(tmp_path: Path) -> None:
@@ -81,7 +82,8 @@ def test_an_unknown_experiment_gets_a_summary_table_and_curves(tmp_path: Path) -
         "my_runs_steps.pdf",
         "report.md",
     }
-    assert "Stored Cases" in (tmp_path / "out" / "my_runs_table.md").read_text()
+    text = (tmp_path / "out" / "my_runs_table.md").read_text()
+    assert "Stored Cases (per agent)" in text and "Stored Cases (team)" in text
 
 
 def test_a_heatmap_with_missing_cells_is_still_drawn(tmp_path: Path) -> None:
@@ -94,7 +96,9 @@ def test_a_heatmap_with_missing_cells_is_still_drawn(tmp_path: Path) -> None:
         )
     build_report(tmp_path, tmp_path / "out")
     table = (tmp_path / "out" / "fig6_table.md").read_text()
-    assert "| 2 | 10 | 1 / 0 |" in table and "| 4 | 10 | 0 / 1 |" in table
+    cells = [[c.strip() for c in line.strip("|").split("|")] for line in table.splitlines()[2:6]]
+    assert ["2", "10", "1 / 0"] in [c[:3] for c in cells]
+    assert ["4", "10", "0 / 1"] in [c[:3] for c in cells]
     with Image.open(tmp_path / "out" / "fig6a.png") as image:
         assert image.size[0] > 500
 
@@ -142,3 +146,62 @@ def test_cli_help() -> None:
     assert result.returncode == 0
     assert "usage: d2cbrl report" in result.stdout
     assert "--out" in result.stdout and "RESULTS/report" in result.stdout
+
+
+def test_cli_names_bad_files_skips_their_runs_and_goes_on(
+    results_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    copy = tmp_path / "results"
+    shutil.copytree(results_dir / "exp1-coords", copy / "exp1-coords")
+    runs = sorted(p.parent for p in (copy / "exp1-coords").glob("*/summary.json"))
+    episodes = runs[0] / "episodes.csv"
+    episodes.write_bytes(episodes.read_bytes()[:-7])  # truncated inside its last row
+    (runs[1] / "summary.json").write_text("{not json")
+    (runs[2] / "config.json").write_text('{"run_id": "x", "config": {"env": {"wind": 1}}}')
+    out = tmp_path / "out"
+    assert main(["report", str(copy), "--out", str(out), "--no-figures"]) == 0
+    err = capsys.readouterr().err
+    for path, why in (
+        (episodes, "ends in a partial line"),
+        (runs[1] / "summary.json", "is not valid JSON"),
+        (runs[2] / "config.json", "unknown config field env.wind"),
+    ):
+        (line,) = [line for line in err.splitlines() if str(path) in line]
+        assert line.startswith(f"warning: skipped run {path.parent}: ") and why in line
+    rows = _table_rows(out / "table1.md")
+    assert sum(r[2] == "1" for r in rows) == 3 * 5  # 3 damaged of 6: one seed left each ...
+    assert sum(r[2] == "2" for r in rows) == 0  # ... in every cell
+    assert "unreadable" in (out / "report.md").read_text()
+
+
+def _table_rows(path: Path) -> list[list[str]]:
+    lines = [line for line in path.read_text().splitlines() if line.startswith("|")]
+    return [[cell.strip() for cell in line.strip("|").split("|")] for line in lines[2:]]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--bogus"], "unrecognized arguments: --bogus"),
+        ([], "does not exist"),
+        (["--out"], "expected one argument"),
+    ],
+)
+def test_cli_errors_name_the_subcommand(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], message: str
+) -> None:
+    with pytest.raises(SystemExit) as error:
+        main(["report", str(tmp_path / "missing"), *argv])
+    assert error.value.code == 2
+    err = capsys.readouterr().err
+    assert "d2cbrl report: error: " in err and message in err
+
+
+def test_cli_an_unwritable_output_is_an_error_not_a_traceback(
+    results_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "file").write_text("")
+    with pytest.raises(SystemExit) as error:
+        main(["report", str(results_dir), "--out", str(tmp_path / "file" / "sub"), "--no-figures"])
+    assert error.value.code == 2
+    assert "d2cbrl report: error: " in capsys.readouterr().err

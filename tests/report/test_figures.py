@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from d2cbrl import metrics
+from d2cbrl import episodes
 from d2cbrl.report import figures
-from d2cbrl.report.results import load_experiment
+from d2cbrl.report.conditions import load_experiment
 from report.synthetic_results import base_config, write_run
 
 
@@ -40,7 +40,7 @@ def test_condition_curve_is_the_mean_and_std_over_seeds(tmp_path: Path) -> None:
     (condition,) = load_experiment(tmp_path / "x").conditions
     per_seed = []
     for run in condition.runs:
-        rows = metrics.read_episodes_csv(run.path / "episodes.csv")
+        rows = episodes.read_episodes_csv(run.path / "episodes.csv")
         returns = np.zeros(20)
         for row in rows:
             returns[int(row["episode"])] += float(row["return"]) / 2  # two agents

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from d2cbrl import metrics
+from d2cbrl import episodes, metrics
 from d2cbrl.report import build_report, paper, tables
-from d2cbrl.report.results import Condition, load_experiment
+from d2cbrl.report.conditions import Condition, load_experiment
 from report.synthetic_results import EXP3_G, EXP3_N, base_config, write_run
 
 
@@ -52,7 +52,7 @@ def test_table1_values_are_mean_std_and_iqm_of_the_seeds(built: tuple[Path, list
             assert row["n_seeds"] == "2" and row["seeds"] == "0 1"
         lengths = [
             np.mean(
-                [int(r["length"]) for r in metrics.read_episodes_csv(run.path / "episodes.csv")]
+                [int(r["length"]) for r in episodes.read_episodes_csv(run.path / "episodes.csv")]
             )
             for run in condition.runs
         ]
@@ -131,7 +131,11 @@ def test_fig5_table_puts_125_3_and_41_3_beside_our_stored_cases(
     off = float(by[("d2cbrl", 0.0)]["mean"])
     on = float(by[("d2cbrl", 0.3)]["mean"])
     assert float(reduction["ours"]) == pytest.approx(off / on)
-    assert "| 125.3 |" in (out / "fig5_table.md").read_text()
+    md = _md_rows(out / "fig5_table.md")
+    assert md[0][0] == "Stored Cases (per agent)" and md[2][1] == "D²CBRL-DQN, δ⁰=0"
+    assert md[2][-1] == "125.3"
+    team = [r for r in md if r[0] == "Stored Cases (team)"]
+    assert team and all(r[-1] == "—" for r in team)  # the paper gives no team count
 
 
 def test_fig6_table_has_one_row_per_n_and_g(built: tuple[Path, list[Path]]) -> None:
@@ -177,7 +181,7 @@ def test_latex_is_a_booktabs_tabular_with_one_line_per_row(built: tuple[Path, li
     out, _ = built
     for name, n_rows in (
         ("table1", 15),
-        ("fig5_table", 12),
+        ("fig5_table", 16),  # 4 metrics (stored cases per agent and team) × 4 conditions
         ("fig6_table", 4),
         ("table1_claims", 5),
     ):
@@ -212,7 +216,10 @@ def test_csv_columns_and_markdown_shape(built: tuple[Path, list[Path]]) -> None:
         rows = _csv_rows(out / f"{name}.csv")
         assert rows and list(rows[0]) == list(tables.CSV_COLUMNS)
         for row in rows:
-            float(row["mean"])  # every cell of ours parses as a number
+            if row["metric"] == "stored_cases_team":  # the 17-column synthetic files: no value
+                assert row["mean"] == ""
+            else:
+                float(row["mean"])  # every cell of ours parses as a number
     for name in ("table1", "fig5_claims", "fig6_table"):
         lines = [
             line for line in (out / f"{name}.md").read_text().splitlines() if line.startswith("|")
@@ -232,7 +239,7 @@ def test_tables_are_byte_identical_when_built_twice(results_dir: Path, tmp_path:
         build_report(results_dir, tmp_path / attempt, figures_too=False)
         outputs.append({p.name: p.read_bytes() for p in sorted((tmp_path / attempt).iterdir())})
     assert outputs[0] == outputs[1]
-    assert len(outputs[0]) == 22  # 7 tables × 3 formats + report.md
+    assert len(outputs[0]) == 23  # 7 tables × 3 formats, readme_tables.md, report.md
 
 
 def test_paper_data_matches_the_papers_text() -> None:
@@ -261,3 +268,48 @@ def test_a_missing_algorithm_leaves_its_cells_empty(tmp_path: Path) -> None:
     assert ours.pop("Avg Reward of D²CBRL-DQN (“… to”)") is not None
     assert set(ours.values()) == {None}  # no IDQN: nothing to compare with
     assert [row[-1] for row in claims.rows].count("—") == 4
+
+
+def test_team_stored_cases_are_dashes_for_runs_written_before_the_column(
+    built: tuple[Path, list[Path]],
+) -> None:
+    """The synthetic runs are written in the 17-column schema: no team count is invented."""
+    out, _ = built
+    rows = [r for r in _csv_rows(out / "fig5_table.csv") if r["metric"] == "stored_cases_team"]
+    assert (
+        len(rows) == 4
+        and {r["mean"] for r in rows} == {""}
+        and {r["n_seeds"] for r in rows} == {"0"}
+    )
+
+
+def test_team_stored_cases_are_the_mean_of_the_team_column(tmp_path: Path) -> None:
+    for seed in (0, 1):
+        write_run(tmp_path / "exp2", base_config(algo="d2cbrl", seed=seed), team=True)
+    exp = load_experiment(tmp_path / "exp2")
+    table = tables.fig5_table(exp)
+    (row,) = [r for r in table.data if r[0] == "stored_cases_team"]
+    (condition,) = exp.conditions
+    team = [np.mean(run.table["team_case_base_size"]) for run in condition.runs]
+    per_agent = _summaries(condition, "stored_cases")
+    assert row[tables.CSV_COLUMNS.index("mean")] == pytest.approx(np.mean(team))
+    assert np.mean(team) == pytest.approx(2 * np.mean(per_agent))  # two agents' own bases
+
+
+def test_renderers_escape_and_align() -> None:
+    table = tables.Table(
+        name="t",
+        title="T",
+        header=("a|b", "n"),
+        align="lr",
+        rows=(("x", "1"), ("y|z", "22")),
+        data_header=("a", "flag", "v"),
+        data=(("x", True, 0.1), ("y", None, 1e-300)),
+        group_starts=(0, 1),
+    )
+    md = tables.render_markdown(table, title=False)
+    assert md.splitlines()[1].startswith("|:") and md.splitlines()[1].endswith(":|")
+    assert "y\\|z" in md and "a\\|b" in md
+    assert tables.render_csv(table) == "a,flag,v\nx,true,0.1\ny,,1e-300\n"
+    tex = tables.render_latex(table).splitlines()
+    assert tex[tex.index("x & 1 \\\\") + 1] == "\\midrule"  # a rule between the two blocks

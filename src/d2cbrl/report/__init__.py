@@ -5,7 +5,7 @@
 
 Reads result files only (``config.json``, ``episodes.csv``, ``summary.json``): no torch, no
 training code. Modules: :mod:`~d2cbrl.report.paper` (the paper's published numbers),
-:mod:`~d2cbrl.report.results` (reading and grouping runs), :mod:`~d2cbrl.report.tables`,
+:mod:`~d2cbrl.report.conditions` (reading and grouping runs), :mod:`~d2cbrl.report.tables`,
 :mod:`~d2cbrl.report.figures`, :mod:`~d2cbrl.report.build` and the CLI in
 :mod:`~d2cbrl.report.command`. ``build_report`` is loaded lazily, so importing the package (as
 the CLI does to register ``d2cbrl report``) does not import matplotlib.

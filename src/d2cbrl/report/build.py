@@ -13,7 +13,8 @@ anything else      ``<name>_table``                            ``<name>_reward``
 =================  ==========================================  ================================
 
 Tables are written as ``.md``, ``.csv`` and ``.tex``, figures as ``.png`` and ``.pdf``, all
-flat in the output folder beside ``report.md``, and every file atomically.
+flat in the output folder beside ``report.md``, and every file atomically. With Experiment 1
+in the folder, ``readme_tables.md`` holds the README's results table (:mod:`.readme`).
 """
 
 from __future__ import annotations
@@ -27,8 +28,8 @@ from typing import NamedTuple
 from matplotlib.figure import Figure
 
 from d2cbrl.io import atomic_write_bytes
-from d2cbrl.report import figures, tables
-from d2cbrl.report.results import ExperimentResults, load_results
+from d2cbrl.report import figures, readme, tables
+from d2cbrl.report.conditions import ExperimentResults, load_results
 from d2cbrl.report.tables import Table
 
 __all__ = ["EXPERIMENTS", "MAX_CURVES", "ExperimentSpec", "build_report"]
@@ -97,13 +98,9 @@ def _exp2_figures(e: ExperimentResults) -> list[FigureMaker]:
     return [
         (
             "fig5a",
-            "Fig. 5a — average number of stored cases",
-            lambda: figures.curves_figure(
-                e.conditions,
-                "case_base_size",
-                title="Fig. 5a — Average number of stored cases",
-                ylabel="Stored cases (case-base size)",
-                note=figures.fig5a_note(),
+            "Fig. 5a — average number of stored cases, per agent (left) and team (right)",
+            lambda: figures.fig5a_figure(
+                e.conditions, "Fig. 5a — Average number of stored cases, per agent and team"
             ),
         ),
         (
@@ -273,7 +270,8 @@ def build_report(
 
     Raises a ValueError when ``results_dir`` does not exist or holds no finished run, or when
     ``out_dir`` cannot be a folder. ``figures_too=False`` writes the tables only. ``log``
-    receives one line per skipped run folder.
+    receives a warning line per unreadable run (naming its folder, the file and why) and a
+    line per experiment with unfinished runs.
     """
     experiments = load_results(results_dir)
     out = Path(out_dir)
@@ -283,9 +281,11 @@ def build_report(
     used: set[str] = set()
     sections: list[str] = []
     for e in experiments:
-        for line in _skipped_note(e):
-            if log is not None:
-                log(f"{e.name}: {line}")
+        if log is not None:
+            for run, why in e.unreadable:
+                log(f"warning: skipped run {e.path / run}: {why}")
+            if e.unfinished:
+                log(f"{e.name}: skipped {len(e.unfinished)} unfinished run(s) (no summary.json)")
         if not e.conditions:
             sections += [f"## `{e.name}`", "", "No finished run yet.", *_skipped_note(e), ""]
             continue
@@ -343,6 +343,19 @@ def build_report(
                     f"[{name}.png]({name}.png) · [PDF]({name}.pdf)",
                     "",
                 ]
+    found = readme.blocks(experiments)
+    if found:
+        path = out / "readme_tables.md"
+        atomic_write_bytes(path, readme.render(found).encode("utf-8"))
+        written.append(path)
+        sections += [
+            "## The README's tables",
+            "",
+            "[readme_tables.md](readme_tables.md): "
+            + ", ".join(f"`{key}`" for key in found)
+            + ", as the README shows them between its `<!-- results:KEY:… -->` markers.",
+            "",
+        ]
     header = [
         "# d2cbrl report",
         "",

@@ -18,7 +18,9 @@ def register(sub: Any) -> None:
         description="Turn a results folder (<results>/<experiment>/<run_id>/{config.json, "
         "episodes.csv, summary.json}) into Markdown/CSV/LaTeX tables and PNG/PDF figures named "
         "after the paper's (table1, fig3a, …), with the paper's numbers beside ours, and an "
-        "index report.md. Unfinished runs (no summary.json) are skipped and counted.",
+        "index report.md, and readme_tables.md (the README's results table). Run folders are "
+        "found at any depth. Unfinished runs (no summary.json) are skipped and counted; a finished "
+        "run with an unreadable file is skipped with a warning naming the file.",
     )
     parser.add_argument("results", type=Path, metavar="RESULTS", help="the results folder")
     parser.add_argument(
@@ -35,7 +37,7 @@ def register(sub: Any) -> None:
     def handler(args: argparse.Namespace, _main_parser: argparse.ArgumentParser) -> int:
         return _cmd_report(args, parser)  # errors show this subcommand's usage
 
-    parser.set_defaults(handler=handler)
+    parser.set_defaults(handler=handler, subparser=parser)
 
 
 def _cmd_report(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
@@ -50,7 +52,7 @@ def _cmd_report(args: argparse.Namespace, parser: argparse.ArgumentParser) -> in
             figures_too=not args.no_figures,
             log=lambda line: print(line, file=sys.stderr),
         )
-    except ValueError as error:
+    except (ValueError, OSError) as error:  # bad paths, no finished run, unwritable output
         parser.error(str(error))
     for path in paths:
         print(path)

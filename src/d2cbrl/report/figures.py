@@ -7,7 +7,7 @@ Style settings apply inside :func:`write_figure` only (``matplotlib.rc_context``
 Per-episode curves (Figs. 3, 4, 5a): within a run, the mean over agents per episode; then a
 centred moving average of :data:`SMOOTH_WINDOW` episodes (at most a tenth of a layout) that
 never crosses a layout shift, so the drop at a shift stays sharp; then the mean over seeds,
-shaded ± one sample std over seeds.
+shaded ± one sample std over seeds. Fig. 5a shows stored cases per agent and for the team.
 Every algorithm has one colour in every figure (:data:`ALGO_COLOURS`, Okabe–Ito palette, safe
 for colour-blind readers); conditions of one algorithm differ by line style.
 """
@@ -24,15 +24,16 @@ from typing import Any, NamedTuple
 import matplotlib as mpl
 import numpy as np
 import numpy.typing as npt
+import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from d2cbrl import metrics
+from d2cbrl.episodes import NON_NEGATIVE_COLUMNS
 from d2cbrl.io import atomic_write_bytes
 from d2cbrl.report import paper
-from d2cbrl.report.results import Condition, ExperimentResults, Run, algo_label
+from d2cbrl.report.conditions import Condition, ExperimentResults, Run, algo_label
 from d2cbrl.report.tables import METRICS, aggregate
 
 __all__ = [
@@ -43,6 +44,7 @@ __all__ = [
     "condition_curve",
     "curves_figure",
     "episode_means",
+    "fig5a_figure",
     "fig5a_note",
     "fig5b_figure",
     "heatmap_figure",
@@ -99,7 +101,7 @@ IntArray = npt.NDArray[np.int64]
 
 def episode_means(run: Run, column: str) -> tuple[IntArray, FloatArray, IntArray]:
     """(episodes, mean of ``column`` over agents per episode, layout per episode), by episode."""
-    table = run.episodes
+    table = run.table
     episodes, index = np.unique(table["episode"], return_inverse=True)
     counts = np.bincount(index, minlength=episodes.size)
     sums = np.bincount(index, weights=table[column].astype(np.float64), minlength=episodes.size)
@@ -143,22 +145,23 @@ class Curve(NamedTuple):
     n: IntArray  # (n_episodes,) seeds with that episode
 
 
-def condition_curve(condition: Condition, column: str, window: int = SMOOTH_WINDOW) -> Curve:
-    """Mean over agents per episode, smoothed within layouts, then mean ± std over seeds."""
+def condition_curve(condition: Condition, column: str, window: int = SMOOTH_WINDOW) -> Curve | None:
+    """Mean over agents per episode, smoothed within layouts, then mean ± std over the seeds
+    whose table has ``column`` (None if none has: files from before the column existed)."""
     per_seed = []
     for run in condition.runs:
-        episodes, values, layouts = episode_means(run, column)
-        per_seed.append((episodes, smooth_within_layouts(values, layouts, window)))
-    all_episodes = np.unique(np.concatenate([e for e, _ in per_seed]))
-    grid = np.full((len(per_seed), all_episodes.size), np.nan)  # (n_seeds, n_episodes)
-    for row, (episodes, values) in enumerate(per_seed):
-        grid[row, np.searchsorted(all_episodes, episodes)] = values
-    present = ~np.isnan(grid)
-    n = present.sum(axis=0)
-    mean = np.where(present, grid, 0.0).sum(axis=0) / n
-    squares = np.where(present, (grid - mean) ** 2, 0.0).sum(axis=0)
-    std = np.sqrt(squares / np.maximum(n - 1, 1))
-    return Curve(all_episodes, mean, np.where(n > 1, std, 0.0), n.astype(np.int64))
+        if run.table.has(column):
+            episodes, values, layouts = episode_means(run, column)
+            per_seed.append(pd.Series(smooth_within_layouts(values, layouts, window), episodes))
+    if not per_seed:
+        return None
+    grid = pd.concat(per_seed, axis=1).sort_index()  # (n_episodes, n_seeds); NaN: no such episode
+    return Curve(
+        grid.index.to_numpy(np.int64),
+        grid.mean(axis=1).to_numpy(np.float64),
+        grid.std(axis=1, ddof=1).fillna(0.0).to_numpy(np.float64),  # one seed: 0
+        grid.count(axis=1).to_numpy(np.int64),
+    )
 
 
 def _colour(condition: Condition) -> str:
@@ -211,36 +214,32 @@ def _legend_below(fig: Figure, handles: list[Any], labels: list[str], per_row: i
     )
 
 
-def curves_figure(
-    conditions: Sequence[Condition],
-    column: str,
-    *,
-    title: str,
-    ylabel: str,
-    window: int | None = None,
-    note: str | None = None,
-) -> Figure:
-    """Per-episode curves of ``column`` (an episodes.csv column), one per condition, with
-    dashed vertical lines at the layout shifts. ``window`` defaults to
-    :func:`smoothing_window` of the shortest layout."""
-    if window is None:
-        window = smoothing_window(min(c.config.env.shift_every for c in conditions))
-    fig = Figure(figsize=(7.5, 4.6), layout="constrained")
-    ax = fig.add_subplot()
+def _draw_curves(
+    ax: Axes, conditions: Sequence[Condition], column: str, window: int, labelled: bool
+) -> int:
+    """One curve per condition (those with ``column``) and the shift lines; the last episode."""
     last = 0
     seed_counts = {len(c.runs) for c in conditions}
     for condition, style in zip(conditions, _line_styles(conditions), strict=True):
         curve = condition_curve(condition, column, window)
+        if curve is None:
+            continue
         colour = _colour(condition)
         label = condition.label
         if len(seed_counts) > 1:
             label += f" ({_seeds_text(len(condition.runs))})"
-        ax.plot(curve.episodes, curve.mean, color=colour, ls=style, lw=1.6, label=label, zorder=3)
+        ax.plot(
+            curve.episodes,
+            curve.mean,
+            color=colour,
+            ls=style,
+            lw=1.6,
+            label=label if labelled else None,
+            zorder=3,
+        )
         if np.any(curve.n > 1):
             lower = curve.mean - curve.std
-            if (
-                column in metrics.NON_NEGATIVE_COLUMNS
-            ):  # a band below 0 steps or cases is meaningless
+            if column in NON_NEGATIVE_COLUMNS:  # a band below 0 steps or cases is meaningless
                 lower = np.maximum(lower, 0.0)
             ax.fill_between(
                 curve.episodes,
@@ -259,32 +258,93 @@ def curves_figure(
             ls=(0, (4, 3)),
             lw=0.9,
             zorder=1,
-            label="layout shift" if i == 0 else None,
+            label="layout shift" if i == 0 and labelled else None,
         )
     ax.set_xlim(0, max(last, 1))
     ax.set_xlabel("Episode")
-    ax.set_ylabel(ylabel)
+    return last
+
+
+def _subtitle(conditions: Sequence[Condition], window: int) -> str:
+    seed_counts = {len(c.runs) for c in conditions}
     seeds = _seeds_text(seed_counts.pop()) if len(seed_counts) == 1 else "seeds"
     subtitle = f"Mean over agents and {seeds}; shaded: ± 1 std over seeds"
     if window > 1:
         subtitle += f"; {window}-episode moving average within each layout"
-    _titles(fig, ax, title, subtitle)
+    return subtitle
+
+
+def _legend(fig: Figure, ax: Axes, conditions: Sequence[Condition]) -> None:
     # Several conditions per colour (Fig. 5a: δ⁰ variants): one algorithm per legend row.
     per_colour = max(Counter(_colour(c) for c in conditions).values())
     _legend_below(fig, *ax.get_legend_handles_labels(), per_row=min(max(per_colour, 2), 4))
+
+
+def _note(ax: Axes, note: str) -> None:
+    ax.text(
+        0.99,
+        0.02,
+        note,
+        transform=ax.transAxes,
+        ha="right",
+        va="bottom",
+        fontsize=8,
+        color=_NOTE_COLOUR,
+        bbox={"boxstyle": "round,pad=0.35", "fc": "white", "ec": "#cccccc", "lw": 0.6},
+        zorder=4,
+    )
+
+
+def curves_figure(
+    conditions: Sequence[Condition],
+    column: str,
+    *,
+    title: str,
+    ylabel: str,
+    window: int | None = None,
+    note: str | None = None,
+) -> Figure:
+    """Per-episode curves of ``column`` (an episodes.csv column), one per condition, with
+    dashed vertical lines at the layout shifts. ``window`` defaults to
+    :func:`smoothing_window` of the shortest layout."""
+    if window is None:
+        window = smoothing_window(min(c.config.env.shift_every for c in conditions))
+    fig = Figure(figsize=(7.5, 4.6), layout="constrained")
+    ax = fig.add_subplot()
+    _draw_curves(ax, conditions, column, window, labelled=True)
+    ax.set_ylabel(ylabel)
+    _titles(fig, ax, title, _subtitle(conditions, window))
+    _legend(fig, ax, conditions)
     if note:
-        ax.text(
-            0.99,
-            0.02,
-            note,
-            transform=ax.transAxes,
-            ha="right",
-            va="bottom",
-            fontsize=8,
+        _note(ax, note)
+    return fig
+
+
+def fig5a_figure(conditions: Sequence[Condition], title: str) -> Figure:
+    """Fig. 5a: stored cases per agent (left) and for the whole team (right) over episodes."""
+    window = smoothing_window(min(c.config.env.shift_every for c in conditions))
+    fig = Figure(figsize=(11.0, 4.6), layout="constrained")
+    left, right = fig.subplots(1, 2)
+    _draw_curves(left, conditions, "case_base_size", window, labelled=True)
+    drawn = _draw_curves(right, conditions, "team_case_base_size", window, labelled=False)
+    left.set_title("per agent (the case base it uses)", fontsize=10)
+    right.set_title("team (all cases the team holds)", fontsize=10)
+    left.set_ylabel("Stored cases")
+    if not drawn:
+        right.text(
+            0.5,
+            0.5,
+            "— no team counts: these runs' files predate team_case_base_size",
+            transform=right.transAxes,
+            ha="center",
+            va="center",
+            fontsize=9,
             color=_NOTE_COLOUR,
-            bbox={"boxstyle": "round,pad=0.35", "fc": "white", "ec": "#cccccc", "lw": 0.6},
-            zorder=4,
         )
+    fig.suptitle(title, fontsize=12, fontweight="bold")
+    fig.supxlabel(_subtitle(conditions, window), fontsize=8.5, color=_NOTE_COLOUR)
+    _legend(fig, left, conditions)
+    _note(left, fig5a_note())
     return fig
 
 

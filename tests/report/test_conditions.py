@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from d2cbrl.report.results import load_experiment, load_results
+from d2cbrl.report.conditions import load_experiment, load_results
 from report.synthetic_results import SEEDS, base_config, write_run
 
 

@@ -1,33 +1,34 @@
-"""Reading a results folder: runs, grouped into conditions, grouped into experiments.
+"""A results folder's runs (read by :func:`d2cbrl.results.scan`), grouped into conditions,
+grouped into experiments.
 
-The report reads result files only (DESIGN §5)::
+The layout (DESIGN §5); run folders are found at any depth, and an experiment is the folder
+that holds run folders, so ``<results>`` may also be one experiment folder itself (e.g. the
+``--out`` folder of several ``d2cbrl train`` runs)::
 
     <results>/<experiment>/sweep.json            optional: {"experiment", "profile", "runs"}
     <results>/<experiment>/<run_id>/config.json  {"run_id", "config", "versions"}
-    <results>/<experiment>/<run_id>/episodes.csv one row per agent and episode
+    <results>/<experiment>/<run_id>/episodes.csv one row per agent and episode (or .csv.gz)
     <results>/<experiment>/<run_id>/summary.json present only once the run finished
 
 Runs are grouped from their own ``config.json``, never from ``sweep.json``, so a partially
 finished or hand-made folder reports too. A *condition* is every setting of the config except
 the seed: its runs are the seeds that the tables and figures aggregate over. A run folder
 without ``summary.json`` is unfinished and skipped (and counted); a finished run whose files
-cannot be read is skipped with the reason. ``<results>`` may also be one experiment folder
-itself (e.g. the ``--out`` folder of several ``d2cbrl train`` runs).
+cannot be read is skipped with the file and the reason.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from collections.abc import Iterable
-from functools import cached_property
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from d2cbrl import metrics
 from d2cbrl.config import ALGORITHMS, TrainConfig
 from d2cbrl.io import read_json
+from d2cbrl.results import RunFolder as Run
+from d2cbrl.results import flatten, scan
 
 __all__ = [
     "ALGO_LABELS",
@@ -39,6 +40,8 @@ __all__ = [
     "load_experiment",
     "load_results",
 ]
+
+# Run = d2cbrl.results.RunFolder: one finished run (config, summary.json, episode table).
 
 #: Display names of the algorithms, as the paper writes them.
 ALGO_LABELS: dict[str, str] = {
@@ -99,37 +102,6 @@ _KEY_FIELD_LABELS = {
 
 
 @dataclasses.dataclass(frozen=True)
-class Run:
-    """One finished run: its folder, validated config and ``summary.json``.
-
-    ``episodes`` (the episode table as column arrays) is read from ``episodes.csv`` on first
-    use only: the tables of Experiment 3 need the summaries alone.
-    """
-
-    run_id: str
-    path: Path
-    config: TrainConfig
-    summary: dict[str, Any]
-
-    @property
-    def seed(self) -> int:
-        """The run's seed."""
-        return self.config.seed
-
-    @cached_property
-    def episodes(self) -> metrics.EpisodeArrays:
-        """The run's episode table (validated column arrays; cached)."""
-        return metrics.table_to_arrays(metrics.read_episodes_csv(self.path / "episodes.csv"))
-
-    def value(self, key: str) -> float | None:
-        """A finite number from ``summary.json`` (None when missing, null or not finite)."""
-        raw = self.summary.get(key)
-        if isinstance(raw, bool) or not isinstance(raw, int | float) or not math.isfinite(raw):
-            return None
-        return float(raw)
-
-
-@dataclasses.dataclass(frozen=True)
 class Condition:
     """All seeds of one setting: the runs whose configs differ only in ``seed``."""
 
@@ -172,47 +144,10 @@ class ExperimentResults:
         return tuple(sorted({seed for c in self.conditions for seed in c.seeds}))
 
 
-def _is_run_folder(path: Path) -> bool:
-    return path.is_dir() and (path / "config.json").is_file()
-
-
-def _read_run(path: Path) -> Run:
-    """A finished run (ValueError naming the file when something is malformed)."""
-    stored = read_json(path / "config.json")
-    if not isinstance(stored, dict) or "config" not in stored:
-        raise ValueError(f"{path / 'config.json'} has no 'config' entry")
-    try:
-        config = TrainConfig.from_dict(stored["config"])
-    except ValueError as error:
-        raise ValueError(f"{path / 'config.json'}: {error}") from None
-    summary = read_json(path / "summary.json")
-    if not isinstance(summary, dict):
-        raise ValueError(f"{path / 'summary.json'} must hold a JSON object")
-    if not (path / "episodes.csv").is_file():
-        raise ValueError(f"{path / 'episodes.csv'} does not exist")
-    run_id = stored.get("run_id")
-    return Run(
-        run_id=run_id if isinstance(run_id, str) else path.name,
-        path=path,
-        config=config,
-        summary=summary,
-    )
-
-
 def _condition_uid(config: TrainConfig) -> str:
     data = config.to_dict()
     del data["seed"]
     return json.dumps(data, sort_keys=True, separators=(",", ":"))
-
-
-def _leaves(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for name, value in data.items():
-        if isinstance(value, dict):
-            out.update(_leaves(value, f"{prefix}{name}."))
-        else:
-            out[f"{prefix}{name}"] = value
-    return out
 
 
 def _labels(keys: list[ConditionKey], uids: list[str]) -> list[str]:
@@ -228,7 +163,7 @@ def _labels(keys: list[ConditionKey], uids: list[str]) -> list[str]:
         same = [i for i, other in enumerate(labels) if other == label]
         if len(same) < 2:
             continue
-        leaves = [_leaves(json.loads(uids[i])) for i in same]
+        leaves = [flatten(json.loads(uids[i])) for i in same]
         differing = sorted(f for f in leaves[0] if len({json.dumps(d[f]) for d in leaves}) > 1)
         for i, leaf in zip(same, leaves, strict=True):
             labels[i] = ", ".join([label, *(f"{f}={leaf[f]}" for f in differing)])
@@ -253,58 +188,70 @@ def _group(runs: Iterable[Run]) -> tuple[Condition, ...]:
     )
 
 
-def load_experiment(path: str | Path) -> ExperimentResults:
-    """Read one experiment folder (its run folders; ``sweep.json`` only for the name/profile)."""
-    folder = Path(path)
-    if not folder.is_dir():
-        raise ValueError(f"experiment folder {folder} does not exist")
+def _experiment(
+    folder: Path,
+    runs: list[Run],
+    unfinished: list[Path],
+    unreadable: list[tuple[Path, str]],
+) -> ExperimentResults:
+    """One experiment folder's runs, named by its ``sweep.json`` if any, else by the folder."""
     name, profile, listed = folder.name, None, set()
     if (folder / "sweep.json").is_file():
-        sweep = read_json(folder / "sweep.json")
+        try:
+            sweep = read_json(folder / "sweep.json")
+        except ValueError:
+            sweep = None  # the name and profile are only labels: the runs still report
         if isinstance(sweep, dict):
             name = str(sweep.get("experiment") or name)
             profile = str(sweep["profile"]) if sweep.get("profile") else None
             runs_listed = sweep.get("runs")
             if isinstance(runs_listed, list):
                 listed = {r["run_id"] for r in runs_listed if isinstance(r, dict) and "run_id" in r}
-    runs: list[Run] = []
-    unfinished: list[str] = []
-    unreadable: list[tuple[str, str]] = []
-    present: set[str] = set()
-    for child in sorted(p for p in folder.iterdir() if _is_run_folder(p)):
-        present.add(child.name)
-        if not (child / "summary.json").is_file():
-            unfinished.append(child.name)
-            continue
-        try:
-            runs.append(_read_run(child))
-        except ValueError as error:
-            unreadable.append((child.name, str(error)))
+    present = {p.name for p in unfinished} | {p.name for p, _ in unreadable}
+    present |= {run.path.name for run in runs}
     return ExperimentResults(
         name=name,
         path=folder,
         profile=profile,
         conditions=_group(runs),
-        unfinished=tuple(unfinished),
-        unreadable=tuple(unreadable),
+        unfinished=tuple(p.name for p in unfinished),
+        unreadable=tuple((p.name, why) for p, why in unreadable),
         not_started=len(listed - present),
     )
 
 
-def load_results(results_dir: str | Path) -> list[ExperimentResults]:
-    """Every experiment folder under ``results_dir`` (one with a run folder), sorted by name.
+def _experiments(root: Path) -> list[ExperimentResults]:
+    found = scan(root)
+    folders = {p.parent for p in found.unfinished} | {p.parent for p, _ in found.unreadable}
+    folders |= {run.path.parent for run in found.runs}
+    return [
+        _experiment(
+            folder,
+            [run for run in found.runs if run.path.parent == folder],
+            [p for p in found.unfinished if p.parent == folder],
+            [(p, why) for p, why in found.unreadable if p.parent == folder],
+        )
+        for folder in sorted(folders)
+    ]
 
-    ``results_dir`` may hold experiment folders, or be an experiment folder itself. Raises a
-    ValueError when it does not exist or holds no finished run at all.
+
+def load_experiment(path: str | Path) -> ExperimentResults:
+    """Read one experiment folder: every run below it, as one experiment."""
+    folder = Path(path)
+    if not folder.is_dir():
+        raise ValueError(f"experiment folder {folder} does not exist")
+    found = scan(folder)
+    return _experiment(folder, list(found.runs), list(found.unfinished), list(found.unreadable))
+
+
+def load_results(results_dir: str | Path) -> list[ExperimentResults]:
+    """Every experiment folder (one holding run folders) at any depth below ``results_dir``,
+    sorted by name.
+
+    Raises a ValueError when ``results_dir`` does not exist or holds no finished run at all.
     """
     root = Path(results_dir)
-    if not root.is_dir():
-        raise ValueError(f"results folder {root} does not exist (or is not a folder)")
-    folders = [root] if any(_is_run_folder(p) for p in root.iterdir()) else []
-    folders += sorted(
-        p for p in root.iterdir() if p.is_dir() and any(_is_run_folder(q) for q in p.iterdir())
-    )
-    experiments = [load_experiment(f) for f in folders]
+    experiments = _experiments(root)
     if not any(e.n_finished for e in experiments):
         unfinished = sum(len(e.unfinished) for e in experiments)
         unreadable = sum(len(e.unreadable) for e in experiments)

@@ -1,0 +1,56 @@
+"""The README's results tables, generated: ``readme_tables.md`` holds them between markers.
+
+The README shows each generated table between ``<!-- results:KEY:begin -->`` and
+``<!-- results:KEY:end -->`` lines; ``d2cbrl report`` writes the same blocks into
+``readme_tables.md``, and a test compares the two byte for byte, so the README's numbers are
+what the command makes of the committed results. KEY is ``exp1-<profile>`` (``exp1-quick``
+for ``results/quick``), from the experiments' ``sweep.json``.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+
+from d2cbrl.report import tables
+from d2cbrl.report.conditions import ExperimentResults
+
+__all__ = ["blocks", "blocks_in", "render", "replace_blocks"]
+
+_BLOCK = re.compile(
+    r"^<!-- results:(?P<key>[\w.-]+):begin -->\n(?P<body>.*?)^<!-- results:(?P=key):end -->$",
+    re.MULTILINE | re.DOTALL,
+)
+
+
+def blocks(experiments: Sequence[ExperimentResults]) -> dict[str, str]:
+    """KEY → the Markdown the README shows between that key's markers (empty without exp1)."""
+    by_name = {e.name: e for e in experiments if e.conditions}
+    coords, nocoords = by_name.get("exp1-coords"), by_name.get("exp1-nocoords")
+    if coords is None and nocoords is None:
+        return {}
+    profiles = {e.profile for e in (coords, nocoords) if e is not None}
+    key = "exp1" if len(profiles) != 1 or None in profiles else f"exp1-{profiles.pop()}"
+    table = tables.readme_exp1_table(coords, nocoords)
+    return {key: tables.render_markdown(table, title=False)}
+
+
+def render(found: dict[str, str]) -> str:
+    """The blocks with their markers, as ``readme_tables.md`` holds them."""
+    return "\n".join(
+        f"<!-- results:{key}:begin -->\n{body}<!-- results:{key}:end -->\n"
+        for key, body in found.items()
+    )
+
+
+def blocks_in(text: str) -> dict[str, str]:
+    """KEY → body of every marked block in ``text`` (a README, or ``readme_tables.md``)."""
+    return {m["key"]: m["body"] for m in _BLOCK.finditer(text)}
+
+
+def replace_blocks(text: str, found: dict[str, str]) -> str:
+    """``text`` with the body of each block in ``found`` replaced (others left as they are)."""
+    return _BLOCK.sub(
+        lambda m: render({m["key"]: found[m["key"]]}).rstrip("\n") if m["key"] in found else m[0],
+        text,
+    )
