@@ -73,3 +73,21 @@ def test_bands_of_non_negative_quantities_stop_at_zero(tmp_path: Path) -> None:
     assert np.any(length.mean - length.std < 0)  # the synthetic data does reach below 0
     assert band_bottom("length") == 0.0
     assert band_bottom("return") == pytest.approx(float(np.min(reward.mean - reward.std)))
+
+
+def test_the_team_curve_uses_only_runs_that_have_the_team_column(tmp_path: Path) -> None:
+    old = write_run(tmp_path / "exp2", base_config(algo="d2cbrl", seed=0))
+    write_run(tmp_path / "exp2", base_config(algo="d2cbrl", seed=1), team=True)
+    (condition,) = load_experiment(tmp_path / "exp2").conditions
+    team = figures.condition_curve(condition, "team_case_base_size", window=1)
+    assert team is not None and set(team.n) == {1}  # one of the two seeds has a team count
+    (new_run,) = [r for r in condition.runs if r.path != old]
+    _, per_agent, _ = figures.episode_means(new_run, "case_base_size")
+    np.testing.assert_allclose(team.mean, 2 * per_agent)  # two agents: the sum of their bases
+    assert len(figures.fig5a_figure([condition], "t").axes) == 2  # per agent | team
+    only_old = tmp_path / "old"
+    write_run(only_old / "exp2", base_config(algo="d2cbrl", seed=0))
+    (c,) = load_experiment(only_old / "exp2").conditions
+    assert figures.condition_curve(c, "team_case_base_size") is None
+    texts = [t.get_text() for t in figures.fig5a_figure([c], "t").axes[1].texts]
+    assert any("predate team_case_base_size" in t for t in texts)
