@@ -1,0 +1,67 @@
+"""The README's results tables are what `d2cbrl report` makes of the committed results.
+
+Each ``<!-- results:exp1-PROFILE:begin/end -->`` block of the README must equal, byte for
+byte, the same block of ``readme_tables.md`` built from ``results/PROFILE/``. To update the
+README after new results: ``d2cbrl report results/quick --out /tmp/r --no-figures`` and paste
+the block of ``/tmp/r/readme_tables.md`` (or use ``d2cbrl.report.readme.replace_blocks``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from d2cbrl.report import build_report, readme, tables
+from d2cbrl.report.conditions import load_experiment
+from report.synthetic_results import make_results
+
+ROOT = Path(__file__).resolve().parents[1]
+README_BLOCKS = readme.blocks_in((ROOT / "README.md").read_text(encoding="utf-8"))
+
+
+def test_the_readme_marks_its_quick_results_table() -> None:
+    assert "exp1-quick" in README_BLOCKS
+    assert README_BLOCKS["exp1-quick"].startswith("| algorithm")
+
+
+@pytest.mark.parametrize("key", sorted(k for k in README_BLOCKS if k.startswith("exp1-")))
+def test_readme_table_is_what_report_makes_of_the_committed_results(
+    key: str, tmp_path: Path
+) -> None:
+    folder = ROOT / "results" / key.removeprefix("exp1-")
+    if not folder.is_dir():
+        pytest.skip(f"{folder.relative_to(ROOT)}/ is not committed (yet): nothing to compare")
+    build_report(folder, tmp_path, figures_too=False)
+    generated = readme.blocks_in((tmp_path / "readme_tables.md").read_text(encoding="utf-8"))
+    assert generated[key] == README_BLOCKS[key], (
+        f"README.md's {key} table differs from `d2cbrl report {folder.relative_to(ROOT)}`'s "
+        f"readme_tables.md: paste the generated block into the README"
+    )
+
+
+def test_readme_tables_md_holds_the_exp1_table_between_markers(tmp_path: Path) -> None:
+    results = make_results(tmp_path / "results")
+    build_report(results, tmp_path / "out", figures_too=False)
+    text = (tmp_path / "out" / "readme_tables.md").read_text(encoding="utf-8")
+    assert text.startswith("<!-- results:exp1-smoke:begin -->\n")  # sweep.json's profile
+    assert text.endswith("<!-- results:exp1-smoke:end -->\n")
+    (body,) = readme.blocks_in(text).values()
+    coords = load_experiment(results / "exp1-coords")
+    nocoords = load_experiment(results / "exp1-nocoords")
+    assert body == tables.render_markdown(tables.readme_exp1_table(coords, nocoords), title=False)
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in body.splitlines()[2:]]
+    assert [r[0] for r in rows] == ["IDQN", "DQN_Sh(CBR)", "D²CBRL-DQN"]
+    d2 = coords.conditions[-1]
+    success = [100 * run.summary["success_rate"] for run in d2.runs]
+    assert rows[2][1] == f"{np.mean(success):.1f} ± {np.std(success, ddof=1):.1f}"
+    assert rows[2][3] == "74.34, 96.34" and rows[0][6] == "10.71, -1341.47"  # the paper's
+
+
+def test_replace_blocks_puts_the_generated_table_into_a_readme() -> None:
+    text = "intro\n<!-- results:exp1-quick:begin -->\nold\n<!-- results:exp1-quick:end -->\nend\n"
+    updated = readme.replace_blocks(text, {"exp1-quick": "| new |\n"})
+    assert updated == text.replace("old\n", "| new |\n")
+    assert readme.blocks_in(updated) == {"exp1-quick": "| new |\n"}
+    assert readme.replace_blocks(text, {"other": "x\n"}) == text
