@@ -37,17 +37,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import stats
 
-# Compatibility for the report until it imports d2cbrl.episodes itself.
-from d2cbrl.episodes import (  # noqa: F401
-    NON_NEGATIVE_COLUMNS,
-    EpisodeArrays,
-    Episodes,
-    EpisodeTable,
-    check_table,
-    read_episodes_csv,
-    table_to_arrays,
-    write_episodes_csv,
-)
+from d2cbrl.episodes import Episodes, EpisodeTable, check_table
 
 __all__ = [
     "Convergence",

@@ -28,7 +28,7 @@ from d2cbrl.config import TrainConfig
 from d2cbrl.io import atomic_write_json, read_json
 from d2cbrl.learners import Learner, make_learner
 
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2  # 2: episode rows with case_collisions and team_case_base_size
 
 EpisodeRows = list[dict[str, int | float]]
 
@@ -118,7 +118,7 @@ def load_result(run_dir: Path | str) -> TrainResult:
     """The stored result of a finished run folder."""
     run_dir = Path(run_dir)
     config = read_config(run_dir)
-    rows = episodes.read_episodes_csv(run_dir / "episodes.csv")
+    rows = episodes.read_episodes_csv(episodes.episodes_file(run_dir))
     summary = read_json(run_dir / "summary.json")
     return TrainResult(config, config.run_id(), rows, summary, run_dir)
 
