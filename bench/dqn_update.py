@@ -2,22 +2,30 @@
 
     python bench/dqn_update.py
 
-Both sides do the same work per agent and update (sample a minibatch of 32 from a replay of
+    python bench/dqn_update.py --bf16    # also: the update's passes in bfloat16
+
+All sides do the same work per agent and update (sample a minibatch of 32 from a replay of
 500 transitions, online forward, target forward, Eq. 10 loss, backward, Adam step) on the
 paper's network (F = 9, no coordinates), measured in the same run with one torch thread:
 
-- batched: one :class:`d2cbrl.rl.BatchedDQN` update for all N agents (grouped convolutions,
-  batched matmuls, one fused Adam, one [N, capacity, …] replay);
+- batched: one :class:`d2cbrl.rl.BatchedDQN` update for all N agents (im2col + batched
+  matmuls with a hand-written backward on preallocated buffers, one fused Adam, one
+  [N, capacity, …] replay);
+- previous: the same, but forward and backward by autograd over grouped convolutions and
+  ``baddbmm`` (d2cbrl's implementation before the im2col pass);
 - naive: N independent agents, each with its own :class:`d2cbrl.rl.QNetwork`, target network,
   numpy replay and default (non-fused) ``torch.optim.Adam``, updated one after another.
 
 It prints a Markdown table of milliseconds per agent-update (best of several interleaved
-rounds), the speed-up, and the batched update's achieved GFLOP/s against this machine's
-float32 matmul rate (a 512×512 @ 512×512 loop) measured in the same run. About 30 s.
+rounds), the speed-ups, and the batched update's achieved GFLOP/s against this machine's
+float32 matmul rate (a 512×512 @ 512×512 loop, output preallocated) measured in the same run.
+Times are the thread's CPU time (one thread, so its compute time): on a shared machine, wall
+time also counts the time other processes hold the core. About a minute.
 """
 
 from __future__ import annotations
 
+import argparse
 import time
 from collections.abc import Callable
 
@@ -25,7 +33,15 @@ import numpy as np
 import torch
 
 from d2cbrl.config import DQNConfig
-from d2cbrl.rl import BatchedDQN, QNetwork, Transition, cbr_weighted_td_loss, td_target
+from d2cbrl.rl import (
+    BatchedDQN,
+    BatchedQNetwork,
+    QNetwork,
+    Transition,
+    cbr_weighted_td_loss,
+    td_target,
+)
+from d2cbrl.rl.im2col import Im2colPass
 
 VIEW_SIZE = 9
 GRID_SIZE = 30
@@ -61,18 +77,19 @@ def matmul_gflops(size: int = 512, repeats: int = 40, rounds: int = 5) -> float:
     """This machine's float32 matmul rate (GFLOP/s, one thread), best of ``rounds``."""
     g = torch.Generator().manual_seed(0)
     a, b = torch.randn(size, size, generator=g), torch.randn(size, size, generator=g)
+    out = torch.empty(size, size)
     for _ in range(5):
-        a @ b
-    best = min(_seconds(lambda: a @ b, repeats) for _ in range(rounds))
+        torch.mm(a, b, out=out)
+    best = min(_seconds(lambda: torch.mm(a, b, out=out), repeats) for _ in range(rounds))
     return 2 * size**3 / best / 1e9
 
 
 def _seconds(fn: Callable[[], object], repeats: int) -> float:
-    """Mean wall-clock seconds of ``fn()`` over ``repeats`` calls."""
-    start = time.perf_counter()
+    """Mean CPU seconds of this thread in ``fn()`` over ``repeats`` calls."""
+    start = time.thread_time()
     for _ in range(repeats):
         fn()
-    return (time.perf_counter() - start) / repeats
+    return (time.thread_time() - start) / repeats
 
 
 def random_transitions(rng: np.random.Generator, n_agents: int, count: int) -> list[Transition]:
@@ -145,10 +162,30 @@ class NaiveAgent:
         return loss.item()
 
 
-def measure(n_agents: int) -> tuple[float, float]:
-    """Best seconds per agent-update of (batched, naive) for N agents, interleaved rounds."""
-    steps = random_transitions(np.random.default_rng(n_agents), n_agents, HYPER.learning_starts)
-    batched = BatchedDQN(
+class PreviousDQN(BatchedDQN):
+    """:class:`BatchedDQN` with its update as it was before the im2col pass: forward and
+    backward by autograd over :class:`BatchedQNetwork` (grouped convolutions, ``baddbmm``)."""
+
+    def update(self) -> np.ndarray:
+        h = self.config
+        batch = self.replay.sample(h.batch_size, self._rng)
+        q = self.online(batch.view.float(), batch.position)
+        q_taken = q.gather(2, batch.action.unsqueeze(2)).squeeze(2)
+        with torch.no_grad():
+            next_q_max = self.target(batch.next_view.float(), batch.next_position).amax(dim=2)
+            target = td_target(batch.reward, next_q_max, batch.terminated, h.gamma)
+        losses = cbr_weighted_td_loss(q_taken, target, batch.from_case, h.w_cbr)
+        self.optimizer.zero_grad(set_to_none=True)
+        losses.sum().backward()
+        self.optimizer.step()
+        self._n_updates += 1
+        if self._n_updates % h.target_update_every == 0:
+            self.target.load_state_dict(self.online.state_dict())
+        return losses.detach().numpy()
+
+
+def _filled(cls: type[BatchedDQN], n_agents: int, steps: list[Transition]) -> BatchedDQN:
+    dqn = cls(
         n_agents,
         VIEW_SIZE,
         GRID_SIZE,
@@ -157,30 +194,88 @@ def measure(n_agents: int) -> tuple[float, float]:
         torch_generator=torch.Generator().manual_seed(0),
         rng=np.random.default_rng(0),
     )
-    generator = torch.Generator().manual_seed(0)
-    naive = [NaiveAgent(generator, np.random.default_rng(i)) for i in range(n_agents)]
     everyone = np.ones(n_agents, dtype=bool)
     for step in steps:
-        batched.store(step, everyone)
+        dqn.store(step, everyone)
+    assert dqn.ready()
+    return dqn
+
+
+def measure(n_agents: int) -> tuple[float, float, float]:
+    """Best seconds per agent-update of (batched, previous, naive), interleaved rounds."""
+    steps = random_transitions(np.random.default_rng(n_agents), n_agents, HYPER.learning_starts)
+    batched = _filled(BatchedDQN, n_agents, steps)
+    previous = _filled(PreviousDQN, n_agents, steps)
+    generator = torch.Generator().manual_seed(0)
+    naive = [NaiveAgent(generator, np.random.default_rng(i)) for i in range(n_agents)]
+    for step in steps:
         for i, agent in enumerate(naive):
             agent.store(i, step)
-    assert batched.ready()
 
     def naive_update() -> None:
         for agent in naive:
             agent.update()
 
+    contenders = (batched.update, previous.update, naive_update)
     for _ in range(3):  # warm-up
-        batched.update()
-        naive_update()
-    best_batched = best_naive = float("inf")
+        for update in contenders:
+            update()
+    best = [float("inf")] * len(contenders)
     for _ in range(ROUNDS):
-        best_batched = min(best_batched, _seconds(batched.update, UPDATES_PER_ROUND))
-        best_naive = min(best_naive, _seconds(naive_update, UPDATES_PER_ROUND))
-    return best_batched / n_agents, best_naive / n_agents
+        for k, update in enumerate(contenders):
+            best[k] = min(best[k], _seconds(update, UPDATES_PER_ROUND))
+    return best[0] / n_agents, best[1] / n_agents, best[2] / n_agents
+
+
+def bf16_passes(n_agents: int) -> tuple[float, float, float]:
+    """Best seconds per agent of the update's passes (target forward, online forward and
+    backward) in float32 and in bfloat16, and of the per-step conversions bfloat16 would add
+    (float32 weights → bfloat16 copies, bfloat16 gradients → float32 for Adam)."""
+    batch = HYPER.batch_size
+    views = (torch.rand(n_agents, batch, 4, VIEW_SIZE, VIEW_SIZE) < 0.3).to(torch.uint8)
+
+    def passes(dtype: torch.dtype) -> Callable[[], None]:
+        online, target = (
+            BatchedQNetwork(n_agents, VIEW_SIZE, generator=torch.Generator().manual_seed(s)).to(
+                dtype
+            )
+            for s in (0, 1)
+        )
+        online_pass, target_pass = Im2colPass(online, batch), Im2colPass(target, batch)
+        grad_q = torch.randn(n_agents, batch, 4).to(dtype)
+
+        def run() -> None:
+            target_pass.forward(views, None)
+            online_pass.forward(views, None)
+            online_pass.backward(grad_q)
+
+        return run
+
+    params = [
+        p.detach()
+        for p in BatchedQNetwork(
+            n_agents, VIEW_SIZE, generator=torch.Generator().manual_seed(0)
+        ).parameters()
+    ]
+    shadows = [p.to(torch.bfloat16) for p in params]
+    grads = [torch.empty_like(p) for p in params]
+
+    def convert() -> None:
+        torch._foreach_copy_(shadows, params)
+        torch._foreach_copy_(grads, shadows)
+
+    contenders = (passes(torch.float32), passes(torch.bfloat16), convert)
+    best = [float("inf")] * len(contenders)
+    for _ in range(ROUNDS):
+        for k, fn in enumerate(contenders):
+            best[k] = min(best[k], _seconds(fn, UPDATES_PER_ROUND))
+    return best[0] / n_agents, best[1] / n_agents, best[2] / n_agents
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--bf16", action="store_true", help="also time the passes in bfloat16")
+    args = parser.parse_args()
     torch.set_num_threads(1)
     peak = matmul_gflops()
     flops = update_flops(1)
@@ -191,17 +286,29 @@ def main() -> None:
     )
     print()
     print(
-        "| N | batched ms / agent-update | naive ms / agent-update | speed-up "
+        "| N | batched ms / agent-update | previous | naive | vs previous | vs naive "
         "| batched GFLOP/s | % of matmul rate |"
     )
-    print("|---:|---:|---:|---:|---:|---:|")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
     for n in AGENT_COUNTS:
-        batched, naive = measure(n)
+        batched, previous, naive = measure(n)
         gflops = flops / batched / 1e9
         print(
-            f"| {n} | {batched * 1e3:.2f} | {naive * 1e3:.2f} | {naive / batched:.2f}× "
-            f"| {gflops:.0f} | {100 * gflops / peak:.0f}% |"
+            f"| {n} | {batched * 1e3:.2f} | {previous * 1e3:.2f} | {naive * 1e3:.2f} "
+            f"| {previous / batched:.2f}× | {naive / batched:.2f}× "
+            f"| {gflops:.0f} | {100 * gflops / peak:.0f}% |",
+            flush=True,
         )
+    if args.bf16:
+        print("\n| N | passes float32 ms / agent | passes bfloat16 | speed-up | + conversions |")
+        print("|---:|---:|---:|---:|---:|")
+        for n in (2, 8):
+            fp32, bf16, convert = bf16_passes(n)
+            print(
+                f"| {n} | {fp32 * 1e3:.2f} | {bf16 * 1e3:.2f} | {fp32 / bf16:.2f}× "
+                f"| {convert * 1e3:.2f} |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -2,7 +2,10 @@
 
 - :mod:`~d2cbrl.rl.network`: the Q-network of DESIGN §2, single (:class:`QNetwork`) and
   stacked over N agents (:class:`BatchedQNetwork`).
-- :mod:`~d2cbrl.rl.replay`: N per-agent replay ring buffers in shared arrays.
+- :mod:`~d2cbrl.rl.im2col`: the update's forward and hand-written backward of the batched
+  network, as im2col gathers and batched matmuls on preallocated buffers.
+- :mod:`~d2cbrl.rl.replay`: N per-agent replay ring buffers in shared arrays, and the
+  :class:`~d2cbrl.rl.replay.Transition` that is stored in them.
 - :mod:`~d2cbrl.rl.loss`: the TD target and the CBR-weighted loss of Eq. 10.
 - :mod:`~d2cbrl.rl.dqn`: :class:`BatchedDQN`, acting, storing and updating all agents at once.
 """

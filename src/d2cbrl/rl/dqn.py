@@ -27,6 +27,7 @@ from torch import Tensor
 
 from d2cbrl.config import DQNConfig
 from d2cbrl.env.core import Action
+from d2cbrl.rl.im2col import Im2colPass
 from d2cbrl.rl.loss import cbr_weighted_td_loss, td_target
 from d2cbrl.rl.network import VIEW_CHANNELS, BatchedQNetwork, normalise_position
 from d2cbrl.rl.replay import BatchedReplay, Transition
@@ -81,10 +82,10 @@ class BatchedDQN:
         self.replay = BatchedReplay(n_agents, config.replay_capacity, view_shape, self.position_dim)
         self._rng = rng  # draws the replay minibatches
         self._n_updates = 0
-        # float32 inputs for the update, reused so that no update allocates them: (N, B, 4, F, F)
-        input_shape = (n_agents, config.batch_size, *view_shape)
-        self._view_input = torch.empty(input_shape)
-        self._next_view_input = torch.empty(input_shape)
+        # The update's forward and backward passes, on buffers allocated once.
+        self._online_pass = Im2colPass(self.online, config.batch_size)
+        self._target_pass = Im2colPass(self.target, config.batch_size)
+        self._grad_q = torch.zeros(n_agents, config.batch_size, len(Action))  # ∂L/∂Q(s, ·)
 
     @property
     def n_updates(self) -> int:
@@ -128,7 +129,9 @@ class BatchedDQN:
         """One Eq. 10 gradient step for every agent; returns the (N,) per-agent losses.
 
         Raises RuntimeError before :meth:`ready`. Every ``target_update_every`` updates the
-        target networks become exact copies of the online networks.
+        target networks become exact copies of the online networks. The forward and backward
+        passes are :class:`~d2cbrl.rl.im2col.Im2colPass` (batched matmuls, hand-written
+        backward); the loss and its gradient with respect to Q are Eq. 10 itself, by autograd.
         """
         if not self.ready():
             raise RuntimeError(
@@ -137,19 +140,18 @@ class BatchedDQN:
             )
         h = self.config
         batch = self.replay.sample(h.batch_size, self._rng)
-        view = self._view_input.copy_(batch.view)  # (N, B, 4, F, F) 0/1 floats
-        next_view = self._next_view_input.copy_(batch.next_view)
+        action = batch.action.unsqueeze(2)  # (N, B, 1)
 
-        q = self.online(view, batch.position)  # (N, B, n_actions)
-        q_taken = q.gather(2, batch.action.unsqueeze(2)).squeeze(2)  # (N, B): Q(s_i, a_i)
-        with torch.no_grad():
-            next_q_max = self.target(next_view, batch.next_position).amax(dim=2)  # (N, B)
-            target = td_target(batch.reward, next_q_max, batch.terminated, h.gamma)  # (N, B)
+        q = self._online_pass.forward(batch.view, batch.position)  # (N, B, n_actions)
+        q_taken = q.gather(2, action).squeeze(2).requires_grad_()  # (N, B): Q(s_i, a_i)
+        next_q = self._target_pass.forward(batch.next_view, batch.next_position)
+        target = td_target(batch.reward, next_q.amax(dim=2), batch.terminated, h.gamma)  # (N, B)
         losses = cbr_weighted_td_loss(q_taken, target, batch.from_case, h.w_cbr)  # (N,)
 
-        self.optimizer.zero_grad(set_to_none=True)
         # Agents share no parameters, so the gradient of the sum is each agent's own gradient.
-        losses.sum().backward()
+        (grad_taken,) = torch.autograd.grad(losses.sum(), q_taken)  # ∂L/∂Q(s_i, a_i), Eq. 10
+        grad_q = self._grad_q.zero_().scatter_(2, action, grad_taken.unsqueeze(2))
+        self._online_pass.backward(grad_q)  # ∂L/∂θ into every parameter's .grad
         self.optimizer.step()
         self._n_updates += 1
         if self._n_updates % h.target_update_every == 0:

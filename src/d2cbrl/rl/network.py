@@ -10,6 +10,8 @@ evaluates all of them at once: grouped convolutions (``groups=N`` over an input 
 and batched matmuls (``torch.baddbmm``) for the fully connected layers. Agent ``i``'s weights only
 ever meet agent ``i``'s inputs, so each agent's outputs and gradients are exactly those of its own
 :class:`QNetwork` (``agent_module(i)`` returns that network; the tests hold the two equal).
+Its ``forward`` (autograd, grouped convolutions) serves acting and the tests; the update runs
+the same math as :class:`~d2cbrl.rl.im2col.Im2colPass`.
 """
 
 from __future__ import annotations
