@@ -11,6 +11,9 @@ environment and seeds; only the DQN differs:
 Printed: environment agent-steps per second for N ∈ {2, 4, 8} and the ratio, plus the batched
 update's achieved GFLOP/s against this machine's float32 matmul rate measured in the same run.
 
+Times are the thread's CPU time (everything runs in one thread with one torch thread): on a
+shared machine, wall time also counts the time other processes hold the core.
+
     python bench/train_throughput.py            # ~4 minutes on 2 cores
     python bench/train_throughput.py --quick    # ~1 minute
 """
@@ -160,10 +163,10 @@ def run_trainer(
     env = make_env(config)
     run_episode(env, learner, 0, reset_seed=env_seed)  # warm-up: fills the replay
     rows: list[dict[str, int | float]] = []
-    start = time.perf_counter()
+    start = time.thread_time()
     for episode in range(1, episodes + 1):
         rows += run_episode(env, learner, episode)
-    return rows, time.perf_counter() - start
+    return rows, time.thread_time() - start
 
 
 def throughput(n_agents: int, naive: bool, episodes: int) -> float:
@@ -197,10 +200,10 @@ def update_gflops(n_agents: int, repeats: int) -> float:
         )
     for _ in range(5):
         dqn.update()
-    start = time.perf_counter()
+    start = time.thread_time()
     for _ in range(repeats):
         dqn.update()
-    per_update = (time.perf_counter() - start) / repeats
+    per_update = (time.thread_time() - start) / repeats
     c1 = (f - 2) ** 2 * 16 * 4 * 9  # MACs per sample, conv 4→16
     c2 = (f - 4) ** 2 * 32 * 16 * 9  # conv 16→32
     fc = (f - 4) ** 2 * 32 * 256 + 256 * 4
@@ -211,15 +214,15 @@ def update_gflops(n_agents: int, repeats: int) -> float:
 
 
 def matmul_gflops(seconds: float = 1.0) -> float:
-    """This machine's float32 matmul rate (512×512 @ 512×512)."""
-    a, b = torch.randn(512, 512), torch.randn(512, 512)
+    """This machine's float32 matmul rate (512×512 @ 512×512, output preallocated)."""
+    a, b, out = torch.randn(512, 512), torch.randn(512, 512), torch.empty(512, 512)
     for _ in range(3):
-        a @ b
-    count, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        a @ b
+        torch.mm(a, b, out=out)
+    count, start = 0, time.thread_time()
+    while time.thread_time() - start < seconds:
+        torch.mm(a, b, out=out)
         count += 1
-    return count * 2 * 512**3 / (time.perf_counter() - start) / 1e9
+    return count * 2 * 512**3 / (time.thread_time() - start) / 1e9
 
 
 def main() -> None:
