@@ -164,7 +164,7 @@ def _cmd_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     print(f"run folder: {result.run_dir}")
     print(json.dumps(result.summary, indent=2, sort_keys=True))
     if args.gif is not None:
-        from d2cbrl.render import render_run
+        from d2cbrl.gifs import render_run
 
         render_run(result.run_dir, args.gif, episodes=1)
         print(f"wrote {args.gif}")
@@ -172,7 +172,7 @@ def _cmd_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
 
 
 def _cmd_render(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    from d2cbrl.render import render_random, render_run
+    from d2cbrl.gifs import render_random, render_run
 
     try:
         if args.run is not None:

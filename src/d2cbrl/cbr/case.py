@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from d2cbrl.cbr._checks import as_float, as_int
+from d2cbrl.checks import as_float, as_int
 
 __all__ = ["Case", "make_problem"]
 

@@ -19,6 +19,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from d2cbrl.checks import is_int
 from d2cbrl.env.core import bfs_distances
 
 __all__ = [
@@ -60,10 +61,6 @@ def _readonly(array: np.ndarray) -> np.ndarray:
     return array
 
 
-def _is_int(value: object) -> bool:
-    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
-
-
 @dataclass(frozen=True, eq=False)
 class Layout:
     """One arrangement of the world: obstacles, target and the agents' start cells.
@@ -92,7 +89,7 @@ class Layout:
         grid_size = obstacles.shape[0]
 
         target = tuple(self.target)
-        if len(target) != 2 or not all(_is_int(v) for v in target):
+        if len(target) != 2 or not all(is_int(v) for v in target):
             raise ValueError(f"Layout.target must be a (row, col) pair of ints, got {self.target}")
         row, col = int(target[0]), int(target[1])
         if not (0 <= row < grid_size and 0 <= col < grid_size):
@@ -347,9 +344,9 @@ class DriftObstacles:
     """
 
     def __init__(self, n_moved: int = 2, cached_runs: int = 8) -> None:
-        if not _is_int(n_moved) or n_moved < 1:
+        if not is_int(n_moved) or n_moved < 1:
             raise ValueError(f"DriftObstacles.n_moved must be an int >= 1, got {n_moved!r}")
-        if not _is_int(cached_runs) or cached_runs < 1:
+        if not is_int(cached_runs) or cached_runs < 1:
             raise ValueError(f"DriftObstacles.cached_runs must be >= 1, got {cached_runs!r}")
         self.n_moved = int(n_moved)
         self.cached_runs = int(cached_runs)

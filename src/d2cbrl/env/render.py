@@ -14,15 +14,13 @@ import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
+from pettingzoo import ParallelEnv
 
 from d2cbrl.env.core import Action
 from d2cbrl.env.layouts import FREE_SYMBOL, OBSTACLE_SYMBOL, TARGET_SYMBOL, Layout
-
-if TYPE_CHECKING:
-    from d2cbrl.env.shift_grid import ShiftGrid
 
 __all__ = [
     "agent_colour",
@@ -226,7 +224,7 @@ def write_gif(frames: Sequence[np.ndarray], path: str | os.PathLike[str], fps: i
 
 
 def rollout_frames(
-    env: ShiftGrid, policy: Policy, *, seed: int, episode: int = 0
+    env: ParallelEnv, policy: Policy, *, seed: int, episode: int = 0
 ) -> list[np.ndarray]:
     """Run episode ``episode`` of the run ``seed`` with ``policy``; return its RGB frames.
 
@@ -244,13 +242,13 @@ def rollout_frames(
     return frames
 
 
-def _rgb_frame(env: ShiftGrid) -> np.ndarray:
+def _rgb_frame(env: ParallelEnv) -> np.ndarray:
     frame = env.render()
     assert isinstance(frame, np.ndarray)  # guaranteed by render_mode == "rgb_array"
     return frame
 
 
-def random_policy(env: ShiftGrid, rng: np.random.Generator) -> Policy:
+def random_policy(env: ParallelEnv, rng: np.random.Generator) -> Policy:
     """A policy for :func:`rollout_frames` that picks uniform random actions from ``rng``."""
 
     def policy(observations: dict[str, dict[str, Any]]) -> dict[str, int]:

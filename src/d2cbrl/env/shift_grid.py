@@ -112,6 +112,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from d2cbrl.checks import as_int, is_int
 from d2cbrl.env.core import (
     Action,
     ViewChannel,
@@ -129,18 +130,6 @@ __all__ = ["ShiftGrid"]
 N_ACTIONS = len(Action)
 COLLISION_RULES = ("stay", "terminate")  # what a collision does besides its −50
 Observation = dict[str, np.ndarray]
-
-
-def _is_int(value: object) -> bool:
-    return isinstance(value, int | np.integer) and not isinstance(value, bool)
-
-
-def _check_int(name: str, value: object, minimum: int) -> int:
-    if not _is_int(value):
-        raise ValueError(f"{name} must be an int, got {value!r} ({type(value).__name__})")
-    if value < minimum:  # type: ignore[operator]  # checked to be an int above
-        raise ValueError(f"{name} must be >= {minimum}, got {value}")
-    return int(value)  # type: ignore[call-overload]  # checked to be an int above
 
 
 @dataclass(frozen=True)
@@ -176,9 +165,9 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
         render_mode: str | None = None,
         shift_schedule: ShiftSchedule | None = None,
     ) -> None:
-        self.grid_size = _check_int("grid_size", grid_size, 2)
-        self.n_agents = _check_int("n_agents", n_agents, 1)
-        self.view_size = _check_int("view_size", view_size, 1)
+        self.grid_size = as_int(grid_size, "grid_size", minimum=2)
+        self.n_agents = as_int(n_agents, "n_agents", minimum=1)
+        self.view_size = as_int(view_size, "view_size", minimum=1)
         if self.view_size % 2 == 0:
             raise ValueError(f"view_size must be odd (the agent is the centre), got {view_size}")
         if self.view_size > 2 * self.grid_size - 1:
@@ -186,15 +175,15 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
                 f"view_size must be <= 2*grid_size - 1 = {2 * self.grid_size - 1} "
                 f"(that already shows the whole grid from any cell), got {view_size}"
             )
-        self.n_obstacles = _check_int("n_obstacles", n_obstacles, 0)
+        self.n_obstacles = as_int(n_obstacles, "n_obstacles", minimum=0)
         free_cells = self.grid_size**2 - self.n_agents - 1
         if self.n_obstacles > free_cells:
             raise ValueError(
                 f"n_obstacles={n_obstacles} exceeds the {free_cells} cells left by "
                 f"{self.n_agents} start(s) and the target on a {self.grid_size}² grid"
             )
-        self.shift_every = _check_int("shift_every", shift_every, 1)
-        self.max_steps = _check_int("max_steps", max_steps, 1)
+        self.shift_every = as_int(shift_every, "shift_every", minimum=1)
+        self.max_steps = as_int(max_steps, "max_steps", minimum=1)
         if not isinstance(global_coords, bool):
             raise ValueError(f"global_coords must be a bool, got {global_coords!r}")
         self.global_coords = global_coords
@@ -264,7 +253,7 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
         (:class:`Layout`) plays this one episode on a hand-made layout.
         """
         episode_option, custom_layout = self._parse_options(options)
-        if seed is not None and (not _is_int(seed) or seed < 0):
+        if seed is not None and (not is_int(seed) or seed < 0):
             raise ValueError(f"seed must be None or an int >= 0, got {seed!r}")
 
         if seed is not None or self._spec is None:
@@ -421,7 +410,7 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
             raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
         episode = options.get("episode")
         if episode is not None:
-            episode = _check_int('options["episode"]', episode, 0)
+            episode = as_int(episode, 'options["episode"]', minimum=0)
         layout = options.get("layout")
         if layout is not None:
             self._check_layout(layout, 'options["layout"]')
@@ -461,7 +450,7 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
             if agent not in actions:
                 raise ValueError(f"missing action for active agent {agent!r}")
             action = actions[agent]
-            if not _is_int(action):
+            if not is_int(action):
                 raise ValueError(
                     f"action for {agent!r} must be an int in [0, {N_ACTIONS}), "
                     f"got {action!r} ({type(action).__name__})"

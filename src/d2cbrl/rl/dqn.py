@@ -18,13 +18,13 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import numbers
 from typing import Any
 
 import numpy as np
 import torch
 from torch import Tensor
 
+from d2cbrl.checks import as_int
 from d2cbrl.config import DQNConfig
 from d2cbrl.env.core import Action
 from d2cbrl.rl.im2col import Im2colPass
@@ -34,11 +34,6 @@ from d2cbrl.rl.replay import BatchedReplay, Transition
 
 POSITION_DIM = 2  # (row, col) when global coordinates are observed
 STATE_FORMAT = "d2cbrl.rl.BatchedDQN/1"
-
-
-def _require_int(name: str, value: object, minimum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
 
 
 class BatchedDQN:
@@ -61,7 +56,7 @@ class BatchedDQN:
         torch_generator: torch.Generator,
         rng: np.random.Generator,
     ) -> None:
-        _require_int("grid_size", grid_size, 2)  # G − 1 > 0 normalises positions
+        as_int(grid_size, "grid_size", minimum=2)  # G − 1 > 0 normalises positions
         self.n_agents = n_agents
         self.view_size = view_size
         self.grid_size = int(grid_size)
@@ -211,7 +206,7 @@ class BatchedDQN:
         for name in ("online", "target"):
             _check_tensors(f"{name} weights", state[name], self.online.state_dict())
         _check_optimizer(state["optimizer"], self.optimizer.state_dict())
-        _require_int("n_updates", state["n_updates"], 0)
+        as_int(state["n_updates"], "n_updates", minimum=0)
         rng_state = state["rng"]
         expected_bits = type(self._rng.bit_generator).__name__
         if not isinstance(rng_state, dict) or rng_state.get("bit_generator") != expected_bits:

@@ -14,6 +14,8 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from d2cbrl.checks import as_int
+
 
 class Transition(NamedTuple):
     """One environment step for every agent, as stored: every field has leading dim N.
@@ -60,12 +62,6 @@ _FIELDS: dict[str, tuple[type[np.generic], str]] = {
 }
 
 
-def _positive_int(value: object, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or int(value) < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-    return int(value)
-
-
 class BatchedReplay:
     """N per-agent replay ring buffers of ``capacity`` transitions in shared ``[N, capacity, …]``
     arrays. Positions are stored as given (the DQN stores them normalised)."""
@@ -77,8 +73,8 @@ class BatchedReplay:
         view_shape: tuple[int, int, int],
         position_dim: int = 0,
     ) -> None:
-        self.n_agents = _positive_int(n_agents, "n_agents")
-        self.capacity = _positive_int(capacity, "capacity")
+        self.n_agents = as_int(n_agents, "n_agents", minimum=1)
+        self.capacity = as_int(capacity, "capacity", minimum=1)
         if len(view_shape) != 3 or not all(
             isinstance(d, int | np.integer) and not isinstance(d, bool) and d >= 1
             for d in view_shape

@@ -1,4 +1,6 @@
-"""Argument checks shared by the CBR modules: each raises ValueError naming the argument."""
+"""Argument checks for the boundaries (constructors, files, user input), numpy only: each
+returns the value as a plain Python type or raises ValueError naming the argument. Inner code
+trusts what these have checked."""
 
 from __future__ import annotations
 
@@ -6,6 +8,11 @@ import math
 import numbers
 
 import numpy as np
+
+
+def is_int(value: object) -> bool:
+    """Whether ``value`` is an integer (Python or numpy), bools excluded."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_)
 
 
 def as_int(value: object, name: str, *, minimum: int) -> int:
