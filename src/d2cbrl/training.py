@@ -33,7 +33,7 @@ from d2cbrl.cbr import make_problem
 from d2cbrl.checkpoint import load_checkpoint, save_checkpoint
 from d2cbrl.config import TrainConfig
 from d2cbrl.env import ShiftGrid
-from d2cbrl.io import atomic_write_json, read_json
+from d2cbrl.io import atomic_write_json, read_json, run_folder_lock
 from d2cbrl.learners import Branch, Choice, Learner, make_learner
 
 CHECKPOINT_FORMAT = 1
@@ -336,49 +336,50 @@ def train(
 
     run_id = config.run_id()
     run_dir = None if out_dir is None else Path(out_dir) / run_id
-    if run_dir is not None and (run_dir / "summary.json").exists():
-        return load_result(run_dir)
+    with run_folder_lock(run_dir):  # one writer per run folder (a second one waits)
+        if run_dir is not None and (run_dir / "summary.json").exists():
+            return load_result(run_dir)
 
-    env_seed, learner_seeds = run_streams(config.seed)
-    env = make_env(config)
-    learner = make_learner(config, learner_seeds)
-    rows: list[dict[str, int | float]] = []
-    start = 0
-    if run_dir is not None:
-        checkpoint = run_dir / "checkpoint.pt"
-        if resume and checkpoint.exists():
-            start, rows = _restore(checkpoint, config, learner)
-        atomic_write_json(
-            run_dir / "config.json",
-            {"run_id": run_id, "config": config.to_dict(), "versions": package_versions()},
-        )
-        metrics.write_episodes_csv(rows, run_dir / "episodes.csv")
-
-    bar = _Progress(progress, start, config.episodes, f"{config.algo} {run_id}")
-    for episode in range(start, config.episodes):
-        episode_rows = run_episode(
-            env, learner, episode, reset_seed=env_seed if episode == start else None
-        )
-        rows += episode_rows
+        env_seed, learner_seeds = run_streams(config.seed)
+        env = make_env(config)
+        learner = make_learner(config, learner_seeds)
+        rows: list[dict[str, int | float]] = []
+        start = 0
         if run_dir is not None:
-            metrics.append_episode_rows(episode_rows, run_dir / "episodes.csv")
-            done = episode + 1
-            if (
-                checkpoint_every is not None
-                and done % checkpoint_every == 0
-                and done < config.episodes
-            ):
-                _save(run_dir / "checkpoint.pt", config, learner, done, rows)
-        bar.update(episode_rows)
-    bar.close()
+            checkpoint = run_dir / "checkpoint.pt"
+            if resume and checkpoint.exists():
+                start, rows = _restore(checkpoint, config, learner)
+            atomic_write_json(
+                run_dir / "config.json",
+                {"run_id": run_id, "config": config.to_dict(), "versions": package_versions()},
+            )
+            metrics.write_episodes_csv(rows, run_dir / "episodes.csv")
 
-    summary = metrics.summarize(rows)
-    if run_dir is not None:
-        save_checkpoint(run_dir / "model.pt", _state(config, learner, config.episodes, []))
-        metrics.write_episodes_csv(rows, run_dir / "episodes.csv")
-        atomic_write_json(run_dir / "summary.json", summary)  # last: marks the run finished
-        (run_dir / "checkpoint.pt").unlink(missing_ok=True)
-    return TrainResult(config, run_id, rows, summary, run_dir)
+        bar = _Progress(progress, start, config.episodes, f"{config.algo} {run_id}")
+        for episode in range(start, config.episodes):
+            episode_rows = run_episode(
+                env, learner, episode, reset_seed=env_seed if episode == start else None
+            )
+            rows += episode_rows
+            if run_dir is not None:
+                metrics.append_episode_rows(episode_rows, run_dir / "episodes.csv")
+                done = episode + 1
+                if (
+                    checkpoint_every is not None
+                    and done % checkpoint_every == 0
+                    and done < config.episodes
+                ):
+                    _save(run_dir / "checkpoint.pt", config, learner, done, rows)
+            bar.update(episode_rows)
+        bar.close()
+
+        summary = metrics.summarize(rows)
+        if run_dir is not None:
+            save_checkpoint(run_dir / "model.pt", _state(config, learner, config.episodes, []))
+            metrics.write_episodes_csv(rows, run_dir / "episodes.csv")
+            atomic_write_json(run_dir / "summary.json", summary)  # last: marks the run finished
+            (run_dir / "checkpoint.pt").unlink(missing_ok=True)
+        return TrainResult(config, run_id, rows, summary, run_dir)
 
 
 def _state(
