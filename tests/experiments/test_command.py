@@ -32,6 +32,7 @@ def test_help_lists_every_flag() -> None:
         "--executor",
         "--workers",
         "--address",
+        "--ray-timeout",
         "--checkpoint-every",
         "--no-progress",
         "--list",
@@ -64,15 +65,53 @@ def test_list_shows_runs_per_profile_and_paper_artefacts(capsys: pytest.CaptureF
         (["exp2", "--workers", "0"], "expected an integer ≥ 1"),
         (["exp2", "--checkpoint-every", "-2"], "expected an integer ≥ 0"),
         (["exp2", "--address", "auto"], "--address applies to --executor ray only"),
+        (["exp2", "--ray-timeout", "5"], "--ray-timeout applies to --executor ray only"),
+        (["exp2", "--executor", "ray", "--ray-timeout", "0"], "expected seconds > 0"),
+        (["exp2", "--executor", "ray", "--address", "nohost"], "is not HOST:PORT"),
         (["exp2", "--executor", "serial", "--workers", "2"], "--workers applies to"),
+        (["exp2", "--list", "--seeds", "1", "1"], "seeds must be distinct"),
     ],
 )
 def test_bad_values_exit_2_with_a_clear_message(
     argv: list[str], message: str, capsys: pytest.CaptureFixture, tmp_path: Path
 ) -> None:
     assert _exit_code(["sweep", *argv, "--out", str(tmp_path / "out")]) == 2
-    assert message in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert message in err
+    assert "d2cbrl sweep: error: " in err  # every error names the subcommand
     assert not (tmp_path / "out").exists()
+
+
+def test_a_folder_of_another_profile_is_a_sweep_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    (tmp_path / "exp1-coords").mkdir()
+    (tmp_path / "exp1-coords" / "sweep.json").write_text('{"profile": "paper", "runs": []}')
+    argv = ["sweep", "exp1-coords", "--profile", "smoke", "--executor", "serial"]
+    assert _exit_code([*argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "d2cbrl sweep: error: " in err and "holds the 'paper' profile" in err
+
+
+def test_list_with_a_profile_shows_every_run_and_what_varies(
+    capsys: pytest.CaptureFixture, tmp_path: Path
+) -> None:
+    assert main(["sweep", "--list", "--profile", "quick", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    for name in ("exp1-coords", "exp1-nocoords", "exp2", "exp3"):
+        runs = experiment_runs(name, "quick")
+        assert f"{name} (quick profile, {len(runs)} runs, seeds 0 1)" in out
+        for run in runs:  # one line per run: id, seed, status, then its varying fields
+            line = next(li for li in out.splitlines() if li.split()[:1] == [run.run_id])
+            assert line.split() == [run.run_id, str(run.seed), "not", "started"] + [
+                str(v) for v in run.label.values()
+            ]
+    exp3 = out.split("exp3 (quick profile")[1].splitlines()
+    assert exp3[1].split()[:2] == ["every", "run:"]  # the fields every run of it sets
+    for field in ("algo=d2cbrl", "episodes=45", "env.shift_every=15", "env.max_steps=50"):
+        assert field in exp3[1].split()
+    header = ["run_id", "seed", "status", "sharing", "env.n_agents", "env.grid_size"]
+    assert exp3[2].split() == header
 
 
 def test_ray_executor_without_ray_exits_2_saying_how_to_install(
@@ -100,7 +139,7 @@ def test_a_smoke_sweep_reports_its_groups_then_skips_on_rerun(
     assert main([*argv, "--list"]) == 0
     listing = capsys.readouterr().out
     for run in experiment_runs("exp1-coords", "smoke"):
-        assert f"{run.run_id}  0     finished  {run.setting}" in listing
+        assert f"  {run.run_id}  0     finished  {run.config.algo}\n" in listing + "\n"
 
 
 def test_a_failed_run_exits_1_and_names_its_error_file(

@@ -8,7 +8,7 @@ import pytest
 
 from d2cbrl.config import TrainConfig
 from d2cbrl.experiments.grids import (
-    EXPERIMENTS,
+    PAPER_EXPERIMENTS,
     PROFILES,
     experiment_configs,
     experiment_runs,
@@ -60,10 +60,10 @@ def _get(config: TrainConfig, dotted: str) -> object:
 
 
 def test_the_four_experiments_and_their_artefacts() -> None:
-    assert list(EXPERIMENTS) == ["exp1-coords", "exp1-nocoords", "exp2", "exp3"]
+    assert list(PAPER_EXPERIMENTS) == ["exp1-coords", "exp1-nocoords", "exp2", "exp3"]
     assert PROFILES == ("paper", "quick", "smoke")
     for name, artefacts in ARTEFACTS.items():
-        assert EXPERIMENTS[name].artefacts == artefacts
+        assert PAPER_EXPERIMENTS[name].artefacts == artefacts
 
 
 @pytest.mark.parametrize("name", list(PAPER))
@@ -101,7 +101,7 @@ def test_exp3_paper_is_480_runs_over_32_settings() -> None:
 @pytest.mark.parametrize("profile", ["quick", "smoke"])
 @pytest.mark.parametrize("name", list(PAPER))
 def test_smaller_profiles_keep_the_structure(name: str, profile: str) -> None:
-    experiment = EXPERIMENTS[name]
+    experiment = PAPER_EXPERIMENTS[name]
     paper, small = experiment.axis_values("paper"), experiment.axis_values(profile)
     assert list(small) == list(paper)
     for axis in paper:
@@ -135,7 +135,7 @@ def test_quick_keeps_the_paper_obstacle_density(name: str) -> None:
 
 
 def test_quick_exp3_scales_every_grid_side_and_the_obstacles_alike() -> None:
-    sides = EXPERIMENTS["exp3"].axis_values("quick")["grid_size"]
+    sides = PAPER_EXPERIMENTS["exp3"].axis_values("quick")["grid_size"]
     ratios = [q / p for q, p in zip(sides, (10, 15, 20, 25), strict=True)]
     assert ratios == pytest.approx([ratios[0]] * 4)
     env = experiment_runs("exp3", "quick")[0].config.env

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+import d2cbrl.io
 import d2cbrl.training as training
 from d2cbrl.config import TrainConfig
 from d2cbrl.experiments.executors import Done, SerialExecutor
@@ -197,7 +200,7 @@ def test_each_seed_starts_its_longest_runs_first(tmp_path: Path) -> None:
     ("change", "message"),
     [
         ({"runs": "twice"}, "same run"),
-        ({"runs": ["not a run"]}, r"runs\[0\] must be a Run"),
+        ({"runs": ["not a run"]}, r"runs\[0\] must be a RunSpec"),
         ({"checkpoint_every": 0}, "checkpoint_every"),
         ({"checkpoint_every": 2.5}, "checkpoint_every"),
         ({"executor": object()}, "map_unordered"),
@@ -216,3 +219,48 @@ def test_bad_arguments_are_value_errors_before_any_write(
     with pytest.raises(ValueError, match=message):
         run_sweep(runs, tmp_path / "out", **kwargs)
     assert not (tmp_path / "out").exists()
+
+
+class _Unreachable(_NoRun):
+    """An executor whose ``connect`` fails, as Ray's does for an unreachable cluster."""
+
+    def connect(self) -> None:
+        raise ConnectionError("cannot reach the Ray cluster at 127.0.0.1:1")
+
+
+def test_an_executor_that_cannot_connect_fails_before_any_write(tmp_path: Path) -> None:
+    executor = _Unreachable()
+    with pytest.raises(ConnectionError, match=r"127\.0\.0\.1:1"):
+        run_sweep(experiment_runs(SMOKE, "smoke"), tmp_path / "out", executor=executor)
+    assert not (tmp_path / "out").exists() and executor.calls == 0
+
+
+HOLD = """
+import sys, time
+from d2cbrl.io import run_folder_lock
+with run_folder_lock(sys.argv[1]):
+    print("locked", flush=True)
+    time.sleep(60)
+"""
+
+
+def test_a_run_folder_in_use_by_another_process_is_reported_and_left_alone(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    runs = experiment_runs(SMOKE, "smoke")
+    busy = tmp_path / SMOKE / runs[1].run_id  # e.g. an orphaned Ray worker still writing it
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLD, str(busy)], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert holder.stdout is not None and holder.stdout.readline() == "locked\n"
+        monkeypatch.setattr(d2cbrl.io, "LOCK_WAIT_S", 0.3)
+        result = _sweep(tmp_path)
+    finally:
+        holder.kill()
+        holder.wait()
+    assert [o.status for o in result.outcomes] == ["finished", "failed", "finished"]
+    error = result.outcomes[1].error
+    assert error is not None and "in use by another process" in error
+    assert sorted(p.name for p in busy.iterdir()) == [".lock"]  # nothing written, no error.txt
+    assert _sweep(tmp_path).ok  # once the other writer is gone, a rerun completes it

@@ -16,12 +16,12 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 __all__ = [
-    "EXPERIMENTS",
+    "PAPER_EXPERIMENTS",
     "PROFILES",
     "Experiment",
     "LocalExecutor",
     "RayExecutor",
-    "Run",
+    "RunSpec",
     "SerialExecutor",
     "SweepResult",
     "experiment_configs",
@@ -32,20 +32,20 @@ __all__ = [
 if TYPE_CHECKING:
     from d2cbrl.experiments.executors import LocalExecutor, RayExecutor, SerialExecutor
     from d2cbrl.experiments.grids import (
-        EXPERIMENTS,
+        PAPER_EXPERIMENTS,
         PROFILES,
         Experiment,
-        Run,
+        RunSpec,
         experiment_configs,
         experiment_runs,
     )
     from d2cbrl.experiments.sweep import SweepResult, run_sweep
 
 _LAZY = {
-    "EXPERIMENTS": "grids",
+    "PAPER_EXPERIMENTS": "grids",
     "PROFILES": "grids",
     "Experiment": "grids",
-    "Run": "grids",
+    "RunSpec": "grids",
     "experiment_configs": "grids",
     "experiment_runs": "grids",
     "LocalExecutor": "executors",

@@ -3,12 +3,15 @@
 ::
 
     d2cbrl sweep --list                                    # experiments, runs per profile
+    d2cbrl sweep --list --profile quick                    # every run of every experiment
     d2cbrl sweep exp1-coords --profile quick --workers 2   # Table I / Fig. 3 in minutes
     d2cbrl sweep exp3 --executor ray --address auto        # Fig. 6 on a Ray cluster
     d2cbrl sweep exp1-coords --list --profile quick        # its runs and their status
 
 Rerunning an interrupted command continues it: finished runs are skipped, the others resume
-from their last checkpoint.
+from their last checkpoint. Every error is ``d2cbrl sweep: error: …`` with exit status 2,
+before anything is written; a run that fails makes the exit status 1; an interrupt (Ctrl-C:
+130, SIGTERM: 143) stops every worker and says what a rerun will do.
 """
 
 from __future__ import annotations
@@ -16,18 +19,22 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shlex
+import signal
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from d2cbrl.experiments.grids import EXPERIMENTS, PROFILES, Run, experiment_runs
+from d2cbrl.config import TrainConfig
+from d2cbrl.experiments.grids import PAPER_EXPERIMENTS, PROFILES, RunSpec, experiment_runs
 
 if TYPE_CHECKING:  # imported when a sweep runs: it pulls in torch
     from d2cbrl.experiments.sweep import RunOutcome, SweepResult
 
 EXECUTORS = ("local", "ray", "serial")
 DEFAULT_CHECKPOINT_EVERY = 25
+DEFAULT_RAY_TIMEOUT = 30.0
 
 
 def _int_at_least(minimum: int) -> Any:
@@ -43,9 +50,19 @@ def _int_at_least(minimum: int) -> Any:
     return parse
 
 
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected seconds > 0, got {text!r}")
+    return value
+
+
 def register(sub: Any) -> None:
     """Add ``d2cbrl sweep`` to the ``d2cbrl`` parser's subcommands."""
-    names = ", ".join(EXPERIMENTS)
+    names = ", ".join(PAPER_EXPERIMENTS)
     parser = sub.add_parser(
         "sweep",
         help="run an experiment of the paper: a grid of training runs (or --list them)",
@@ -63,9 +80,9 @@ def register(sub: Any) -> None:
     parser.add_argument(
         "--profile",
         choices=PROFILES,
-        default="paper",
+        default=None,
         help="paper: the paper's sizes; quick: minutes on a laptop; smoke: seconds "
-        "(default: paper)",
+        "(default: paper). With --list and no experiment: list every run of this profile",
     )
     parser.add_argument(
         "--seeds",
@@ -94,7 +111,18 @@ def register(sub: Any) -> None:
         "the number of CPUs)",
     )
     parser.add_argument(
-        "--address", default=None, help="Ray cluster address, e.g. 'auto' (--executor ray)"
+        "--address",
+        default=None,
+        help="Ray cluster to run on (--executor ray): HOST:PORT of its head node, or 'auto' "
+        "for the one `ray start` started here (default: start a Ray for this sweep only)",
+    )
+    parser.add_argument(
+        "--ray-timeout",
+        type=_positive_seconds,
+        default=None,
+        metavar="SECONDS",
+        help="give up connecting to Ray after this long, before anything is written "
+        f"(--executor ray; default: {DEFAULT_RAY_TIMEOUT:g})",
     )
     parser.add_argument(
         "--checkpoint-every",
@@ -104,13 +132,23 @@ def register(sub: Any) -> None:
         help="checkpoint each run every K episodes, 0: never (default: "
         f"{DEFAULT_CHECKPOINT_EVERY})",
     )
-    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    parser.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="hide the progress (a bar over the episodes of all runs on a terminal, a line "
+        "every 30 s otherwise) and the line per finished run",
+    )
     parser.add_argument(
         "--list",
         action="store_true",
-        help="list the experiments (with names: their runs and status in --out) and exit",
+        help="list the experiments (with names or --profile: every run, its varying config "
+        "fields and its status in --out) and exit",
     )
-    parser.set_defaults(handler=_handle)
+
+    def handler(args: argparse.Namespace, _main_parser: argparse.ArgumentParser) -> int:
+        return _handle(args, parser)  # errors read "d2cbrl sweep: error: …"
+
+    parser.set_defaults(handler=handler)
 
 
 # -- handler -------------------------------------------------------------------------------
@@ -120,12 +158,12 @@ def _experiment_names(args: argparse.Namespace, parser: argparse.ArgumentParser)
     names: list[str] = []
     for name in args.experiments:
         if name == "all":
-            names.extend(EXPERIMENTS)
-        elif name in EXPERIMENTS:
+            names.extend(PAPER_EXPERIMENTS)
+        elif name in PAPER_EXPERIMENTS:
             names.append(name)
         else:
             parser.error(
-                f"unknown experiment {name!r}; choose from: {', '.join(EXPERIMENTS)}, all "
+                f"unknown experiment {name!r}; choose from: {', '.join(PAPER_EXPERIMENTS)}, all "
                 "(d2cbrl sweep --list describes them)"
             )
     return list(dict.fromkeys(names))
@@ -134,6 +172,8 @@ def _experiment_names(args: argparse.Namespace, parser: argparse.ArgumentParser)
 def _check_executor_flags(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
     if args.address is not None and args.executor != "ray":
         parser.error("--address applies to --executor ray only")
+    if args.ray_timeout is not None and args.executor != "ray":
+        parser.error("--ray-timeout applies to --executor ray only")
     if args.workers is not None and args.executor != "local":
         parser.error("--workers applies to --executor local only")
 
@@ -145,34 +185,52 @@ def _make_executor(args: argparse.Namespace, parser: argparse.ArgumentParser) ->
         return executors.SerialExecutor()
     if args.executor == "local":
         return executors.LocalExecutor(args.workers)
+    timeout = DEFAULT_RAY_TIMEOUT if args.ray_timeout is None else args.ray_timeout
     try:
-        return executors.RayExecutor(address=args.address)
-    except ImportError as error:
+        return executors.RayExecutor(address=args.address, timeout=timeout)
+    except (ImportError, ValueError) as error:
         parser.error(f"--executor ray: {error}")
+
+
+class _Stopped(KeyboardInterrupt):
+    """SIGTERM, turned into an interrupt so that the executors stop their workers."""
+
+
+_terminated: list[int] = []  # SIGTERMs received (Ray re-raises interrupts as its own)
+
+
+def _raise_stopped(signum: int, frame: Any) -> None:
+    _terminated.append(signum)
+    raise _Stopped(signal.Signals(signum).name)
 
 
 def _handle(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """``d2cbrl sweep``: validate every flag, then list or run."""
     names = _experiment_names(args, parser)
     _check_executor_flags(args, parser)
+    profile = args.profile or "paper"
     if args.list and not names:
-        print(_experiments_table())
-        return 0
+        if args.profile is None:
+            print(_experiments_table())
+            return 0
+        names = list(PAPER_EXPERIMENTS)
     if not names:
         parser.error(
-            f"name an experiment ({', '.join(EXPERIMENTS)}, all) or give --list to see them"
+            f"name an experiment ({', '.join(PAPER_EXPERIMENTS)}, all) or give --list to see them"
         )
     try:
-        runs = [run for name in names for run in experiment_runs(name, args.profile, args.seeds)]
+        runs = [run for name in names for run in experiment_runs(name, profile, args.seeds)]
     except ValueError as error:
         parser.error(str(error))
     if args.list:
-        print(_runs_table(runs, args.out, args.profile))
+        print(_runs_table(runs, args.out, profile))
         return 0
     executor = _make_executor(args, parser)
     from d2cbrl.experiments.sweep import run_sweep
 
     start = time.perf_counter()
+    _terminated.clear()
+    previous = signal.signal(signal.SIGTERM, _raise_stopped)
     try:
         result = run_sweep(
             runs,
@@ -181,13 +239,70 @@ def _handle(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             checkpoint_every=args.checkpoint_every or None,
             progress=not args.no_progress,
         )
-    except KeyboardInterrupt:
-        print("\ninterrupted: rerun the same command to continue where it stopped")
-        return 130
-    except ValueError as error:  # e.g. the folder holds another profile of the experiment
+    except KeyboardInterrupt as interrupt:
+        stopped = isinstance(interrupt, _Stopped) or bool(_terminated)
+        print("\n" + _interrupted(runs, args, executor, "SIGTERM" if stopped else "Ctrl-C"))
+        return 143 if stopped else 130
+    except ConnectionError as error:  # Ray unreachable: checked before anything is written
+        parser.error(f"--executor ray: {error}")
+    except (ValueError, OSError) as error:  # e.g. another profile in the folder, no permission
         parser.error(str(error))
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     print(_report(result, time.perf_counter() - start))
     return 0 if result.ok else 1
+
+
+def _rerun_command(args: argparse.Namespace) -> str:
+    """The command line that continues this sweep."""
+    words = ["d2cbrl", "sweep", *args.experiments, "--profile", args.profile or "paper"]
+    if args.seeds is not None:
+        words += ["--seeds", *map(str, args.seeds)]
+    words += ["--out", str(args.out), "--executor", args.executor]
+    if args.workers is not None:
+        words += ["--workers", str(args.workers)]
+    if args.address is not None:
+        words += ["--address", args.address]
+    if args.ray_timeout is not None:
+        words += ["--ray-timeout", f"{args.ray_timeout:g}"]
+    if args.checkpoint_every != DEFAULT_CHECKPOINT_EVERY:
+        words += ["--checkpoint-every", str(args.checkpoint_every)]
+    if args.no_progress:
+        words.append("--no-progress")
+    return shlex.join(words)
+
+
+def _interrupted(runs: Sequence[RunSpec], args: argparse.Namespace, executor: Any, how: str) -> str:
+    """What an interrupt left behind, read from the run folders, and what a rerun will do."""
+    rerun = _rerun_command(args)
+    if not getattr(executor, "connected", True):
+        return (
+            f"interrupted ({how}) while connecting to {executor.describe()}: nothing was "
+            f"written. To start the sweep: {rerun}"
+        )
+    status = [_run_status(args.out / run.experiment / run.run_id) for run in runs]
+    finished = status.count("finished")
+    resumable = status.count("started (checkpoint)")
+    restart = len(runs) - finished - resumable - status.count("not started")
+    parts = [f"interrupted ({how}): {finished} of {len(runs)} runs finished"]
+    if resumable:
+        parts.append(f"{resumable} will resume from their last checkpoint")
+    if restart:
+        parts.append(f"{restart} had no checkpoint yet and will start again")
+    if status.count("not started"):
+        parts.append(f"{status.count('not started')} not started")
+    lines = ["; ".join(parts) + "."]
+    cancelled = getattr(executor, "cancelled", 0)
+    if cancelled:
+        lines.append(
+            f"Cancelled {cancelled} Ray tasks (their workers are killed; a rerun waits for any "
+            "worker still writing its run folder)."
+        )
+    if finished == len(runs):
+        lines.append("Nothing is left to run.")
+    else:
+        lines.append(f"To continue: {rerun}")
+    return "\n".join(lines)
 
 
 # -- output --------------------------------------------------------------------------------
@@ -195,7 +310,7 @@ def _handle(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
 def _experiments_table() -> str:
     rows = [["experiment", *(f"runs ({p})" for p in PROFILES), "reproduces", "what"]]
-    for name, experiment in EXPERIMENTS.items():
+    for name, experiment in PAPER_EXPERIMENTS.items():
         rows.append(
             [
                 name,
@@ -227,15 +342,55 @@ def _run_status(run_dir: Path) -> str:
     return "not started"
 
 
-def _runs_table(runs: Sequence[Run], out: Path, profile: str) -> str:
+def _flat(config: TrainConfig) -> dict[str, Any]:
+    """The config as dotted field → value (``env.grid_size``: 15)."""
+    flat: dict[str, Any] = {}
+
+    def walk(tree: dict[str, Any], prefix: str) -> None:
+        for key, value in tree.items():
+            if isinstance(value, dict):
+                walk(value, f"{prefix}{key}.")
+            else:
+                flat[prefix + key] = value
+
+    walk(config.to_dict(), "")
+    return flat
+
+
+def _show(value: Any) -> str:
+    return repr(round(value, 6)) if isinstance(value, float) else str(value)
+
+
+def _runs_table(runs: Sequence[RunSpec], out: Path, profile: str) -> str:
+    """Per experiment: the profile's overrides, then one line per run with what varies."""
+    defaults = _flat(TrainConfig())
     lines = []
     for name in dict.fromkeys(run.experiment for run in runs):
+        experiment = PAPER_EXPERIMENTS[name]
         group = [run for run in runs if run.experiment == name]
-        lines.append(f"{name} ({profile} profile, {len(group)} runs) in {out / name}")
-        rows = [["  run_id", "seed", "status", "setting"]]
+        flats = [_flat(run.config) for run in group]
+        differ = {f for f in defaults if f != "seed" and len({repr(c[f]) for c in flats}) > 1}
+        axes = [axis.field for axis in experiment.axes if axis.field in differ]
+        varying = axes + [f for f in defaults if f in differ and f not in axes]
+        overrides = experiment.scale(profile).overrides
+        seeds = " ".join(str(s) for s in dict.fromkeys(run.seed for run in group))
+        lines.append(
+            f"{name} ({profile} profile, {len(group)} runs, seeds {seeds}) in {out / name}"
+        )
+        lines.append(
+            "  every run: "
+            + " ".join(f"{f}={_show(v)}" for f, v in overrides.items() if f not in differ)
+            + "  (all else: the paper's defaults)"
+        )
+        rows = [["  run_id", "seed", "status", *varying]]
         rows += [
-            [f"  {run.run_id}", str(run.seed), _run_status(out / name / run.run_id), run.setting]
-            for run in group
+            [
+                f"  {run.run_id}",
+                str(run.seed),
+                _run_status(out / name / run.run_id),
+                *(_show(flat[f]) for f in varying),
+            ]
+            for run, flat in zip(group, flats, strict=True)
         ]
         lines.append(_table(rows))
     return "\n".join(lines)
@@ -275,9 +430,11 @@ def _report(result: SweepResult, seconds: float) -> str:
         )
     for outcome in result.failed:
         run = outcome.run
+        error_file = outcome.run_dir / "error.txt"
+        where = f"  [{error_file}]" if error_file.exists() else ""
         lines.append(
             f"FAILED {run.experiment}/{run.run_id} ({run.setting} seed={run.seed}): "
-            f"{outcome.error}  [{outcome.run_dir / 'error.txt'}]"
+            f"{outcome.error}{where}"
         )
     if result.failed:
         lines.append("fix the cause and rerun the same command: finished runs are skipped")

@@ -20,7 +20,11 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import socket
+import subprocess
+import sys
 import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from typing import Any, Generic, NamedTuple, Protocol, TypeVar
@@ -144,20 +148,34 @@ class LocalExecutor:
 
 
 class RayExecutor:
-    """Runs each item as a Ray task on a cluster (``address``; None starts a local Ray).
+    """Runs each item as a Ray task on a cluster (``address``), or on a Ray started for it.
+
+    ``address``: None starts a Ray instance on this machine for this executor's lifetime (as
+    ``ray.init(address="local")``); ``"auto"`` is the cluster that ``ray start`` started on
+    this machine; ``"HOST:PORT"`` is a head node's GCS address (``ray start --head`` prints
+    it). :meth:`connect` gives up after ``timeout`` seconds with a ConnectionError naming the
+    address (Ray itself retries an unreachable address for ever).
 
     Needs the optional extra ``pip install 'd2cbrl[ray]'``; every node needs d2cbrl
     installed, and the sweep's output folder must be a shared filesystem path that every node
-    sees at the same place (runs write their folders themselves).
+    sees at the same place (runs write their folders themselves). When the iteration stops
+    early (Ctrl-C, SIGTERM, the caller leaving), every task not finished is cancelled with
+    ``ray.cancel(force=True)``, which kills its worker.
     """
 
-    def __init__(self, address: str | None = None, num_cpus_per_run: float = 1) -> None:
+    def __init__(
+        self, address: str | None = None, num_cpus_per_run: float = 1, timeout: float = 30.0
+    ) -> None:
         if isinstance(num_cpus_per_run, bool) or not (
             isinstance(num_cpus_per_run, int | float) and num_cpus_per_run > 0
         ):
             raise ValueError(f"num_cpus_per_run must be > 0, got {num_cpus_per_run!r}")
         if address is not None and not isinstance(address, str):
             raise ValueError(f"address must be a string or None, got {address!r}")
+        if address is not None and address not in ("auto", "local"):
+            _host_port(address)  # a ValueError now, not at connect time
+        if isinstance(timeout, bool) or not (isinstance(timeout, int | float) and timeout > 0):
+            raise ValueError(f"timeout must be a positive number of seconds, got {timeout!r}")
         try:
             import ray
         except ImportError:
@@ -167,21 +185,62 @@ class RayExecutor:
         self._ray = ray
         self.address = address
         self.num_cpus_per_run = num_cpus_per_run
+        self.timeout = float(timeout)
+        self.cancelled = 0  # tasks cancelled when the last iteration stopped early
+
+    @property
+    def connected(self) -> bool:
+        """Whether this process is connected to Ray (:meth:`connect` succeeded)."""
+        return bool(self._ray.is_initialized())
+
+    def describe(self) -> str:
+        """Where the tasks run, in words."""
+        return "a local Ray" if self.address is None else f"the Ray cluster at {self.address}"
+
+    def connect(self) -> None:
+        """Connect to the cluster (or start the local Ray); idempotent.
+
+        A cluster address is checked first, within ``timeout`` seconds: a TCP connect to a
+        ``HOST:PORT``, then ``ray.init`` in a child process that is killed at the deadline
+        (``ray.init`` retries an unreachable cluster for ever, deaf to signals, and must run
+        in the main thread). ConnectionError naming the address when either fails. The
+        caller's SIGTERM handler survives ``ray.init`` (which installs its own).
+        """
+        ray = self._ray
+        if self.connected:
+            return
+        if self.address is not None:
+            deadline = time.monotonic() + self.timeout
+            if self.address != "auto":
+                _probe(self.address, self.timeout)  # refused / unroutable: say so at once
+            _check_cluster(self.address, max(deadline - time.monotonic(), 1.0), self.timeout)
+        kwargs: dict[str, Any] = {"address": self.address or "local"}
+        if self.address is None:
+            kwargs["include_dashboard"] = False  # a throwaway Ray needs no dashboard
+        on_sigterm = signal.getsignal(signal.SIGTERM)
+        try:
+            ray.init(**kwargs)
+        except Exception as error:
+            raise ConnectionError(f"could not connect to {self.describe()}: {error}") from error
+        finally:
+            if threading.current_thread() is threading.main_thread() and on_sigterm is not None:
+                signal.signal(signal.SIGTERM, on_sigterm)
 
     def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[Done[T, R]]:
         """Submit one task per item (``num_cpus_per_run`` CPUs each); yield them as they end."""
         items = list(items)
+        self.cancelled = 0
         if not items:
             return
+        self.connect()
         ray = self._ray
-        if not ray.is_initialized():
-            ray.init(address=self.address)
         remote = ray.remote(num_cpus=self.num_cpus_per_run)(fn)
         index = {remote.remote(item): i for i, item in enumerate(items)}
         pending = list(index)
         try:
             while pending:
-                ready, pending = ray.wait(pending, num_returns=1)
+                # A timeout, so that Ctrl-C and SIGTERM are handled between waits.
+                ready, pending = ray.wait(pending, num_returns=1, timeout=1.0)
                 for ref in ready:
                     item = items[index[ref]]
                     try:
@@ -193,7 +252,69 @@ class RayExecutor:
         except BaseException:
             for ref in pending:
                 ray.cancel(ref, force=True)
+            self.cancelled = len(pending)
             raise
 
     def __repr__(self) -> str:
-        return f"RayExecutor(address={self.address!r}, num_cpus_per_run={self.num_cpus_per_run})"
+        return (
+            f"RayExecutor(address={self.address!r}, num_cpus_per_run={self.num_cpus_per_run}, "
+            f"timeout={self.timeout:g})"
+        )
+
+
+def _host_port(address: str) -> tuple[str, int]:
+    """``[ray://]HOST:PORT`` → (host, port); ValueError naming the address otherwise."""
+    rest = address.removeprefix("ray://")
+    host, _, port = rest.rpartition(":")
+    host = host.strip("[]")  # [IPv6]:port
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(
+            f"Ray address {address!r} is not HOST:PORT (e.g. 10.0.0.1:6379), 'auto' or None"
+        )
+    return host, int(port)
+
+
+def _probe(address: str, timeout: float) -> None:
+    """A TCP connect to the address: ConnectionError naming it when nothing listens there."""
+    host, port = _host_port(address)
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as error:
+        reason = "timed out" if isinstance(error, TimeoutError) else error.strerror or error
+        raise ConnectionError(
+            f"cannot reach the Ray cluster at {address}: {reason} (is `ray start --head` "
+            "running there, and is this its GCS address?)"
+        ) from None
+
+
+# ray.init in a child process: its last line says how it went.
+_CHECK_CLUSTER = """
+import logging, sys
+import ray
+try:
+    ray.init(address=sys.argv[1], logging_level=logging.ERROR, log_to_driver=False)
+    ray.shutdown()
+except Exception as error:
+    print(f"{type(error).__name__}: {error}", flush=True)
+    sys.exit(1)
+"""
+
+
+def _check_cluster(address: str, seconds: float, timeout: float) -> None:
+    """Connect to ``address`` from a child process killed after ``seconds``."""
+    try:
+        check = subprocess.run(
+            [sys.executable, "-c", _CHECK_CLUSTER, address],
+            capture_output=True,
+            text=True,
+            timeout=seconds,
+        )
+    except subprocess.TimeoutExpired:
+        raise ConnectionError(
+            f"could not connect to the Ray cluster at {address} within {timeout:g} s "
+            "(--ray-timeout): is it up (`ray status` on its head node), and is this its "
+            "GCS address?"
+        ) from None
+    if check.returncode != 0:
+        lines = (check.stdout or check.stderr).strip().splitlines() or ["no output"]
+        raise ConnectionError(f"could not connect to the Ray cluster at {address}: {lines[-1]}")

@@ -1,9 +1,10 @@
 """The paper's experiments (Section VI) as data.
 
 An :class:`Experiment` declares a grid — its :class:`Axis` values — and, per profile, the
-config overrides and the number of seeds. :func:`experiment_runs` expands it into one
-:class:`Run` per setting × seed (BenchMARL style), in a fixed order: seed-major, then the axes'
-product in declaration order.
+config overrides and the number of seeds, all written out as literals in
+:data:`PAPER_EXPERIMENTS` (``d2cbrl sweep EXP --list --profile P`` prints them and every run).
+:func:`experiment_runs` expands one into a :class:`RunSpec` per setting × seed (BenchMARL
+style), in a fixed order: seed-major, then the axes' product in declaration order.
 
 ==================  =====================================================  ===================
 experiment          grid (paper profile)                                   paper artefacts
@@ -27,9 +28,7 @@ same number of layouts and so of shifts per run):
   decay is raised to the power paper-episodes-per-layout / quick-episodes-per-layout, so that
   ε reaches its floor at the same point of the first layout as in the paper (just before the
   first shift) — after a shift, every learner must adapt without fresh random exploration,
-  as in the paper. On a 2-core machine with 2 worker processes: ``exp1-coords`` 3.6 min
-  (measured); ``exp1-nocoords`` ≈ 6 min, ``exp2`` ≈ 7 min, ``exp3`` ≈ 12 min (estimated from
-  measured runs; use ``seeds=[0]`` to halve them).
+  as in the paper (timings: the README).
 - ``smoke``: seconds, for tests: an 8×8-ish grid, a 5×5 view, a few episodes, one seed, a tiny
   replay.
 
@@ -48,11 +47,11 @@ from typing import Any
 from d2cbrl.config import TrainConfig
 
 __all__ = [
-    "EXPERIMENTS",
+    "PAPER_EXPERIMENTS",
     "PROFILES",
     "Axis",
     "Experiment",
-    "Run",
+    "RunSpec",
     "Scale",
     "experiment_configs",
     "experiment_runs",
@@ -60,11 +59,6 @@ __all__ = [
 ]
 
 PROFILES = ("paper", "quick", "smoke")
-
-# The paper's exploration schedule (Section VI-A) and episodes per layout (n = 100): the quick
-# and smoke profiles rescale the decay from these (see the module docstring).
-_PAPER_DECAY = 0.95
-_PAPER_EPISODES_PER_LAYOUT = 100
 
 
 @dataclass(frozen=True)
@@ -95,7 +89,7 @@ class Scale:
 
 
 @dataclass(frozen=True)
-class Run:
+class RunSpec:
     """One training run of an experiment: a setting (its ``label``) with one seed.
 
     ``label`` maps each axis name to its value in this run (the seed is not part of it), so
@@ -156,7 +150,7 @@ class Experiment:
         """Settings × seeds under ``profile``."""
         return len(self.settings(profile)) * self.scale(profile).seeds
 
-    def runs(self, profile: str = "paper", seeds: Sequence[int] | None = None) -> list[Run]:
+    def runs(self, profile: str = "paper", seeds: Sequence[int] | None = None) -> list[RunSpec]:
         """Every run, seed-major: all settings of seed 0, then of seed 1, …
 
         ``seeds`` replaces the profile's ``0 … k−1``.
@@ -166,12 +160,12 @@ class Experiment:
         base = TrainConfig().replace(**scale.overrides)
         fields = {axis.name: axis.field for axis in self.axes}
         settings = self.settings(profile)
-        out: list[Run] = []
+        out: list[RunSpec] = []
         for seed in seed_list:
             for label in settings:
                 changes = {fields[name]: value for name, value in label.items()}
                 config = base.replace(seed=seed, **changes)
-                out.append(Run(self.name, profile, dict(label), config))
+                out.append(RunSpec(self.name, profile, dict(label), config))
         return out
 
 
@@ -192,36 +186,17 @@ def _checked_seeds(seeds: Sequence[int]) -> list[int]:
     return values
 
 
-def _shrunk(
-    *,
-    episodes: int,
-    layouts: int,
-    max_steps: int,
-    n_obstacles: int,
-    grid_size: int | None = None,
-    **extra: Any,
-) -> dict[str, Any]:
-    """Overrides of a smaller profile: ``episodes`` split into the paper's number of
-    ``layouts``, the ε decay rescaled to the shorter layouts (module docstring), a horizon, an
-    obstacle count (the caller keeps the paper's density) and optionally a grid side."""
-    if episodes % layouts:
-        raise ValueError(f"episodes ({episodes}) must split into {layouts} equal layouts")
-    per_layout = episodes // layouts
-    overrides: dict[str, Any] = {
-        "episodes": episodes,
-        "env.shift_every": per_layout,
-        "env.max_steps": max_steps,
-        "env.n_obstacles": n_obstacles,
-        "exploration.decay": _PAPER_DECAY ** (_PAPER_EPISODES_PER_LAYOUT / per_layout),
-    }
-    if grid_size is not None:
-        overrides["env.grid_size"] = grid_size
-    overrides.update(extra)
-    return overrides
+# -- the experiments, every profile spelled out ------------------------------------------------
+#
+# Read a profile as: `d2cbrl sweep EXP --profile P` runs `seeds` seeds (0 … k−1) of
+# `TrainConfig()` with these overrides, over the experiment's axes (with `axis_values` where a
+# profile shrinks an axis). The quick and smoke rows follow the module docstring's rules, which
+# tests/experiments/test_grids.py checks on every row: the paper's number of layouts
+# (`episodes` / `env.shift_every`), ε decay 0.95 ** (100 / episodes per layout), a shorter
+# horizon, the paper's obstacle density.
 
-
-# A tiny network workload for the smoke profile: a 5×5 view and a small replay.
-_SMOKE_DQN = {
+# The smoke profile's tiny network workload: a 5×5 view and a small replay.
+_SMOKE_NETWORK = {
     "env.view_size": 5,
     "dqn.batch_size": 8,
     "dqn.replay_capacity": 500,
@@ -229,63 +204,86 @@ _SMOKE_DQN = {
     "dqn.target_update_every": 20,
 }
 
-# Quick profile of Experiments 1–2: G = 15 (half the paper's 30) with 5 obstacles (20 × ¼, the
-# paper's density), 30 episodes per layout, a 150-step horizon. Measured on a 2-core machine
-# with 2 worker processes: Experiment 1 with coordinates (3 algorithms × 2 seeds) in 3.6 min.
-_QUICK_GRID = {"grid_size": 15, "n_obstacles": 5, "max_steps": 150}
-_QUICK_EPISODES_PER_LAYOUT = 30
-
 _ALGOS = Axis("algo", "algo", ("idqn", "dqn_sh_cbr", "d2cbrl"))
 
-
-def _two_agent_small_profiles(layouts: int, setting: dict[str, Any]) -> dict[str, Scale]:
-    """The quick and smoke profiles shared by Experiments 1 and 2 (same number of layouts)."""
-    return {
-        "quick": Scale(
-            2,
-            _shrunk(
-                episodes=_QUICK_EPISODES_PER_LAYOUT * layouts,
-                layouts=layouts,
-                **_QUICK_GRID,
-                **setting,
-            ),
-        ),
-        "smoke": Scale(
-            1,
-            _shrunk(
-                episodes=2 * layouts,
-                layouts=layouts,
-                grid_size=8,
-                n_obstacles=4,
-                max_steps=30,
-                **_SMOKE_DQN,
-                **setting,
-            ),
-        ),
-    }
-
-
-def _exp1(name: str, coords: bool, paper_episodes: int, artefacts: tuple[str, ...]) -> Experiment:
-    layouts = paper_episodes // _PAPER_EPISODES_PER_LAYOUT
-    setting = {"env.n_agents": 2, "env.global_coords": coords}
-    with_or_without = "with" if coords else "without"
-    return Experiment(
-        name=name,
-        description=f"IDQN vs DQN_Sh(CBR) vs D²CBRL-DQN, 2 agents, {with_or_without} global "
-        f"coordinates, {paper_episodes} episodes",
-        artefacts=artefacts,
+# Experiments 1–2 quick: G = 15 (half the paper's 30) with 5 obstacles (20 × ¼, the paper's
+# density), 30 episodes per layout, a 150-step horizon.
+PAPER_EXPERIMENTS: dict[str, Experiment] = {
+    "exp1-coords": Experiment(
+        name="exp1-coords",
+        description="IDQN vs DQN_Sh(CBR) vs D²CBRL-DQN, 2 agents, with global coordinates, "
+        "300 episodes",
+        artefacts=("table1", "fig3a", "fig3b"),
         axes=(_ALGOS,),
         profiles={
-            "paper": Scale(5, {"episodes": paper_episodes, **setting}),
-            **_two_agent_small_profiles(layouts, setting),
+            "paper": Scale(5, {"episodes": 300, "env.n_agents": 2, "env.global_coords": True}),
+            "quick": Scale(
+                2,
+                {
+                    "episodes": 90,
+                    "env.shift_every": 30,
+                    "env.grid_size": 15,
+                    "env.n_obstacles": 5,
+                    "env.max_steps": 150,
+                    "exploration.decay": 0.95 ** (100 / 30),
+                    "env.n_agents": 2,
+                    "env.global_coords": True,
+                },
+            ),
+            "smoke": Scale(
+                1,
+                {
+                    "episodes": 6,
+                    "env.shift_every": 2,
+                    "env.grid_size": 8,
+                    "env.n_obstacles": 4,
+                    "env.max_steps": 30,
+                    "exploration.decay": 0.95 ** (100 / 2),
+                    **_SMOKE_NETWORK,
+                    "env.n_agents": 2,
+                    "env.global_coords": True,
+                },
+            ),
         },
-    )
-
-
-def _exp2() -> Experiment:
-    layouts = 5  # 500 episodes, a shift every 100
-    setting = {"env.n_agents": 2, "env.global_coords": False}
-    return Experiment(
+    ),
+    "exp1-nocoords": Experiment(
+        name="exp1-nocoords",
+        description="IDQN vs DQN_Sh(CBR) vs D²CBRL-DQN, 2 agents, without global coordinates, "
+        "500 episodes",
+        artefacts=("table2", "fig4a", "fig4b"),
+        axes=(_ALGOS,),
+        profiles={
+            "paper": Scale(5, {"episodes": 500, "env.n_agents": 2, "env.global_coords": False}),
+            "quick": Scale(
+                2,
+                {
+                    "episodes": 150,
+                    "env.shift_every": 30,
+                    "env.grid_size": 15,
+                    "env.n_obstacles": 5,
+                    "env.max_steps": 150,
+                    "exploration.decay": 0.95 ** (100 / 30),
+                    "env.n_agents": 2,
+                    "env.global_coords": False,
+                },
+            ),
+            "smoke": Scale(
+                1,
+                {
+                    "episodes": 10,
+                    "env.shift_every": 2,
+                    "env.grid_size": 8,
+                    "env.n_obstacles": 4,
+                    "env.max_steps": 30,
+                    "exploration.decay": 0.95 ** (100 / 2),
+                    **_SMOKE_NETWORK,
+                    "env.n_agents": 2,
+                    "env.global_coords": False,
+                },
+            ),
+        },
+    ),
+    "exp2": Experiment(
         name="exp2",
         description="the decay rule: δ⁰ ∈ {0, 0.3} for DQN_Sh(CBR) and D²CBRL-DQN, 2 agents, "
         "no coordinates, 500 episodes",
@@ -295,16 +293,37 @@ def _exp2() -> Experiment:
             Axis("delta_zero", "cbr.delta_zero", (0.0, 0.3)),
         ),
         profiles={
-            "paper": Scale(15, {"episodes": 500, **setting}),
-            **_two_agent_small_profiles(layouts, setting),
+            "paper": Scale(15, {"episodes": 500, "env.n_agents": 2, "env.global_coords": False}),
+            "quick": Scale(
+                2,
+                {
+                    "episodes": 150,
+                    "env.shift_every": 30,
+                    "env.grid_size": 15,
+                    "env.n_obstacles": 5,
+                    "env.max_steps": 150,
+                    "exploration.decay": 0.95 ** (100 / 30),
+                    "env.n_agents": 2,
+                    "env.global_coords": False,
+                },
+            ),
+            "smoke": Scale(
+                1,
+                {
+                    "episodes": 10,
+                    "env.shift_every": 2,
+                    "env.grid_size": 8,
+                    "env.n_obstacles": 4,
+                    "env.max_steps": 30,
+                    "exploration.decay": 0.95 ** (100 / 2),
+                    **_SMOKE_NETWORK,
+                    "env.n_agents": 2,
+                    "env.global_coords": False,
+                },
+            ),
         },
-    )
-
-
-def _exp3() -> Experiment:
-    layouts = 3  # 300 episodes, a shift every 100
-    setting = {"env.global_coords": False}
-    return Experiment(
+    ),
+    "exp3": Experiment(
         name="exp3",
         description="D²CBRL-DQN with vs without case sharing over team size N × grid side G, "
         "no coordinates, 20 obstacles, 300 episodes",
@@ -316,7 +335,13 @@ def _exp3() -> Experiment:
         ),
         profiles={
             "paper": Scale(
-                15, {"algo": "d2cbrl", "episodes": 300, "env.n_obstacles": 20, **setting}
+                15,
+                {
+                    "algo": "d2cbrl",
+                    "episodes": 300,
+                    "env.n_obstacles": 20,
+                    "env.global_coords": False,
+                },
             ),
             # G × 0.6 keeps the paper's ratios 2 : 3 : 4 : 5; obstacles 20 × 0.6² ≈ 7 keep the
             # density of each paired setting. Shorter layouts (15 episodes) and horizon (50
@@ -325,56 +350,50 @@ def _exp3() -> Experiment:
             # episodes even on the 6×6 grid, as they do on the paper's grids.
             "quick": Scale(
                 2,
-                _shrunk(
-                    episodes=45,
-                    layouts=layouts,
-                    max_steps=50,
-                    n_obstacles=7,
-                    algo="d2cbrl",
-                    **{"dqn.learning_starts": 100},
-                    **setting,
-                ),
+                {
+                    "algo": "d2cbrl",
+                    "episodes": 45,
+                    "env.shift_every": 15,
+                    "env.n_obstacles": 7,
+                    "env.max_steps": 50,
+                    "exploration.decay": 0.95 ** (100 / 15),
+                    "dqn.learning_starts": 100,
+                    "env.global_coords": False,
+                },
                 axis_values={"grid_size": (6, 9, 12, 15)},
             ),
             "smoke": Scale(
                 1,
-                _shrunk(
-                    episodes=2 * layouts,
-                    layouts=layouts,
-                    max_steps=30,
-                    n_obstacles=3,
-                    algo="d2cbrl",
-                    **_SMOKE_DQN,
-                    **setting,
-                ),
+                {
+                    "algo": "d2cbrl",
+                    "episodes": 6,
+                    "env.shift_every": 2,
+                    "env.n_obstacles": 3,
+                    "env.max_steps": 30,
+                    "exploration.decay": 0.95 ** (100 / 2),
+                    **_SMOKE_NETWORK,
+                    "env.global_coords": False,
+                },
                 axis_values={"grid_size": (5, 6, 7, 8)},
             ),
         },
-    )
-
-
-EXPERIMENTS: dict[str, Experiment] = {
-    e.name: e
-    for e in (
-        _exp1("exp1-coords", True, 300, ("table1", "fig3a", "fig3b")),
-        _exp1("exp1-nocoords", False, 500, ("table2", "fig4a", "fig4b")),
-        _exp2(),
-        _exp3(),
-    )
+    ),
 }
 
 
 def get_experiment(name: str) -> Experiment:
     """The experiment called ``name``; ValueError naming the valid ones otherwise."""
-    if name not in EXPERIMENTS:
-        raise ValueError(f"unknown experiment {name!r}; choose one of: {', '.join(EXPERIMENTS)}")
-    return EXPERIMENTS[name]
+    if name not in PAPER_EXPERIMENTS:
+        raise ValueError(
+            f"unknown experiment {name!r}; choose one of: {', '.join(PAPER_EXPERIMENTS)}"
+        )
+    return PAPER_EXPERIMENTS[name]
 
 
 def experiment_runs(
     name: str, profile: str = "paper", seeds: Sequence[int] | None = None
-) -> list[Run]:
-    """Every :class:`Run` of experiment ``name`` under ``profile`` (seed-major order).
+) -> list[RunSpec]:
+    """Every :class:`RunSpec` of experiment ``name`` under ``profile`` (seed-major order).
 
     ``seeds`` replaces the profile's seeds ``0 … k−1``. Unknown names → ValueError.
     """

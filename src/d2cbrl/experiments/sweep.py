@@ -26,8 +26,15 @@ from typing import Any, Literal, NamedTuple
 from d2cbrl import training
 from d2cbrl.config import TrainConfig
 from d2cbrl.experiments.executors import Executor
-from d2cbrl.experiments.grids import EXPERIMENTS, Run
-from d2cbrl.io import atomic_write_bytes, atomic_write_json, read_json
+from d2cbrl.experiments.grids import PAPER_EXPERIMENTS, RunSpec
+from d2cbrl.experiments.progress import PLAIN_INTERVAL_S, SweepProgress
+from d2cbrl.io import (
+    RunFolderInUse,
+    atomic_write_bytes,
+    atomic_write_json,
+    read_json,
+    run_folder_lock,
+)
 
 __all__ = ["ERROR_FILE", "SWEEP_FILE", "RunGroup", "RunOutcome", "SweepResult", "run_sweep"]
 
@@ -47,7 +54,7 @@ class RunOutcome:
     ``run_dir / "error.txt"``).
     """
 
-    run: Run
+    run: RunSpec
     run_dir: Path
     status: Status
     summary: dict[str, Any] | None
@@ -132,8 +139,10 @@ def _record_error(run_dir: Path, error: BaseException) -> None:
 def _execute(task: _Task) -> _TaskResult:
     """Train (or resume) one run in its experiment folder; never raises an ``Exception``.
 
-    One torch thread, as every worker; the caller's thread count is restored afterwards (the
-    serial executor runs this in the caller's process).
+    Holds the run folder's lock throughout (``train`` takes it too), so that ``error.txt`` is
+    written by the one writer of the folder; a folder in use by another process is reported,
+    not touched. One torch thread, as every worker; the caller's thread count is restored
+    afterwards (the serial executor runs this in the caller's process).
     """
     import torch
 
@@ -141,33 +150,37 @@ def _execute(task: _Task) -> _TaskResult:
     run_dir = task.experiment_dir / task.config.run_id()
     start = time.perf_counter()
     try:
-        result = training.train(
-            task.config,
-            out_dir=task.experiment_dir,
-            checkpoint_every=task.checkpoint_every,
-            resume=True,
-            progress=False,
-            threads=1,
-        )
-    except Exception as error:
-        _record_error(run_dir, error)
+        with run_folder_lock(run_dir):
+            try:
+                result = training.train(
+                    task.config,
+                    out_dir=task.experiment_dir,
+                    checkpoint_every=task.checkpoint_every,
+                    resume=True,
+                    progress=False,
+                    threads=1,
+                )
+            except Exception as error:
+                _record_error(run_dir, error)
+                return _TaskResult(None, _describe(error), time.perf_counter() - start)
+            (run_dir / ERROR_FILE).unlink(missing_ok=True)  # a later attempt succeeded
+    except RunFolderInUse as error:
         return _TaskResult(None, _describe(error), time.perf_counter() - start)
     finally:
         torch.set_num_threads(threads)
-    (run_dir / ERROR_FILE).unlink(missing_ok=True)  # a later attempt succeeded
     return _TaskResult(result.summary, None, time.perf_counter() - start)
 
 
 # -- the sweep -----------------------------------------------------------------------------
 
 
-def _cost(run: Run) -> int:
+def _cost(run: RunSpec) -> int:
     """A run's worst-case agent-steps: to start the longest runs of a seed first."""
     env = run.config.env
     return env.n_agents * run.config.episodes * env.max_steps
 
 
-def _sweep_entry(run: Run) -> dict[str, Any]:
+def _sweep_entry(run: RunSpec) -> dict[str, Any]:
     return {
         "run_id": run.run_id,
         "seed": run.seed,
@@ -176,13 +189,13 @@ def _sweep_entry(run: Run) -> dict[str, Any]:
     }
 
 
-def _sweep_documents(out_dir: Path, runs: Sequence[Run]) -> dict[Path, dict[str, Any]]:
+def _sweep_documents(out_dir: Path, runs: Sequence[RunSpec]) -> dict[Path, dict[str, Any]]:
     """The new content of each experiment's ``sweep.json``: the listed runs plus ``runs``.
 
     A folder swept before keeps its runs (so more seeds can be added later); a different
     profile in the same folder is a ValueError (the report reads one profile per folder).
     """
-    by_experiment: dict[str, list[Run]] = {}
+    by_experiment: dict[str, list[RunSpec]] = {}
     for run in runs:
         by_experiment.setdefault(run.experiment, []).append(run)
     documents: dict[Path, dict[str, Any]] = {}
@@ -205,7 +218,7 @@ def _sweep_documents(out_dir: Path, runs: Sequence[Run]) -> dict[Path, dict[str,
             listed = list(old["runs"])
         known = {entry.get("run_id") for entry in listed}
         listed += [_sweep_entry(run) for run in group if run.run_id not in known]
-        experiment = EXPERIMENTS.get(name)
+        experiment = PAPER_EXPERIMENTS.get(name)
         documents[path] = {
             "format": SWEEP_FORMAT,
             "experiment": name,
@@ -218,10 +231,10 @@ def _sweep_documents(out_dir: Path, runs: Sequence[Run]) -> dict[Path, dict[str,
     return documents
 
 
-def _check_arguments(runs: Sequence[Run], executor: Any, checkpoint_every: Any) -> None:
+def _check_arguments(runs: Sequence[RunSpec], executor: Any, checkpoint_every: Any) -> None:
     for i, run in enumerate(runs):
-        if not isinstance(run, Run):
-            raise ValueError(f"runs[{i}] must be a Run, got {type(run).__name__}")
+        if not isinstance(run, RunSpec):
+            raise ValueError(f"runs[{i}] must be a RunSpec, got {type(run).__name__}")
     seen: dict[tuple[str, str], int] = {}
     for i, run in enumerate(runs):
         key = (run.experiment, run.run_id)
@@ -243,51 +256,14 @@ def _check_arguments(runs: Sequence[Run], executor: Any, checkpoint_every: Any) 
         )
 
 
-class _Bar:
-    """The sweep's tqdm bar over runs (or nothing), with finished / failed counts."""
-
-    def __init__(self, enabled: bool, total: int, skipped: int, label: str) -> None:
-        self.bar = None
-        self.counts = {"finished": 0, "failed": 0}
-        if enabled:
-            from tqdm import tqdm
-
-            self.bar = tqdm(
-                total=total, initial=skipped, desc=label, unit="run", dynamic_ncols=True
-            )
-            if skipped:
-                self.bar.write(f"{skipped} of {total} runs had finished before: skipped")
-            self.bar.set_postfix(self.counts)
-
-    def done(self, outcome: RunOutcome) -> None:
-        self.counts[outcome.status] += 1
-        if self.bar is None:
-            return
-        run = outcome.run
-        what = (
-            f"success {outcome.summary['success_rate']:.2f}"
-            if outcome.summary is not None
-            else outcome.error
-        )
-        self.bar.write(
-            f"{outcome.status:8s} {run.experiment}/{run.run_id}  {run.setting} seed={run.seed}  "
-            f"{what}  ({outcome.seconds:.0f} s)"
-        )
-        self.bar.set_postfix(self.counts, refresh=False)
-        self.bar.update(1)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-
-
 def run_sweep(
-    runs: Sequence[Run],
+    runs: Sequence[RunSpec],
     out_dir: Path | str,
     *,
     executor: Executor,
     checkpoint_every: int | None = None,
     progress: bool = True,
+    progress_interval: float = PLAIN_INTERVAL_S,
 ) -> SweepResult:
     """Train every run not finished yet into ``<out_dir>/<experiment>/<run_id>/``.
 
@@ -297,13 +273,21 @@ def run_sweep(
     start first, so the last worker does not finish long after the others; seeds go in the
     order given,
     so an interrupted sweep leaves complete, paired seeds behind. ``sweep.json`` is written
-    before anything runs. Failing runs are recorded (``error.txt``) and reported in the
-    result; Ctrl-C propagates (rerun to continue). Bad arguments → ValueError before any write.
+    before anything runs — after the executor's ``connect()``, where it has one (Ray), so that
+    an unreachable cluster leaves nothing behind. Failing runs are recorded (``error.txt``)
+    and reported in the result; Ctrl-C propagates (rerun to continue). Bad arguments →
+    ValueError before any write.
+
+    ``progress``: show the episodes of all runs (a bar on a terminal, else a plain line every
+    ``progress_interval`` seconds) and a line per finished run (:mod:`.progress`).
     """
     runs = list(runs)
     out_dir = Path(out_dir)
     _check_arguments(runs, executor, checkpoint_every)
     documents = _sweep_documents(out_dir, runs)  # validates before anything is written
+    connect = getattr(executor, "connect", None)
+    if callable(connect):
+        connect()
     for path, document in documents.items():
         atomic_write_json(path, document)
 
@@ -325,7 +309,18 @@ def run_sweep(
     pending.sort(key=lambda i: (seed_order[runs[i].seed], -_cost(runs[i])))
 
     label = "sweep " + ", ".join(dict.fromkeys(run.experiment for run in runs))
-    bar = _Bar(progress, len(runs), len(runs) - len(pending), label)
+    shown = SweepProgress(
+        runs,
+        [out_dir / run.experiment / run.run_id for run in runs],
+        {i for i, outcome in outcomes.items() if outcome.status == "skipped"},
+        label=label,
+        enabled=progress,
+        interval=progress_interval,
+    )
+    shown.start()
+    for i, outcome in sorted(outcomes.items()):
+        if outcome.status == "failed":  # an unreadable summary.json
+            shown.done(i, outcome)
     try:
         tasks = [
             _Task(i, runs[i].config, out_dir / runs[i].experiment, checkpoint_every)
@@ -335,19 +330,23 @@ def run_sweep(
             i = done.item.position
             outcome = _outcome(runs[i], out_dir, done.result, done.error)
             outcomes[i] = outcome
-            bar.done(outcome)
+            shown.done(i, outcome)
     finally:
-        bar.close()
+        shown.close()
     return SweepResult(out_dir, tuple(outcomes[i] for i in range(len(runs))))
 
 
 def _outcome(
-    run: Run, out_dir: Path, result: _TaskResult | None, error: BaseException | None
+    run: RunSpec, out_dir: Path, result: _TaskResult | None, error: BaseException | None
 ) -> RunOutcome:
     run_dir = out_dir / run.experiment / run.run_id
     if result is None:  # the worker itself failed (died, lost its node): record it here
         assert error is not None
-        _record_error(run_dir, error)
+        try:
+            with run_folder_lock(run_dir, timeout=0, log=lambda _: None):
+                _record_error(run_dir, error)
+        except RunFolderInUse:
+            pass  # a process writes the run again (a retry): it reports for itself
         return RunOutcome(run, run_dir, "failed", None, _describe(error))
     if result.error is not None:
         return RunOutcome(run, run_dir, "failed", None, result.error, result.seconds)
