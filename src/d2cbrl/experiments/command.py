@@ -244,7 +244,7 @@ def _handle(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         print("\n" + _interrupted(runs, args, executor, "SIGTERM" if stopped else "Ctrl-C"))
         return 143 if stopped else 130
     except ConnectionError as error:  # Ray unreachable: checked before anything is written
-        parser.error(f"--executor ray: {error}")
+        parser.error(f"--executor {args.executor}: {error}")
     except (ValueError, OSError) as error:  # e.g. another profile in the folder, no permission
         parser.error(str(error))
     finally:

@@ -5,13 +5,16 @@
     <out_dir>/<experiment>/sweep.json           the grid: experiment, profile, runs (written first)
     <out_dir>/<experiment>/<run_id>/...         config.json, episodes.csv, summary.json, …
     <out_dir>/<experiment>/<run_id>/error.txt   only while the run's last attempt failed
+    <out_dir>/<experiment>/<run_id>/.lock       only while a process writes the run
 
 A run whose ``summary.json`` exists is finished and skipped without starting a worker; any
 other run is (re)started with ``train(..., resume=True)``, so it continues from its last
 checkpoint. Killing a sweep at any moment (Ctrl-C, SIGKILL) and rerunning the same call
 therefore continues where it stopped, with results byte-identical to an uninterrupted sweep.
 A run that raises does not stop the others: its error goes to ``error.txt`` and into the
-:class:`SweepResult`.
+:class:`SweepResult`. One process writes a run folder at a time (:func:`d2cbrl.io.run_folder_lock`):
+a run whose folder another process is writing fails with "in use by another process" after a
+wait, and its folder is left alone.
 """
 
 from __future__ import annotations
