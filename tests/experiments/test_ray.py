@@ -1,12 +1,11 @@
 """The Ray executor for real: a local Ray started by the command, an unreachable cluster, SIGTERM.
 
-Marked ``ray`` (``pytest -m ray`` runs only these); they need the ``ray`` extra and are skipped
-without it, except where ``D2CBRL_REQUIRE_RAY=1`` (CI) makes a missing Ray a failure.
+Marked ``ray`` (``pytest -m ray`` runs only these). The ``test`` extra installs Ray, so they
+always run with the rest of the suite (CI included); a missing Ray is an error, not a skip.
 """
 
 from __future__ import annotations
 
-import os
 import shlex
 import signal
 import socket
@@ -22,12 +21,7 @@ from experiments.helpers import assert_same_results
 
 pytestmark = pytest.mark.ray
 
-try:
-    import ray  # noqa: F401
-except ImportError:
-    if os.environ.get("D2CBRL_REQUIRE_RAY") == "1":
-        raise
-    pytest.skip("needs the ray extra: pip install -e '.[ray]'", allow_module_level=True)
+import ray  # noqa: F401, E402  # the test extra installs it; imported here so a missing Ray fails
 
 SWEEP = [sys.executable, "-m", "d2cbrl.cli", "sweep"]
 
