@@ -195,3 +195,26 @@ def test_explicit_seeds_replace_the_profiles() -> None:
 def test_bad_names_profiles_and_seeds_are_value_errors(kwargs: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         experiment_configs(**kwargs)
+
+
+def test_the_readings_studies_are_experiment_1_with_two_more_axes() -> None:
+    from d2cbrl.experiments.grids import ALL_EXPERIMENTS, STUDIES
+
+    assert list(STUDIES) == ["readings-coords", "readings-nocoords"]
+    assert list(ALL_EXPERIMENTS) == [*PAPER_EXPERIMENTS, *STUDIES]
+    for study, base, n_settings in [
+        ("readings-coords", "exp1-coords", 3 * 2),
+        ("readings-nocoords", "exp1-nocoords", 3 * 2 * 3),
+    ]:
+        for profile in PROFILES:
+            runs = experiment_runs(study, profile)
+            assert len(runs) == n_settings * PAPER_EXPERIMENTS[base].scale(profile).seeds
+            # The default readings (stay, ε_d = 1.5) are Experiment 1's own runs: same ids.
+            default = {
+                r.run_id
+                for r in runs
+                if r.label["collision"] == "stay" and r.label.get("epsilon_d", 1.5) == 1.5
+            }
+            assert default == {r.run_id for r in experiment_runs(base, profile)}
+    labels = {tuple(r.label.values()) for r in experiment_runs("readings-nocoords", "quick")}
+    assert ("d2cbrl", "terminate", 0.5) in labels

@@ -16,6 +16,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 __all__ = [
+    "ALL_EXPERIMENTS",
     "PAPER_EXPERIMENTS",
     "PROFILES",
     "Experiment",
@@ -32,6 +33,7 @@ __all__ = [
 if TYPE_CHECKING:
     from d2cbrl.experiments.executors import LocalExecutor, RayExecutor, SerialExecutor
     from d2cbrl.experiments.grids import (
+        ALL_EXPERIMENTS,
         PAPER_EXPERIMENTS,
         PROFILES,
         Experiment,
@@ -42,6 +44,7 @@ if TYPE_CHECKING:
     from d2cbrl.experiments.sweep import SweepResult, run_sweep
 
 _LAZY = {
+    "ALL_EXPERIMENTS": "grids",
     "PAPER_EXPERIMENTS": "grids",
     "PROFILES": "grids",
     "Experiment": "grids",

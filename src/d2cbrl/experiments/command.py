@@ -27,7 +27,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from d2cbrl.config import TrainConfig
-from d2cbrl.experiments.grids import PAPER_EXPERIMENTS, PROFILES, RunSpec, experiment_runs
+from d2cbrl.experiments.grids import (
+    ALL_EXPERIMENTS,
+    PAPER_EXPERIMENTS,
+    PROFILES,
+    RunSpec,
+    experiment_runs,
+)
 
 if TYPE_CHECKING:  # imported when a sweep runs: it pulls in torch
     from d2cbrl.experiments.sweep import RunOutcome, SweepResult
@@ -62,7 +68,7 @@ def _positive_seconds(text: str) -> float:
 
 def register(sub: Any) -> None:
     """Add ``d2cbrl sweep`` to the ``d2cbrl`` parser's subcommands."""
-    names = ", ".join(PAPER_EXPERIMENTS)
+    names = ", ".join(ALL_EXPERIMENTS)
     parser = sub.add_parser(
         "sweep",
         help="run an experiment of the paper: a grid of training runs (or --list them)",
@@ -159,12 +165,12 @@ def _experiment_names(args: argparse.Namespace, parser: argparse.ArgumentParser)
     for name in args.experiments:
         if name == "all":
             names.extend(PAPER_EXPERIMENTS)
-        elif name in PAPER_EXPERIMENTS:
+        elif name in ALL_EXPERIMENTS:
             names.append(name)
         else:
             parser.error(
-                f"unknown experiment {name!r}; choose from: {', '.join(PAPER_EXPERIMENTS)}, all "
-                "(d2cbrl sweep --list describes them)"
+                f"unknown experiment {name!r}; choose from: {', '.join(ALL_EXPERIMENTS)}, all "
+                "(the paper's four; d2cbrl sweep --list describes them)"
             )
     return list(dict.fromkeys(names))
 
@@ -216,7 +222,7 @@ def _handle(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         names = list(PAPER_EXPERIMENTS)
     if not names:
         parser.error(
-            f"name an experiment ({', '.join(PAPER_EXPERIMENTS)}, all) or give --list to see them"
+            f"name an experiment ({', '.join(ALL_EXPERIMENTS)}, all) or give --list to see them"
         )
     try:
         runs = [run for name in names for run in experiment_runs(name, profile, args.seeds)]
@@ -310,7 +316,7 @@ def _interrupted(runs: Sequence[RunSpec], args: argparse.Namespace, executor: An
 
 def _experiments_table() -> str:
     rows = [["experiment", *(f"runs ({p})" for p in PROFILES), "reproduces", "what"]]
-    for name, experiment in PAPER_EXPERIMENTS.items():
+    for name, experiment in ALL_EXPERIMENTS.items():
         rows.append(
             [
                 name,
@@ -366,7 +372,7 @@ def _runs_table(runs: Sequence[RunSpec], out: Path, profile: str) -> str:
     defaults = _flat(TrainConfig())
     lines = []
     for name in dict.fromkeys(run.experiment for run in runs):
-        experiment = PAPER_EXPERIMENTS[name]
+        experiment = ALL_EXPERIMENTS[name]
         group = [run for run in runs if run.experiment == name]
         flats = [_flat(run.config) for run in group]
         differ = {f for f in defaults if f != "seed" and len({repr(c[f]) for c in flats}) > 1}

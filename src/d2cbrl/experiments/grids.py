@@ -47,8 +47,10 @@ from typing import Any
 from d2cbrl.config import TrainConfig
 
 __all__ = [
+    "ALL_EXPERIMENTS",
     "PAPER_EXPERIMENTS",
     "PROFILES",
+    "STUDIES",
     "Axis",
     "Experiment",
     "RunSpec",
@@ -380,14 +382,39 @@ PAPER_EXPERIMENTS: dict[str, Experiment] = {
     ),
 }
 
+# The readings of the paper the comparison hinges on (issue 8): Experiment 1 again, with the
+# collision rule and (without coordinates) the retrieval radius ε_d as axes. Same profiles as
+# Experiment 1; (collision=stay, ε_d=1.5) is Experiment 1 itself.
+_COLLISION = Axis("collision", "env.collision", ("stay", "terminate"))
+STUDIES: dict[str, Experiment] = {}
+STUDIES["readings-coords"] = Experiment(
+    name="readings-coords",
+    description="Experiment 1 with coordinates under both collision rules (stay, terminate)",
+    artefacts=(),
+    axes=(_ALGOS, _COLLISION),
+    profiles=PAPER_EXPERIMENTS["exp1-coords"].profiles,
+)
+STUDIES["readings-nocoords"] = Experiment(
+    name="readings-nocoords",
+    description="Experiment 1 without coordinates under both collision rules and "
+    "ε_d ∈ {0.5 (exact match), 1.5, 2.5}",
+    artefacts=(),
+    axes=(_ALGOS, _COLLISION, Axis("epsilon_d", "cbr.epsilon_d", (0.5, 1.5, 2.5))),
+    profiles=PAPER_EXPERIMENTS["exp1-nocoords"].profiles,
+)
+
+
+#: Every experiment a sweep can run: the paper's four, then the studies beyond them.
+ALL_EXPERIMENTS: dict[str, Experiment] = {**PAPER_EXPERIMENTS, **STUDIES}
+
 
 def get_experiment(name: str) -> Experiment:
     """The experiment called ``name``; ValueError naming the valid ones otherwise."""
-    if name not in PAPER_EXPERIMENTS:
+    if name not in ALL_EXPERIMENTS:
         raise ValueError(
-            f"unknown experiment {name!r}; choose one of: {', '.join(PAPER_EXPERIMENTS)}"
+            f"unknown experiment {name!r}; choose one of: {', '.join(ALL_EXPERIMENTS)}"
         )
-    return PAPER_EXPERIMENTS[name]
+    return ALL_EXPERIMENTS[name]
 
 
 def experiment_runs(

@@ -29,7 +29,7 @@ from typing import Any, Literal, NamedTuple
 from d2cbrl import training
 from d2cbrl.config import TrainConfig
 from d2cbrl.experiments.executors import Executor
-from d2cbrl.experiments.grids import PAPER_EXPERIMENTS, RunSpec
+from d2cbrl.experiments.grids import ALL_EXPERIMENTS, RunSpec
 from d2cbrl.experiments.progress import PLAIN_INTERVAL_S, SweepProgress
 from d2cbrl.io import (
     RunFolderInUse,
@@ -221,7 +221,7 @@ def _sweep_documents(out_dir: Path, runs: Sequence[RunSpec]) -> dict[Path, dict[
             listed = list(old["runs"])
         known = {entry.get("run_id") for entry in listed}
         listed += [_sweep_entry(run) for run in group if run.run_id not in known]
-        experiment = PAPER_EXPERIMENTS.get(name)
+        experiment = ALL_EXPERIMENTS.get(name)
         documents[path] = {
             "format": SWEEP_FORMAT,
             "experiment": name,
