@@ -180,29 +180,55 @@ def test_reuse_records_the_retrieved_cases_problem_not_the_query() -> None:
     assert learner.own_tcbs[0].pairs() == [(query, 2)]  # the experience is the agent's own
 
 
-def test_messages_arrive_the_step_after_they_are_sent() -> None:
+def test_messages_arrive_the_step_after_they_are_sent_before_that_steps_actions() -> None:
+    # Eq. 9: CommO_j(t) = CommA_i(t − 1): a message sent at step t is in the receivers'
+    # others_tcb when they choose their actions of step t + 1 — not at t, not after.
     config = tiny(episodes=12, **{"env.max_steps": 60})
     env, learner = make_env(config), make_learner(config, run_streams(config.seed)[1])
     assert learner.channel is not None
-    sent: list[int] = []
-    delivered: list[int] = []
-    broadcast, deliver = learner.channel.broadcast, learner.channel.deliver
+    events: list[tuple[str, int]] = []  # ("send" | "deliver", step) and ("act", step)
+    steps = {"now": -1}
+    broadcast, deliver, select = (
+        learner.channel.broadcast,
+        learner.channel.deliver,
+        learner.select_actions,
+    )
 
     def record_broadcast(step, sender, cases, cells):  # type: ignore[no-untyped-def]
-        sent.append(step)
+        events.append(("send", step))
         broadcast(step, sender, cases, cells)
 
     def record_deliver(step):  # type: ignore[no-untyped-def]
         out = deliver(step)
-        delivered.extend([step] * len(out))
+        events.extend([("deliver", step)] * len(out))
         return out
+
+    def record_select(*args, **kwargs):  # type: ignore[no-untyped-def]
+        steps["now"] += 1
+        events.append(("act", steps["now"]))
+        return select(*args, **kwargs)
 
     learner.channel.broadcast = record_broadcast  # type: ignore[method-assign]
     learner.channel.deliver = record_deliver  # type: ignore[method-assign]
+    learner.select_actions = record_select  # type: ignore[method-assign]
     for episode in range(config.episodes):
+        steps["now"] = -1
+        events.append(("episode", episode))
         run_episode(env, learner, episode, reset_seed=env_seed(config) if episode == 0 else None)
-    assert delivered, "no message was delivered during an episode"
-    assert all(step - 1 in sent for step in delivered)  # Eq. 9: t + 1, never t
+    deliveries = 0
+    last_send, last_act = None, -1
+    for kind, step in events:
+        if kind == "episode":
+            last_send, last_act = None, -1
+        elif kind == "send":
+            last_send = step
+        elif kind == "act":
+            last_act = step
+        elif kind == "deliver":
+            deliveries += 1
+            assert last_send == step - 1, (last_send, step)  # sent at t, delivered at t + 1 ...
+            assert last_act == step - 1, (last_act, step)  # ... before step t + 1's actions
+    assert deliveries > 0, "no message was delivered during an episode"
 
 
 def test_both_successful_agents_receive_the_others_path() -> None:
