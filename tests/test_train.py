@@ -46,6 +46,7 @@ def test_run_folder_layout_and_columns(tmp_path: Path, tiny_config) -> None:
     stored = json.loads((run_dir / "config.json").read_text())
     assert TrainConfig.from_dict(stored["config"]) == tiny_config
     assert "torch" in stored["versions"]
+    assert stored["git_commit"] is None or len(stored["git_commit"].removesuffix("+dirty")) == 40
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary == result.summary
     assert summary["n_episodes"] == tiny_config.episodes

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import platform
+import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -65,11 +66,36 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
+def source_commit() -> str | None:
+    """The git commit of the d2cbrl source that is running, with ``+dirty`` if its tracked
+    files differ from that commit; None outside a git checkout (e.g. an installed wheel)."""
+    source = Path(__file__).resolve().parent
+
+    def git(*args: str) -> str:
+        done = subprocess.run(
+            ["git", *args], cwd=source, capture_output=True, text=True, timeout=10, check=True
+        )
+        return done.stdout.strip()
+
+    try:
+        commit = git("rev-parse", "HEAD")
+        dirty = git("status", "--porcelain", "--untracked-files=no", "--", str(source))
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return f"{commit}+dirty" if dirty else commit
+
+
 def write_config(run_dir: Path, config: TrainConfig) -> None:
-    """``config.json``: the validated config, its run id and the package versions."""
+    """``config.json``: the validated config, its run id, the package versions and the git
+    commit of the source that produced the run."""
     atomic_write_json(
         run_dir / "config.json",
-        {"run_id": config.run_id(), "config": config.to_dict(), "versions": package_versions()},
+        {
+            "run_id": config.run_id(),
+            "config": config.to_dict(),
+            "versions": package_versions(),
+            "git_commit": source_commit(),
+        },
     )
 
 
