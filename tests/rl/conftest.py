@@ -50,8 +50,9 @@ def make_step() -> MakeStep:
 
 @pytest.fixture
 def make_dqn() -> MakeDQN:
-    """``make_dqn(n_agents, *, global_coords=False, fill=0, seed=0, data_seed=99, **dqn)``:
-    a small-view DQN whose replays hold ``fill`` random transitions per agent."""
+    """``make_dqn(n_agents, *, global_coords=False, fill=0, seed=0, data_seed=99,
+    device="cpu", **dqn)``: a small-view DQN whose replays hold ``fill`` random transitions per
+    agent."""
 
     def build(
         n_agents: int,
@@ -63,6 +64,7 @@ def make_dqn() -> MakeDQN:
         data_seed: int = 99,
         view_size: int = 9,
         grid_size: int = 10,
+        device: str = "cpu",
         **dqn: Any,
     ) -> BatchedDQN:
         dqn.setdefault("replay_capacity", 200)
@@ -76,6 +78,7 @@ def make_dqn() -> MakeDQN:
             config=DQNConfig(**dqn),
             torch_generator=torch.Generator().manual_seed(seed),
             rng=np.random.default_rng(seed if rng_seed is None else rng_seed),
+            device=device,
         )
         data = np.random.default_rng(data_seed)
         everyone = np.ones(n_agents, dtype=bool)

@@ -12,6 +12,17 @@ environment step, every agent makes one update, all together, from the first ste
 *every* agent's replay holds ``learning_starts`` transitions. Agents that already reached
 the target keep learning from their replay. All agents therefore share one Adam step count
 and one target-copy clock.
+
+Device (the run config's ``device``): the online and target networks, the Adam moments, the
+update's preallocated buffers and every tensor of the update and of the greedy forward live on
+it. Everything else — replay storage, the minibatch draw, case memories, the environment — is
+numpy on the CPU, and this class is the one boundary between the two: a minibatch crosses to
+the device once per update (one copy per field, indices drawn by the numpy ``rng``), the views
+of an action step once per step, and the results (losses, actions) come back as numpy. The
+weights are initialised on the CPU from the CPU ``torch_generator`` and then moved, so a run
+starts from identical weights on every device; :meth:`BatchedDQN.state_dict` is CPU tensors,
+and :meth:`BatchedDQN.load_state_dict` takes a state saved on any device. On the CPU every
+move is a no-op, so results there are exactly those of a CPU-only implementation.
 """
 
 from __future__ import annotations
@@ -27,10 +38,11 @@ from torch import Tensor
 from d2cbrl.checks import as_int
 from d2cbrl.config import DQNConfig
 from d2cbrl.env.core import Action
+from d2cbrl.rl.device import resolve_device
 from d2cbrl.rl.im2col import Im2colPass
 from d2cbrl.rl.loss import cbr_weighted_td_loss, td_target
 from d2cbrl.rl.network import VIEW_CHANNELS, BatchedQNetwork, normalise_position
-from d2cbrl.rl.replay import BatchedReplay, Transition
+from d2cbrl.rl.replay import BatchedReplay, ReplayBatch, Transition
 
 POSITION_DIM = 2  # (row, col) when global coordinates are observed
 STATE_FORMAT = "d2cbrl.rl.BatchedDQN/1"
@@ -40,7 +52,9 @@ class BatchedDQN:
     """N agents' DQNs: act greedily for all agents in one forward, store one step for all
     agents, and make one Eq. 10 update for all agents at once.
 
-    ``config`` is the run's validated :class:`~d2cbrl.config.DQNConfig`. Inputs of the
+    ``config`` is the run's validated :class:`~d2cbrl.config.DQNConfig`; ``device`` the run's
+    ``device`` (``"auto"`` is resolved here too; a missing GPU is a ValueError naming
+    ``device``, raised before anything is built). Inputs of the
     per-step methods (:meth:`greedy_actions`, :meth:`store`, :meth:`update`) are trusted: they
     come from the environment and the learner, which validate them where they enter.
     """
@@ -55,8 +69,10 @@ class BatchedDQN:
         config: DQNConfig,
         torch_generator: torch.Generator,
         rng: np.random.Generator,
+        device: str = "cpu",
     ) -> None:
         as_int(grid_size, "grid_size", minimum=2)  # G − 1 > 0 normalises positions
+        self.device = resolve_device(device)
         self.n_agents = n_agents
         self.view_size = view_size
         self.grid_size = int(grid_size)
@@ -69,7 +85,7 @@ class BatchedDQN:
             position_dim=self.position_dim,
             n_actions=len(Action),
             generator=torch_generator,
-        )
+        ).to(self.device)  # drawn on the CPU: the same initial weights on every device
         self.target = copy.deepcopy(self.online).requires_grad_(False)
         # fused: one kernel over all stacked tensors (about 2× the per-tensor loop on CPU).
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, fused=True)
@@ -80,7 +96,8 @@ class BatchedDQN:
         # The update's forward and backward passes, on buffers allocated once.
         self._online_pass = Im2colPass(self.online, config.batch_size)
         self._target_pass = Im2colPass(self.target, config.batch_size)
-        self._grad_q = torch.zeros(n_agents, config.batch_size, len(Action))  # ∂L/∂Q(s, ·)
+        # ∂L/∂Q(s, ·), (N, B, n_actions)
+        self._grad_q = torch.zeros(n_agents, config.batch_size, len(Action), device=self.device)
 
     @property
     def n_updates(self) -> int:
@@ -95,12 +112,14 @@ class BatchedDQN:
     def greedy_actions(self, views: np.ndarray, positions: np.ndarray | None) -> np.ndarray:
         """argmax_a Q_online(s, a) for every agent: ``views`` (N, 4, F, F) uint8, ``positions``
         (N, 2) raw grid coordinates or None → (N,) int64. Ties go to the lowest action index."""
-        view_in = torch.tensor(views, dtype=torch.float32)
+        view_in = torch.tensor(views, dtype=torch.float32).to(self.device)
         position = self._normalised(positions)
-        position_in = None if position is None else torch.from_numpy(position).unsqueeze(1)
+        position_in = None
+        if position is not None:
+            position_in = torch.from_numpy(position).unsqueeze(1).to(self.device)
         with torch.no_grad():
             q = self.online(view_in.unsqueeze(1), position_in)  # (N, 1, n_actions)
-        return q[:, 0].argmax(dim=1).numpy()  # torch.argmax returns the first maximum
+        return q[:, 0].argmax(dim=1).cpu().numpy()  # torch.argmax returns the first maximum
 
     # ---------------------------------------------------------------------------------- storing
     def store(self, transition: Transition, agent_mask: np.ndarray) -> None:
@@ -134,7 +153,7 @@ class BatchedDQN:
                 f"(replay sizes {self.replay.sizes().tolist()}); check ready() first"
             )
         h = self.config
-        batch = self.replay.sample(h.batch_size, self._rng)
+        batch = self._to_device(self.replay.sample(h.batch_size, self._rng))
         action = batch.action.unsqueeze(2)  # (N, B, 1)
 
         q = self._online_pass.forward(batch.view, batch.position)  # (N, B, n_actions)
@@ -151,7 +170,21 @@ class BatchedDQN:
         self._n_updates += 1
         if self._n_updates % h.target_update_every == 0:
             self.target.load_state_dict(self.online.state_dict())  # hard copy
-        return losses.detach().numpy()
+        return losses.detach().cpu().numpy()
+
+    def _to_device(self, batch: ReplayBatch) -> ReplayBatch:
+        """The CPU minibatch on the device: one copy per field (none on the CPU)."""
+        device = self.device
+        return ReplayBatch(
+            view=batch.view.to(device),
+            position=None if batch.position is None else batch.position.to(device),
+            action=batch.action.to(device),
+            reward=batch.reward.to(device),
+            next_view=batch.next_view.to(device),
+            next_position=None if batch.next_position is None else batch.next_position.to(device),
+            terminated=batch.terminated.to(device),
+            from_case=batch.from_case.to(device),
+        )
 
     # ---------------------------------------------------------------------------- checkpointing
     def _config(self) -> dict[str, Any]:
@@ -172,21 +205,25 @@ class BatchedDQN:
         """Everything needed to continue bit-identically, as torch tensors and Python
         primitives only (loads with ``torch.load(weights_only=True)``); a snapshot, not views.
 
-        The torch generator is not included: it is only used to initialise the weights.
+        The torch generator is not included: it is only used to initialise the weights. Tensors
+        are on the CPU whatever the device, so a checkpoint loads anywhere.
         """
         return {
             "format": STATE_FORMAT,
             "config": self._config(),
-            "online": {k: v.detach().clone() for k, v in self.online.state_dict().items()},
-            "target": {k: v.detach().clone() for k, v in self.target.state_dict().items()},
-            "optimizer": copy.deepcopy(self.optimizer.state_dict()),
+            "online": _cpu_copy(self.online.state_dict()),
+            "target": _cpu_copy(self.target.state_dict()),
+            "optimizer": _cpu_copy(self.optimizer.state_dict()),
             "replay": self.replay.state_dict(),
             "n_updates": self._n_updates,
             "rng": _plain(self._rng.bit_generator.state),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore :meth:`state_dict`'s output; ValueError, before any change, on a mismatch."""
+        """Restore :meth:`state_dict`'s output; ValueError, before any change, on a mismatch.
+
+        Tensors may be on any device: torch copies weights and Adam moments onto this DQN's.
+        """
         if not isinstance(state, dict):
             raise ValueError(f"state must be a dict, got {type(state).__name__}")
         keys = {"format", "config", "online", "target", "optimizer", "replay", "n_updates", "rng"}
@@ -218,6 +255,17 @@ class BatchedDQN:
         self.optimizer.load_state_dict(state["optimizer"])
         self._n_updates = int(state["n_updates"])
         self._rng.bit_generator.state = rng_state
+
+
+def _cpu_copy(value: Any) -> Any:
+    """A deep copy of a (nested) state dict with every tensor a detached copy on the CPU."""
+    if isinstance(value, Tensor):
+        return value.detach().to("cpu", copy=True)
+    if isinstance(value, dict):
+        return {k: _cpu_copy(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_cpu_copy(v) for v in value]
+    return copy.deepcopy(value)
 
 
 def _plain(value: Any) -> Any:

@@ -57,8 +57,10 @@ class Im2colPass:
         n, b, f, p = net.n_agents, batch_size, net.view_size, net.position_dim
         o1, o2 = f - KERNEL_SIZE + 1, f - 2 * (KERNEL_SIZE - 1)
         self.shape = (n, b, f, o1, o2)
-        # The buffers take the network's dtype (float32 in training; bfloat16 in the benchmark).
-        empty = functools.partial(torch.empty, dtype=net.fc1_weight.dtype)
+        # The buffers take the network's dtype (float32 in training; bfloat16 in the benchmark)
+        # and its device.
+        weight = net.fc1_weight
+        empty = functools.partial(torch.empty, dtype=weight.dtype, device=weight.device)
         self._view = empty(n, VIEW_CHANNELS, f * f, b)  # (N, 4, F², B) 0/1 floats
         self._col1 = empty(n, VIEW_CHANNELS, _TAPS * o1 * o1, b)  # (N, 4·9, O1²·B)
         self._h1 = empty(n, CONV1_CHANNELS, o1 * o1 * b)  # (N, 16, O1²·B) after ReLU
