@@ -1,6 +1,7 @@
 """The config tree: defaults, validation messages, serialisation, run ids."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -105,3 +106,29 @@ def test_every_leaf_has_a_unique_flag() -> None:
         "--global-coords",
         "--seed",
     } <= set(flags)
+
+
+def test_device_enters_the_run_id_unless_it_is_the_cpu() -> None:
+    """A cuda run is another result than a cpu run; cpu runs keep the ids they had before the
+    field existed (this hash was computed by the code without ``device``)."""
+    default = TrainConfig()
+    assert default.device == "cpu" and default.to_dict()["device"] == "cpu"  # in config.json
+    assert default.run_id() == "f5ef68ee9763"
+    cuda = default.replace(device="cuda")
+    assert cuda.run_id() != default.run_id()
+    assert TrainConfig.from_dict(json.loads(json.dumps(cuda.to_dict()))) == cuda
+    old = default.to_dict()
+    del old["device"]  # a config.json written before the field existed
+    assert TrainConfig.from_dict(old).run_id() == default.run_id()
+    with pytest.raises(ValueError, match="device must be one of cpu, cuda, got 'auto'"):
+        default.replace(device="auto")  # a request for the CLI to resolve, not an identity
+
+
+def test_stored_cpu_runs_keep_their_folder_names() -> None:
+    configs = sorted(Path(__file__).parents[1].glob("results/*/*/*/config.json"))
+    assert configs, "the repository's results/ holds run folders"
+    for path in configs:
+        stored = json.loads(path.read_text())
+        config = TrainConfig.from_dict(stored["config"])
+        assert config.device == "cpu"
+        assert config.run_id() == stored["run_id"] == path.parent.name

@@ -86,6 +86,10 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         for dotted, _ in leaf_fields()
         if getattr(args, dotted) is not None
     }
+    if changes.get("device", "cpu") != "cpu":  # auto → cpu or cuda; cuda must exist (asks torch)
+        from d2cbrl.rl.device import resolve_device
+
+        changes["device"] = resolve_device(changes["device"]).type
     return TrainConfig().replace(**changes)
 
 

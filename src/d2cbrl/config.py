@@ -243,6 +243,14 @@ class TrainConfig(_Validated):
     )
     episodes: int = _param(300, "--episodes", "training episodes")
     seed: int = _param(0, "--seed", "run seed: the root of every random stream")
+    device: Literal["cpu", "cuda"] = _param(
+        "cpu",
+        "--device",
+        "torch device of the networks, Adam and the update; auto (CLI only) picks cuda when torch "
+        "sees a GPU, else cpu. Float results differ across devices, so a device other than cpu "
+        "enters the run id",
+        choices=("auto", "cpu", "cuda"),
+    )
     env: EnvConfig = field(default_factory=EnvConfig)
     dqn: DQNConfig = field(default_factory=DQNConfig)
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
@@ -269,8 +277,15 @@ class TrainConfig(_Validated):
         return _from_dict(cls, data, "")
 
     def run_id(self) -> str:
-        """Stable hash of the canonical config (12 hex digits)."""
-        canonical = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        """Stable hash of the canonical config (12 hex digits).
+
+        ``device`` enters it unless it is ``"cpu"``: a cuda run is a different result from a cpu
+        run of the same config, and every cpu run keeps the id it had before the field existed.
+        """
+        data = self.to_dict()
+        if data["device"] == "cpu":
+            del data["device"]
+        canonical = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(canonical.encode()).hexdigest()[:12]
 
     def replace(self, **changes: Any) -> TrainConfig:

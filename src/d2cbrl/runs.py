@@ -124,7 +124,8 @@ def load_result(run_dir: Path | str) -> TrainResult:
 
 
 def load_learner(run_dir: Path | str) -> tuple[TrainConfig, Learner]:
-    """The final learner of a finished run (for rendering its policy)."""
+    """The final learner of a finished run (for rendering its policy), on the CPU whatever
+    device trained it: acting needs no GPU, and ``model.pt`` holds CPU tensors."""
     run_dir = Path(run_dir)
     config = read_config(run_dir)
     model = run_dir / "model.pt"
@@ -132,6 +133,6 @@ def load_learner(run_dir: Path | str) -> tuple[TrainConfig, Learner]:
         raise ValueError(f"{run_dir} has no model.pt: the run has not finished")
     state = load_checkpoint(model)
     _, learner_seeds = run_streams(config.seed)
-    learner = make_learner(config, learner_seeds)
+    learner = make_learner(config.replace(device="cpu"), learner_seeds)
     learner.load_state_dict(state["learner"])
     return config, learner

@@ -77,6 +77,7 @@ class Learner:
             config=config.dqn,
             torch_generator=torch_generator,
             rng=np.random.default_rng(replay_seed),
+            device=config.device,
         )
         self.memory = make_case_memory(config)
         self._channel_rng = np.random.default_rng(channel_seed)
