@@ -31,8 +31,7 @@ def test_readme_table_is_what_report_makes_of_the_committed_results(
     key: str, tmp_path: Path
 ) -> None:
     folder = ROOT / "results" / key.removeprefix("exp1-")
-    if not folder.is_dir():
-        pytest.skip(f"{folder.relative_to(ROOT)}/ is not committed (yet): nothing to compare")
+    assert folder.is_dir(), f"{folder.relative_to(ROOT)}/ must be committed: the README quotes it"
     build_report(folder, tmp_path, figures_too=False)
     generated = readme.blocks_in((tmp_path / "readme_tables.md").read_text(encoding="utf-8"))
     assert generated[key] == README_BLOCKS[key], (
