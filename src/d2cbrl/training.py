@@ -25,6 +25,7 @@ from d2cbrl.env import ShiftGrid
 from d2cbrl.io import atomic_write_json, run_folder_lock
 from d2cbrl.learners import Branch, Learner, make_learner
 from d2cbrl.rl import Transition
+from d2cbrl.rl.device import resolve_device
 from d2cbrl.runs import (
     EpisodeRows,
     TrainResult,
@@ -294,6 +295,7 @@ def train(
             raise ValueError(f"threads must be a positive integer, got {threads!r}")
         torch.set_num_threads(threads)
 
+    resolve_device(config.device)  # a device this machine lacks fails before anything is written
     run_id = config.run_id()
     run_dir = None if out_dir is None else Path(out_dir) / run_id
     with run_folder_lock(run_dir):  # one writer per run folder (a second one waits)
