@@ -128,3 +128,32 @@ def test_render_unfinished_run_is_a_clear_error(tmp_path: Path, capsys) -> None:
     with pytest.raises(SystemExit):
         main(["render", "--run", str(tmp_path), "--out", str(tmp_path / "x.gif")])
     assert "is not a run folder" in capsys.readouterr().err
+
+
+def test_train_resume_with_a_corrupt_checkpoint_says_so_and_keeps_the_rows(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from d2cbrl import training
+
+    flags = ["--grid", "8", "--view", "5", "--obstacles", "4", "--episodes", "6"]
+    flags += ["--max-steps", "20", "--out", str(tmp_path), "--no-progress"]
+    real = training.run_episode
+
+    def interrupted(env, learner, episode, **kwargs):  # type: ignore[no-untyped-def]
+        if episode == 4:
+            raise KeyboardInterrupt
+        return real(env, learner, episode, **kwargs)
+
+    monkeypatch.setattr(training, "run_episode", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        main(["train", *flags, "--checkpoint-every", "2"])
+    monkeypatch.setattr(training, "run_episode", real)
+    (run_dir,) = tmp_path.iterdir()
+    rows = (run_dir / "episodes.csv").read_bytes()
+    (run_dir / "checkpoint.pt").write_bytes(b"not a checkpoint")
+    assert main(["train", *flags, "--resume"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("d2cbrl train: error: ") and "checkpoint.pt is not a valid" in err
+    assert "weights_only` set to `False`" not in err  # never advise unpickling
+    assert (run_dir / "episodes.csv").read_bytes() == rows  # the finished rows are untouched
+    assert not (run_dir / "summary.json").exists()

@@ -52,7 +52,13 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     try:
         state = torch.load(Path(path), map_location="cpu", weights_only=True)
     except Exception as error:  # torch raises several types for corrupt or unsafe files
-        raise ValueError(f"{path} is not a valid d2cbrl checkpoint: {error}") from None
+        # Only torch's first line: the rest advises weights_only=False, which we never do.
+        text = str(error).strip()
+        reason = text.splitlines()[0].split(". ")[0] if text else type(error).__name__
+        raise ValueError(
+            f"{path} is not a valid d2cbrl checkpoint (truncated, corrupt, or not written by "
+            f"d2cbrl; it is never unpickled): {reason[:200]}"
+        ) from None
     if not isinstance(state, dict):
         raise ValueError(f"{path} is not a valid d2cbrl checkpoint: top level is not a dict")
     return _from_tensors(state)

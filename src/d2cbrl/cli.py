@@ -157,14 +157,18 @@ def _cmd_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
         parser.error(str(error))
     from d2cbrl.training import train
 
-    result = train(
-        config,
-        out_dir=args.out,
-        checkpoint_every=args.checkpoint_every,
-        resume=args.resume,
-        progress=not args.no_progress,
-        threads=args.threads,
-    )
+    try:
+        result = train(
+            config,
+            out_dir=args.out,
+            checkpoint_every=args.checkpoint_every,
+            resume=args.resume,
+            progress=not args.no_progress,
+            threads=args.threads,
+        )
+    except ValueError as error:  # bad files (a corrupt checkpoint, another run's folder, …)
+        print(f"d2cbrl train: error: {error}", file=sys.stderr)
+        return 1
     print(f"run folder: {result.run_dir}")
     print(json.dumps(result.summary, indent=2, sort_keys=True))
     if args.gif is not None:
