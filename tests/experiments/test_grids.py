@@ -197,17 +197,21 @@ def test_bad_names_profiles_and_seeds_are_value_errors(kwargs: dict, message: st
         experiment_configs(**kwargs)
 
 
-def test_the_readings_studies_are_experiment_1_with_two_more_axes() -> None:
+def test_the_readings_studies_are_experiment_1_with_more_axes() -> None:
     from d2cbrl.experiments.grids import ALL_EXPERIMENTS, STUDIES
 
-    assert list(STUDIES) == ["readings-coords", "readings-nocoords"]
+    assert list(STUDIES) == ["readings-coords", "readings-nocoords", "readings-nocoords-cbr"]
     assert list(ALL_EXPERIMENTS) == [*PAPER_EXPERIMENTS, *STUDIES]
-    for study, base, n_settings in [
-        ("readings-coords", "exp1-coords", 3 * 2),
-        ("readings-nocoords", "exp1-nocoords", 3 * 2 * 3),
-    ]:
-        for profile in PROFILES:
-            runs = experiment_runs(study, profile)
+    for profile in PROFILES:
+        coords = experiment_runs("readings-coords", profile)
+        nocoords = [
+            *experiment_runs("readings-nocoords", profile),
+            *experiment_runs("readings-nocoords-cbr", profile),
+        ]
+        for runs, base, n_settings in [
+            (coords, "exp1-coords", 3 * 2),
+            (nocoords, "exp1-nocoords", 2 + 2 * 2 * 3),
+        ]:
             assert len(runs) == n_settings * PAPER_EXPERIMENTS[base].scale(profile).seeds
             # The default readings (stay, ε_d = 1.5) are Experiment 1's own runs: same ids.
             default = {
@@ -216,5 +220,6 @@ def test_the_readings_studies_are_experiment_1_with_two_more_axes() -> None:
                 if r.label["collision"] == "stay" and r.label.get("epsilon_d", 1.5) == 1.5
             }
             assert default == {r.run_id for r in experiment_runs(base, profile)}
-    labels = {tuple(r.label.values()) for r in experiment_runs("readings-nocoords", "quick")}
+    labels = {tuple(r.label.values()) for r in experiment_runs("readings-nocoords-cbr", "quick")}
     assert ("d2cbrl", "terminate", 0.5) in labels
+    assert all(r.config.algo == "idqn" for r in experiment_runs("readings-nocoords", "quick"))

@@ -383,8 +383,9 @@ PAPER_EXPERIMENTS: dict[str, Experiment] = {
 }
 
 # The readings of the paper the comparison hinges on (issue 8): Experiment 1 again, with the
-# collision rule and (without coordinates) the retrieval radius ε_d as axes. Same profiles as
-# Experiment 1; (collision=stay, ε_d=1.5) is Experiment 1 itself.
+# collision rule and (without coordinates, for the case-based learners, the only ones it
+# touches) the retrieval radius ε_d as axes. Same profiles as Experiment 1; (collision=stay,
+# ε_d=1.5) is Experiment 1 itself.
 _COLLISION = Axis("collision", "env.collision", ("stay", "terminate"))
 STUDIES: dict[str, Experiment] = {}
 STUDIES["readings-coords"] = Experiment(
@@ -396,10 +397,22 @@ STUDIES["readings-coords"] = Experiment(
 )
 STUDIES["readings-nocoords"] = Experiment(
     name="readings-nocoords",
-    description="Experiment 1 without coordinates under both collision rules and "
-    "ε_d ∈ {0.5 (exact match), 1.5, 2.5}",
+    description="Experiment 1 without coordinates: IDQN under both collision rules (ε_d "
+    "does not touch it)",
     artefacts=(),
-    axes=(_ALGOS, _COLLISION, Axis("epsilon_d", "cbr.epsilon_d", (0.5, 1.5, 2.5))),
+    axes=(Axis("algo", "algo", ("idqn",)), _COLLISION),
+    profiles=PAPER_EXPERIMENTS["exp1-nocoords"].profiles,
+)
+STUDIES["readings-nocoords-cbr"] = Experiment(
+    name="readings-nocoords-cbr",
+    description="Experiment 1 without coordinates: the two case-based learners under both "
+    "collision rules and ε_d ∈ {0.5 (exact match), 1.5, 2.5}",
+    artefacts=(),
+    axes=(
+        Axis("algo", "algo", ("dqn_sh_cbr", "d2cbrl")),
+        _COLLISION,
+        Axis("epsilon_d", "cbr.epsilon_d", (0.5, 1.5, 2.5)),
+    ),
     profiles=PAPER_EXPERIMENTS["exp1-nocoords"].profiles,
 )
 
