@@ -334,6 +334,12 @@ SUMMARY_KEYS = {
     "total_steps",
     "per_agent_average_reward",
     "per_agent_success_rate",
+    "zero_shot_success_after_shift",
+    "success_auc20_after_shift",
+    "post_shift_failure_rate",
+    "post_shift_collisions",
+    "post_shift_case_collision_share",
+    "post_shift_length",
 }
 
 

@@ -13,6 +13,12 @@ metric                           definition (per run)
                                  episodes (success and length ≤ 2 × shortest path)
 :func:`recovery_after_shift`     per (agent, layout ≥ 1): episodes from the shift until the
                                  rolling success rate over W episodes first reaches 0.8
+:func:`adaptation_after_shift`   per (agent, layout ≥ 1): that recovery, the zero-shot success
+                                 (first episode of the layout) and the AUC20 (mean success over
+                                 its first 20 episodes)
+:func:`post_shift_anatomy`       per (agent, layout ≥ 1), over the first 10 episodes of the
+                                 layout: failure rate, collisions and the case-action ones,
+                                 episode length
 :func:`stored_cases`             mean case-base size over all rows (per agent)
 :func:`stored_cases_team`        mean number of cases the whole team holds, over episodes
 ===============================  ===========================================================
@@ -40,13 +46,23 @@ from scipy import stats
 from d2cbrl.episodes import Episodes, EpisodeTable, check_table
 
 __all__ = [
+    "AUC_EPISODES",
+    "POST_SHIFT_EPISODES",
+    "Adaptation",
+    "AdaptationSummary",
     "Convergence",
     "ConvergenceSummary",
+    "PostShift",
+    "PostShiftSummary",
     "Recovery",
     "RecoverySummary",
     "SeedAggregate",
+    "ShiftMeans",
+    "adaptation_after_shift",
     "aggregate_over_seeds",
+    "average_adaptation_after_shift",
     "average_episode_length",
+    "average_post_shift_anatomy",
     "average_recovery_after_shift",
     "average_reward",
     "average_steps_to_convergence",
@@ -55,7 +71,9 @@ __all__ = [
     "mean_std",
     "per_agent_average_reward",
     "per_agent_success_rate",
+    "post_shift_anatomy",
     "recovery_after_shift",
+    "shift_means",
     "steps_to_convergence",
     "stored_cases",
     "stored_cases_team",
@@ -318,6 +336,192 @@ def average_recovery_after_shift(
     return RecoverySummary(mean=mean, censored=int(np.sum(result.censored)))
 
 
+# ---------------------------------------------------------------------------------------------
+# Adaptation per shift (issue 10): beyond the paper
+# ---------------------------------------------------------------------------------------------
+
+#: Episodes of a layout over which :func:`adaptation_after_shift` averages success (AUC20).
+AUC_EPISODES = 20
+#: Episodes of a layout that :func:`post_shift_anatomy` looks at.
+POST_SHIFT_EPISODES = 10
+
+
+class Adaptation(NamedTuple):
+    """Adaptation to each shift per (agent, layout ≥ 1) pair, sorted by agent then layout.
+
+    ``layout`` k is the k-th shift (layout 0 has none before it).
+    """
+
+    agent: IntArray  # (n_pairs,)
+    layout: IntArray  # (n_pairs,) = the shift's index
+    recovery: IntArray  # (n_pairs,) :func:`recovery_after_shift`'s episodes
+    censored: BoolArray  # (n_pairs,) True: never recovered, ``recovery`` = the layout's length
+    zero_shot: IntArray  # (n_pairs,) success (0/1) in the layout's first episode
+    auc20: FloatArray  # (n_pairs,) mean success over the layout's first AUC_EPISODES episodes
+
+
+def adaptation_after_shift(table: Table, window: int = 10, threshold: float = 0.8) -> Adaptation:
+    """Adaptation to each shift, per agent and layout k ≥ 1 (the agent's episodes in order).
+
+    - ``recovery``, ``censored``: :func:`recovery_after_shift` with ``window`` and ``threshold``
+      (episodes until the rolling success rate reaches it; censored at the layout's length).
+    - ``zero_shot``: ``success`` of the layout's first episode — what the agent carried over
+      from before the shift, before it learnt anything in the new layout.
+    - ``auc20``: the area under the success curve over the layout's first
+      :data:`AUC_EPISODES` episodes, normalised to [0, 1] (their mean ``success``); over all the
+      layout's episodes when it has fewer.
+    """
+    a = check_table(table)
+    recovery = recovery_after_shift(a, window=window, threshold=threshold)
+    zero_shot: list[int] = []
+    auc20: list[float] = []
+    for _, layout, rows in _agent_layout_groups(a):  # the same pairs, in the same order
+        if layout < 1:
+            continue
+        success = a["success"][rows]
+        zero_shot.append(int(success[0]))
+        auc20.append(float(np.mean(success[:AUC_EPISODES])))
+    return Adaptation(
+        agent=recovery.agent,
+        layout=recovery.layout,
+        recovery=recovery.episodes,
+        censored=recovery.censored,
+        zero_shot=np.array(zero_shot, dtype=np.int64),
+        auc20=np.array(auc20, dtype=np.float64),
+    )
+
+
+class ShiftMeans(NamedTuple):
+    """Team means per shift: each metric's mean over the agents, one entry per layout ≥ 1."""
+
+    layout: IntArray  # (n_shifts,) ascending
+    recovery: FloatArray  # (n_shifts,)
+    zero_shot: FloatArray  # (n_shifts,)
+    auc20: FloatArray  # (n_shifts,)
+
+
+def shift_means(adaptation: Adaptation) -> ShiftMeans:
+    """The team's adaptation to each shift: :class:`Adaptation`'s values averaged over agents
+    per layout (censored recoveries at the layout's length, as in the run-level mean)."""
+    layouts, index = np.unique(adaptation.layout, return_inverse=True)
+    counts = np.bincount(index, minlength=layouts.size)
+
+    def mean(values: npt.NDArray[Any]) -> FloatArray:
+        sums = np.bincount(index, weights=values.astype(np.float64), minlength=layouts.size)
+        return sums / counts
+
+    return ShiftMeans(
+        layout=layouts.astype(np.int64),
+        recovery=mean(adaptation.recovery),
+        zero_shot=mean(adaptation.zero_shot),
+        auc20=mean(adaptation.auc20),
+    )
+
+
+class AdaptationSummary(NamedTuple):
+    """Run-level means over (agent, layout ≥ 1) pairs; None when the run has no shift."""
+
+    recovery: float | None
+    zero_shot: float | None
+    auc20: float | None
+
+
+def average_adaptation_after_shift(
+    table: Table, window: int = 10, threshold: float = 0.8
+) -> AdaptationSummary:
+    """Means of :func:`adaptation_after_shift` over all (agent, layout ≥ 1) pairs (censored
+    recoveries at the layout's length); all None when the table holds no shift."""
+    result = adaptation_after_shift(table, window=window, threshold=threshold)
+    if not result.agent.size:
+        return AdaptationSummary(None, None, None)
+    return AdaptationSummary(
+        recovery=float(np.mean(result.recovery)),
+        zero_shot=float(np.mean(result.zero_shot)),
+        auc20=float(np.mean(result.auc20)),
+    )
+
+
+class PostShift(NamedTuple):
+    """The first :data:`POST_SHIFT_EPISODES` episodes of each layout ≥ 1, per (agent, layout)
+    pair, sorted by agent then layout: why returns dip after a shift (issue 8 §3)."""
+
+    agent: IntArray  # (n_pairs,)
+    layout: IntArray  # (n_pairs,)
+    episodes: IntArray  # (n_pairs,) episodes looked at: POST_SHIFT_EPISODES, or the layout's
+    failure_rate: FloatArray  # (n_pairs,) fraction of them without success
+    collisions: FloatArray  # (n_pairs,) mean collisions per episode
+    case_collisions: FloatArray  # (n_pairs,) mean per episode of those from a case's action;
+    # NaN for a table without ``case_collisions`` (written before issue 8)
+    length: FloatArray  # (n_pairs,) mean episode length (steps the agent was active)
+
+
+def post_shift_anatomy(table: Table) -> PostShift:
+    """Per agent and layout k ≥ 1, over the layout's first :data:`POST_SHIFT_EPISODES`
+    episodes (all of them when it has fewer): the failure rate (episodes that did not reach
+    the target — the table has no horizon, so an unsuccessful episode stands for one that ran
+    out of steps), mean ``collisions``, mean ``case_collisions`` and mean ``length``."""
+    a = check_table(table)
+    has_case = a.has("case_collisions")
+    columns: dict[str, list[float]] = {
+        "failure_rate": [],
+        "collisions": [],
+        "case_collisions": [],
+        "length": [],
+    }
+    agents: list[int] = []
+    layouts: list[int] = []
+    episodes: list[int] = []
+    for agent, layout, rows in _agent_layout_groups(a):
+        if layout < 1:
+            continue
+        first = rows[:POST_SHIFT_EPISODES]
+        agents.append(agent)
+        layouts.append(layout)
+        episodes.append(first.size)
+        columns["failure_rate"].append(float(np.mean(1 - a["success"][first])))
+        columns["collisions"].append(float(np.mean(a["collisions"][first])))
+        columns["case_collisions"].append(
+            float(np.mean(a["case_collisions"][first])) if has_case else math.nan
+        )
+        columns["length"].append(float(np.mean(a["length"][first])))
+    return PostShift(
+        agent=np.array(agents, dtype=np.int64),
+        layout=np.array(layouts, dtype=np.int64),
+        episodes=np.array(episodes, dtype=np.int64),
+        **{name: np.array(values, dtype=np.float64) for name, values in columns.items()},
+    )
+
+
+class PostShiftSummary(NamedTuple):
+    """Run-level post-shift anatomy; None without a shift (``case_collision_share`` also None
+    without the ``case_collisions`` column or without a post-shift collision)."""
+
+    failure_rate: float | None
+    collisions: float | None
+    case_collision_share: float | None
+    length: float | None
+
+
+def average_post_shift_anatomy(table: Table) -> PostShiftSummary:
+    """:func:`post_shift_anatomy` over the run: failure rate, collisions per episode and length
+    are means over the (agent, layout ≥ 1) pairs; the case share is the mean case collisions
+    per episode over the mean collisions per episode — the share of all post-shift collisions
+    that came from a case's action (each collision counts once; a pair without collisions has
+    no share of its own, so pair shares are not averaged)."""
+    result = post_shift_anatomy(table)
+    if not result.agent.size:
+        return PostShiftSummary(None, None, None, None)
+    collisions = float(np.mean(result.collisions))
+    from_cases = float(np.mean(result.case_collisions))  # NaN without the column
+    share = from_cases / collisions if collisions > 0 and math.isfinite(from_cases) else None
+    return PostShiftSummary(
+        failure_rate=float(np.mean(result.failure_rate)),
+        collisions=collisions,
+        case_collision_share=share,
+        length=float(np.mean(result.length)),
+    )
+
+
 def summarize(
     table: Table,
     *,
@@ -334,6 +538,14 @@ def summarize(
     (None for a table without ``team_case_base_size``), ``n_episodes``, ``n_agents``,
     ``total_steps``, and per agent (ascending index) ``per_agent_average_reward`` and
     ``per_agent_success_rate``.
+
+    Adaptation per shift (None without a shift): ``zero_shot_success_after_shift`` and
+    ``success_auc20_after_shift`` (:func:`average_adaptation_after_shift`; the recovery is
+    ``recovery_after_shift``), and over the first :data:`POST_SHIFT_EPISODES` episodes after
+    each shift ``post_shift_failure_rate``, ``post_shift_collisions`` (per episode),
+    ``post_shift_case_collision_share`` (also None for a table without ``case_collisions``
+    or without a post-shift collision) and ``post_shift_length``
+    (:func:`average_post_shift_anatomy`).
     """
     _check_window(convergence_window, "convergence_window")
     _check_length_factor(length_factor)
@@ -342,6 +554,8 @@ def summarize(
     a = check_table(table)
     convergence = average_steps_to_convergence(a, convergence_window, length_factor)
     recovery = average_recovery_after_shift(a, recovery_window, recovery_threshold)
+    adaptation = average_adaptation_after_shift(a, recovery_window, recovery_threshold)
+    post_shift = average_post_shift_anatomy(a)
     return {
         "average_reward": average_reward(a),
         "success_rate": success_rate(a),
@@ -356,6 +570,12 @@ def summarize(
         "total_steps": total_steps(a),
         "per_agent_average_reward": [float(v) for v in _per_agent_mean(a, "return")],
         "per_agent_success_rate": [float(v) for v in _per_agent_mean(a, "success")],
+        "zero_shot_success_after_shift": adaptation.zero_shot,
+        "success_auc20_after_shift": adaptation.auc20,
+        "post_shift_failure_rate": post_shift.failure_rate,
+        "post_shift_collisions": post_shift.collisions,
+        "post_shift_case_collision_share": post_shift.case_collision_share,
+        "post_shift_length": post_shift.length,
     }
 
 
