@@ -48,6 +48,8 @@ from d2cbrl.episodes import Episodes, EpisodeTable, check_table
 __all__ = [
     "AUC_EPISODES",
     "POST_SHIFT_EPISODES",
+    "RECOVERY_THRESHOLD",
+    "RECOVERY_WINDOW",
     "Adaptation",
     "AdaptationSummary",
     "Convergence",
@@ -264,6 +266,12 @@ def average_steps_to_convergence(
     )
 
 
+#: DESIGN §3's recovery rule: the rolling success rate over this many episodes …
+RECOVERY_WINDOW = 10
+#: … first reaches this.
+RECOVERY_THRESHOLD = 0.8
+
+
 class Recovery(NamedTuple):
     """Recovery after a shift per (agent, layout ≥ 1) pair, sorted by agent then layout."""
 
@@ -293,7 +301,9 @@ def _episodes_to_recover(success: IntArray, window: int, threshold: float) -> in
     return int(hits[0]) + window if hits.size else None
 
 
-def recovery_after_shift(table: Table, window: int = 10, threshold: float = 0.8) -> Recovery:
+def recovery_after_shift(
+    table: Table, window: int = RECOVERY_WINDOW, threshold: float = RECOVERY_THRESHOLD
+) -> Recovery:
     """Recovery after a shift (DESIGN §3), per agent and layout k ≥ 1.
 
     Layout k ≥ 1 starts with a distributional shift. Over the agent's episodes of that
@@ -327,7 +337,7 @@ def recovery_after_shift(table: Table, window: int = 10, threshold: float = 0.8)
 
 
 def average_recovery_after_shift(
-    table: Table, window: int = 10, threshold: float = 0.8
+    table: Table, window: int = RECOVERY_WINDOW, threshold: float = RECOVERY_THRESHOLD
 ) -> RecoverySummary:
     """Mean of :func:`recovery_after_shift` over (agent, layout ≥ 1) pairs, censored values
     included at the layout's length; None when the table holds no shift."""
@@ -360,7 +370,9 @@ class Adaptation(NamedTuple):
     auc20: FloatArray  # (n_pairs,) mean success over the layout's first AUC_EPISODES episodes
 
 
-def adaptation_after_shift(table: Table, window: int = 10, threshold: float = 0.8) -> Adaptation:
+def adaptation_after_shift(
+    table: Table, window: int = RECOVERY_WINDOW, threshold: float = RECOVERY_THRESHOLD
+) -> Adaptation:
     """Adaptation to each shift, per agent and layout k ≥ 1 (the agent's episodes in order).
 
     - ``recovery``, ``censored``: :func:`recovery_after_shift` with ``window`` and ``threshold``
@@ -427,7 +439,7 @@ class AdaptationSummary(NamedTuple):
 
 
 def average_adaptation_after_shift(
-    table: Table, window: int = 10, threshold: float = 0.8
+    table: Table, window: int = RECOVERY_WINDOW, threshold: float = RECOVERY_THRESHOLD
 ) -> AdaptationSummary:
     """Means of :func:`adaptation_after_shift` over all (agent, layout ≥ 1) pairs (censored
     recoveries at the layout's length); all None when the table holds no shift."""
@@ -527,8 +539,8 @@ def summarize(
     *,
     convergence_window: int = 10,
     length_factor: float = 2.0,
-    recovery_window: int = 10,
-    recovery_threshold: float = 0.8,
+    recovery_window: int = RECOVERY_WINDOW,
+    recovery_threshold: float = RECOVERY_THRESHOLD,
 ) -> dict[str, Any]:
     """All per-run metrics as a JSON-ready dict (plain float/int/None/list; for summary.json).
 

@@ -18,6 +18,10 @@ from report.synthetic_results import base_config, write_run
 TABLES = ("table1", "table1_claims", "table2", "table2_claims", "fig5_table", "fig5_claims")
 TABLES += ("fig6_table",)
 FIGURES = ("fig3a", "fig3b", "fig4a", "fig4b", "fig5a", "fig5b", "fig6a", "fig6b")
+# Every experiment: adaptation after each shift, and recovery per shift (beyond the paper)
+SLUGS = ("exp1_coords", "exp1_nocoords", "exp2", "exp3")
+TABLES += tuple(f"{slug}_adaptation" for slug in SLUGS)
+FIGURES += tuple(f"{slug}_recovery" for slug in SLUGS)
 
 
 def test_every_table_and_figure_is_written(built: tuple[Path, list[Path]]) -> None:
@@ -76,6 +80,11 @@ def test_an_unknown_experiment_gets_a_summary_table_and_curves(tmp_path: Path) -
         "my_runs_table.md",
         "my_runs_table.csv",
         "my_runs_table.tex",
+        "my_runs_adaptation.md",
+        "my_runs_adaptation.csv",
+        "my_runs_adaptation.tex",
+        "my_runs_recovery.png",
+        "my_runs_recovery.pdf",
         "my_runs_reward.png",
         "my_runs_reward.pdf",
         "my_runs_steps.png",

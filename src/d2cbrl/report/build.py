@@ -12,6 +12,11 @@ experiment         tables                                      figures
 anything else      ``<name>_table``                            ``<name>_reward``, ``_steps``
 =================  ==========================================  ================================
 
+Every experiment also gets ``<name>_adaptation``, adaptation after each shift (recovery,
+zero-shot success, AUC20, post-shift collisions and their share from cases), and the figure
+``<name>_recovery`` of recovery per shift per condition — beyond the paper (issue 10); ``<name>``
+is the experiment's id as a file stem (``exp1_coords``).
+
 Tables are written as ``.md``, ``.csv`` and ``.tex``, figures as ``.png`` and ``.pdf``, all
 flat in the output folder beside ``report.md``, and every file atomically. With Experiment 1
 in the folder, ``readme_tables.md`` holds the README's results table (:mod:`.readme`).
@@ -186,6 +191,22 @@ def _generic(slug: str) -> ExperimentSpec:
     )
 
 
+def _recovery_figure(e: ExperimentResults, slug: str) -> tuple[list[FigureMaker], str]:
+    """The recovery-per-shift figure of an experiment, or why there is none."""
+    if len(e.conditions) > MAX_CURVES:
+        return [], f"{len(e.conditions)} conditions are more than {MAX_CURVES} lines can show"
+    if all(int(run.table["layout"].max()) == 0 for c in e.conditions for run in c.runs):
+        return [], "no run has a shift"
+    caption = f"Recovery after each shift ({e.name}; beyond the paper)"
+    return [
+        (
+            f"{slug}_recovery",
+            caption,
+            lambda: figures.recovery_figure(e.conditions, f"{e.name} — Recovery after each shift"),
+        )
+    ], ""
+
+
 def _setting(e: ExperimentResults) -> str:
     """The config fields that matter for comparing with the paper, over all conditions."""
     env = [c.config.env for c in e.conditions]
@@ -290,13 +311,12 @@ def build_report(
             sections += [f"## `{e.name}`", "", "No finished run yet.", *_skipped_note(e), ""]
             continue
         spec = EXPERIMENTS.get(e.name) if e.name not in used else None
+        slug = _slug(e.name)
+        while slug in used:
+            slug += "_"
+        used |= {slug, e.name}
         if spec is None:
-            slug = _slug(e.name)
-            while slug in used:
-                slug += "_"
             spec = _generic(slug)
-            used.add(slug)
-        used.add(e.name)
         heading = f"## {spec.title} (`{e.name}`)" if spec.reproduces else f"## `{e.name}`"
         sections += [heading, ""]
         if spec.reproduces:
@@ -306,7 +326,10 @@ def build_report(
         if skipped:
             sections += ["", *[f"{line}  " for line in skipped[:-1]], skipped[-1]]
         sections.append("")
-        for table in spec.tables(e):
+        adaptation = tables.adaptation_table(
+            e, f"{slug}_adaptation", f"Adaptation after each shift ({e.name}; beyond the paper)"
+        )
+        for table in [*spec.tables(e), adaptation]:
             for suffix, text in (
                 ("md", tables.render_markdown(table)),
                 ("csv", tables.render_csv(table)),
@@ -333,7 +356,10 @@ def build_report(
                     else "no D²CBRL-DQN run"
                 )
                 sections += [f"No figures: {why}; see the table.", ""]
-            for name, caption, make in makers:
+            recovery, why_not = _recovery_figure(e, slug)
+            if why_not:
+                sections += [f"No recovery-per-shift figure: {why_not}; see the table.", ""]
+            for name, caption, make in [*makers, *recovery]:
                 written += figures.write_figure(make, out, name)
                 sections += [
                     f"### {caption}",

@@ -8,6 +8,8 @@ Per-episode curves (Figs. 3, 4, 5a): within a run, the mean over agents per epis
 centred moving average of :data:`SMOOTH_WINDOW` episodes (at most a tenth of a layout) that
 never crosses a layout shift, so the drop at a shift stays sharp; then the mean over seeds,
 shaded ± one sample std over seeds. Fig. 5a shows stored cases per agent and for the team.
+Recovery per shift (every experiment, beyond the paper): per run the team's mean recovery at
+each shift, then mean ± std over seeds, one line per condition.
 Every algorithm has one colour in every figure (:data:`ALGO_COLOURS`, Okabe–Ito palette, safe
 for colour-blind readers); conditions of one algorithm differ by line style.
 """
@@ -30,6 +32,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from d2cbrl import metrics
 from d2cbrl.episodes import NON_NEGATIVE_COLUMNS
 from d2cbrl.io import atomic_write_bytes
 from d2cbrl.report import paper
@@ -41,6 +44,7 @@ __all__ = [
     "DPI",
     "SMOOTH_WINDOW",
     "Curve",
+    "ShiftCurve",
     "condition_curve",
     "curves_figure",
     "episode_means",
@@ -48,6 +52,8 @@ __all__ = [
     "fig5a_note",
     "fig5b_figure",
     "heatmap_figure",
+    "recovery_figure",
+    "recovery_per_shift",
     "smooth_within_layouts",
     "smoothing_window",
     "write_figure",
@@ -523,6 +529,99 @@ def heatmap_figure(experiment: ExperimentResults, metric_id: str, title: str) ->
         color=_NOTE_COLOUR,
     )
     fig.suptitle(title, fontsize=12, fontweight="bold")
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Recovery per shift (issue 10)
+# ---------------------------------------------------------------------------------------------
+
+
+class ShiftCurve(NamedTuple):
+    """One condition's recovery at each shift: mean over seeds and sample std (0: one seed)."""
+
+    shift: IntArray  # (n_shifts,) the layout index the shift starts: 1, 2, …
+    mean: FloatArray  # (n_shifts,) episodes to recover
+    std: FloatArray  # (n_shifts,)
+    n: IntArray  # (n_shifts,) seeds with that shift
+
+
+def recovery_per_shift(condition: Condition) -> ShiftCurve | None:
+    """Per run, the mean over agents of :func:`d2cbrl.metrics.adaptation_after_shift`'s
+    recovery at each shift (censored pairs at the layout's length); then mean ± std over the
+    seeds that reached the shift. None when no run has a shift."""
+    per_seed = []
+    for run in condition.runs:
+        means = metrics.shift_means(metrics.adaptation_after_shift(run.table))
+        if means.layout.size:
+            per_seed.append(pd.Series(means.recovery, means.layout))
+    if not per_seed:
+        return None
+    grid = pd.concat(per_seed, axis=1).sort_index()  # (n_shifts, n_seeds); NaN: not reached
+    return ShiftCurve(
+        grid.index.to_numpy(np.int64),
+        grid.mean(axis=1).to_numpy(np.float64),
+        grid.std(axis=1, ddof=1).fillna(0.0).to_numpy(np.float64),
+        grid.count(axis=1).to_numpy(np.int64),
+    )
+
+
+def recovery_figure(conditions: Sequence[Condition], title: str) -> Figure:
+    """Recovery after each shift, one line per condition (mean ± 1 std over seeds as a band),
+    with the earliest possible value (the window) and the censoring ceiling (the layout's
+    length) as reference lines."""
+    fig = Figure(figsize=(7.5, 4.6), layout="constrained")
+    ax = fig.add_subplot()
+    window, threshold = metrics.RECOVERY_WINDOW, metrics.RECOVERY_THRESHOLD
+    seed_counts = {len(c.runs) for c in conditions}
+    last = 1
+    for condition, style in zip(conditions, _line_styles(conditions), strict=True):
+        curve = recovery_per_shift(condition)
+        if curve is None:
+            continue
+        colour = _colour(condition)
+        label = condition.label
+        if len(seed_counts) > 1:
+            label += f" ({_seeds_text(len(condition.runs))})"
+        ax.plot(curve.shift, curve.mean, color=colour, ls=style, lw=1.6, marker="o", ms=4)
+        ax.lines[-1].set(label=label, zorder=3)
+        if np.any(curve.n > 1):
+            ceiling = condition.config.env.shift_every  # no recovery takes longer
+            ax.fill_between(
+                curve.shift,
+                np.maximum(curve.mean - curve.std, 0.0),
+                np.minimum(curve.mean + curve.std, ceiling),
+                color=colour,
+                alpha=0.16,
+                lw=0,
+                zorder=2,
+            )
+        last = max(last, int(curve.shift[-1]))
+    ceilings = sorted({c.config.env.shift_every for c in conditions})
+    for i, length in enumerate(ceilings):
+        ax.axhline(
+            length,
+            color=_SHIFT_COLOUR,
+            ls=(0, (4, 3)),
+            lw=0.9,
+            zorder=1,
+            label="never recovered (layout length)" if i == 0 else None,
+        )
+    ax.axhline(window, color=_SHIFT_COLOUR, ls=":", lw=0.9, zorder=1, label="earliest (window)")
+    ax.set_xlim(0.5, last + 0.5)
+    ax.set_xticks(range(1, last + 1))
+    ax.set_ylim(0, max(ceilings) * 1.05)
+    ax.set_xlabel("Shift (layout index)")
+    ax.set_ylabel("Recovery (episodes)")
+    seeds = _seeds_text(seed_counts.pop()) if len(seed_counts) == 1 else "seeds"
+    _titles(
+        fig,
+        ax,
+        title,
+        f"Episodes until the success rate over {window} episodes reaches {threshold:g}; "
+        f"mean over agents and {seeds}, shaded ± 1 std",
+    )
+    _legend(fig, ax, conditions)
     return fig
 
 

@@ -18,6 +18,7 @@ builder                what
 :func:`fig5_claims`    Fig. 5's 125.3 → 41.3 (3.03×) stored-case reduction vs. ours
 :func:`fig6_table`     Fig. 6: reward and success per N × G, with / without sharing
 :func:`summary_table`  any other experiment: every metric per condition
+:func:`adaptation_table`  every experiment: adaptation after each shift per condition (issue 10)
 =====================  ====================================================================
 
 :func:`readme_exp1_table` is Experiment 1 as the README's results table shows it.
@@ -41,12 +42,14 @@ from d2cbrl.report import paper
 from d2cbrl.report.conditions import ALGO_LABELS, Condition, ExperimentResults, Run, algo_label
 
 __all__ = [
+    "ADAPTATION_METRICS",
     "BOOTSTRAP_RESAMPLES",
     "CSV_COLUMNS",
     "METRICS",
     "ClaimRow",
     "Metric",
     "Table",
+    "adaptation_table",
     "aggregate",
     "bootstrap_rng",
     "claims_table",
@@ -96,6 +99,26 @@ def _episode_length(run: Run) -> float | None:
     return metrics.average_episode_length(run.table)
 
 
+# From the episode table, not summary.json: runs finished before these keys existed report too.
+def _zero_shot(run: Run) -> float | None:
+    value = metrics.average_adaptation_after_shift(run.table).zero_shot
+    return None if value is None else 100.0 * value
+
+
+def _auc20(run: Run) -> float | None:
+    value = metrics.average_adaptation_after_shift(run.table).auc20
+    return None if value is None else 100.0 * value
+
+
+def _post_shift_collisions(run: Run) -> float | None:
+    return metrics.average_post_shift_anatomy(run.table).collisions
+
+
+def _post_shift_case_share(run: Run) -> float | None:
+    value = metrics.average_post_shift_anatomy(run.table).case_collision_share
+    return None if value is None else 100.0 * value
+
+
 #: The metrics of the tables, by id. Success rate is in percent, as the paper prints it.
 METRICS: dict[str, Metric] = {
     m.id: m
@@ -127,8 +150,39 @@ METRICS: dict[str, Metric] = {
             1,
             _from_summary("stored_cases_team"),
         ),
+        Metric(
+            "zero_shot_success_after_shift",
+            "Zero-shot Success after Shift (%)",
+            "%",
+            1,
+            _zero_shot,
+        ),
+        Metric("success_auc20_after_shift", "AUC20 Success after Shift (%)", "%", 1, _auc20),
+        Metric(
+            "post_shift_collisions",
+            "Post-shift Collisions (per episode)",
+            "collisions",
+            3,
+            _post_shift_collisions,
+        ),
+        Metric(
+            "post_shift_case_collision_share",
+            "Post-shift Collisions from Cases (%)",
+            "%",
+            1,
+            _post_shift_case_share,
+        ),
     )
 }
+
+#: The columns of :func:`adaptation_table`, in order.
+ADAPTATION_METRICS: tuple[str, ...] = (
+    "recovery_after_shift",
+    "zero_shot_success_after_shift",
+    "success_auc20_after_shift",
+    "post_shift_collisions",
+    "post_shift_case_collision_share",
+)
 
 _TABLE_METRICS = (
     "average_reward",
@@ -768,6 +822,63 @@ def summary_table(experiment: ExperimentResults, name: str) -> Table:
         f"Summary of `{experiment.name}`",
         experiment.conditions,
         (*_TABLE_METRICS, "stored_cases", "stored_cases_team"),
+    )
+
+
+def _shift_count(condition: Condition) -> str:
+    """The shifts per run of a condition ("9"; "8–9" when its seeds differ; "0")."""
+    counts = sorted({int(run.table["layout"].max()) for run in condition.runs})
+    return str(counts[0]) if len(counts) == 1 else f"{counts[0]}–{counts[-1]}"
+
+
+def adaptation_table(experiment: ExperimentResults, name: str, title: str) -> Table:
+    """Adaptation after each shift (issue 10; beyond the paper): one row per condition, every
+    column mean ± std over seeds of a per-run mean over the (agent, shift) pairs of
+    :func:`d2cbrl.metrics.adaptation_after_shift` and :func:`~d2cbrl.metrics.post_shift_anatomy`.
+    IQMs and CIs are in the CSV."""
+    columns = [METRICS[m] for m in ADAPTATION_METRICS]
+    rows: list[tuple[str, ...]] = []
+    data: list[tuple[Cell, ...]] = []
+    for condition in experiment.conditions:
+        aggs = [aggregate(condition, m) for m in columns]
+        rows.append(
+            (
+                condition.label,
+                _seed_count(aggs),
+                _shift_count(condition),
+                *(_mean_std(agg, m.digits) for agg, m in zip(aggs, columns, strict=True)),
+            )
+        )
+        data += [_data_row(condition, m, agg) for agg, m in zip(aggs, columns, strict=True)]
+    window = metrics.POST_SHIFT_EPISODES
+    return Table(
+        name=name,
+        title=title,
+        header=(
+            "Condition",
+            "Seeds",
+            "Shifts",
+            "Recovery (episodes)",
+            "Zero-shot success (%)",
+            "AUC20 success (%)",
+            "Collisions / episode",
+            "From cases (%)",
+        ),
+        align="lrrlllll",
+        rows=tuple(rows),
+        data_header=CSV_COLUMNS,
+        data=tuple(data),
+        notes=(
+            "Per run, the mean over every agent and shift (layouts after the first); then mean "
+            "± sample std over seeds (IQM with a 95 % bootstrap CI in the CSV). Not in the paper.",
+            "Recovery: episodes from the shift until the success rate over the last 10 episodes "
+            "reaches 0.8 (censored at the layout's length). Zero-shot: success in the first "
+            f"episode after the shift. AUC20: mean success over the first {metrics.AUC_EPISODES} "
+            "episodes after it (all of them in a shorter layout).",
+            f"Collisions / episode and From cases: over the first {window} episodes after each "
+            "shift; From cases is the share of those collisions on steps whose action came from a "
+            "case (— : no collision, or runs written before `case_collisions` existed).",
+        ),
     )
 
 
