@@ -586,10 +586,11 @@ def recovery_figure(conditions: Sequence[Condition], title: str) -> Figure:
         ax.plot(curve.shift, curve.mean, color=colour, ls=style, lw=1.6, marker="o", ms=4)
         ax.lines[-1].set(label=label, zorder=3)
         if np.any(curve.n > 1):
-            ceiling = condition.config.env.shift_every  # no recovery takes longer
+            # no recovery is faster than the window or slower than the layout's length
+            ceiling = condition.config.env.shift_every
             ax.fill_between(
                 curve.shift,
-                np.maximum(curve.mean - curve.std, 0.0),
+                np.maximum(curve.mean - curve.std, min(window, ceiling)),
                 np.minimum(curve.mean + curve.std, ceiling),
                 color=colour,
                 alpha=0.16,
