@@ -198,6 +198,13 @@ def _seeds_text(n: int) -> str:
     return f"{n} seed" + ("" if n == 1 else "s")
 
 
+def _legend_label(condition: Condition, seed_counts: set[int]) -> str:
+    """The condition's label, with its seed count when the conditions' counts differ."""
+    if len(seed_counts) > 1:
+        return f"{condition.label} ({_seeds_text(len(condition.runs))})"
+    return condition.label
+
+
 def _titles(fig: Figure, ax: Axes, title: str, subtitle: str) -> None:
     fig.suptitle(title, fontsize=12, fontweight="bold")
     ax.set_title(subtitle, fontsize=8.5, color=_NOTE_COLOUR)
@@ -231,9 +238,7 @@ def _draw_curves(
         if curve is None:
             continue
         colour = _colour(condition)
-        label = condition.label
-        if len(seed_counts) > 1:
-            label += f" ({_seeds_text(len(condition.runs))})"
+        label = _legend_label(condition, seed_counts)
         ax.plot(
             curve.episodes,
             curve.mean,
@@ -580,9 +585,7 @@ def recovery_figure(conditions: Sequence[Condition], title: str) -> Figure:
         if curve is None:
             continue
         colour = _colour(condition)
-        label = condition.label
-        if len(seed_counts) > 1:
-            label += f" ({_seeds_text(len(condition.runs))})"
+        label = _legend_label(condition, seed_counts)
         ax.plot(curve.shift, curve.mean, color=colour, ls=style, lw=1.6, marker="o", ms=4)
         ax.lines[-1].set(label=label, zorder=3)
         if np.any(curve.n > 1):
