@@ -75,6 +75,13 @@ ALGO_COLOURS: dict[tuple[str, bool], str] = {
 _OTHER_COLOUR = "#555555"
 _LINE_STYLES = ("-", "--", ":", "-.")
 _SHIFT_COLOUR = "#8c8c8c"
+# Dashed reference lines (shifts, recovery ceilings): one style for every figure.
+_REFERENCE_LINE: dict[str, Any] = {
+    "color": _SHIFT_COLOUR,
+    "ls": (0, (4, 3)),
+    "lw": 0.9,
+    "zorder": 1,
+}
 _NOTE_COLOUR = "#555555"
 
 # dict[Any, Any]: matplotlib types the keys as a Literal of every rc name.
@@ -265,10 +272,7 @@ def _draw_curves(
     for i, shift in enumerate(_shift_episodes(conditions, last)):
         ax.axvline(
             shift,
-            color=_SHIFT_COLOUR,
-            ls=(0, (4, 3)),
-            lw=0.9,
-            zorder=1,
+            **_REFERENCE_LINE,
             label="layout shift" if i == 0 and labelled else None,
         )
     ax.set_xlim(0, max(last, 1))
@@ -605,10 +609,7 @@ def recovery_figure(conditions: Sequence[Condition], title: str) -> Figure:
     for i, length in enumerate(ceilings):
         ax.axhline(
             length,
-            color=_SHIFT_COLOUR,
-            ls=(0, (4, 3)),
-            lw=0.9,
-            zorder=1,
+            **_REFERENCE_LINE,
             label="never recovered (layout length)" if i == 0 else None,
         )
     ax.axhline(window, color=_SHIFT_COLOUR, ls=":", lw=0.9, zorder=1, label="earliest (window)")
