@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import dataclasses
 from collections import deque
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import torch
@@ -26,6 +28,7 @@ from d2cbrl.io import atomic_write_json, run_folder_lock
 from d2cbrl.learners import Branch, Learner, make_learner
 from d2cbrl.rl import Transition
 from d2cbrl.rl.device import resolve_device
+from d2cbrl.rl.pool import DQNPool, pool_key
 from d2cbrl.runs import (
     EpisodeRows,
     TrainResult,
@@ -36,7 +39,9 @@ from d2cbrl.runs import (
     write_config,
 )
 
-__all__ = ["TrainResult", "make_env", "run_episode", "run_streams", "train"]
+__all__ = ["TrainResult", "make_env", "run_episode", "run_streams", "train", "train_many"]
+
+T = TypeVar("T")
 
 
 @dataclass
@@ -109,6 +114,37 @@ def run_episode(
     ``explore=True`` keeps the learner's current ε1, ε2.
     ``frames`` (env in ``rgb_array`` mode) collects a picture after the reset and every step.
     """
+    steps = _episode_steps(
+        env, learner, episode, learn=learn, explore=explore, reset_seed=reset_seed, frames=frames
+    )
+    return _updating(steps)
+
+
+def _updating(steps: Generator[Learner, None, T]) -> T:
+    """Drive ``steps`` (a run or an episode), making each update it yields for (line 26) at
+    once with the learner's own DQN; its return value."""
+    try:
+        learner = next(steps)
+        while True:
+            learner.update()
+            learner = steps.send(None)
+    except StopIteration as stop:
+        return stop.value
+
+
+def _episode_steps(
+    env: ShiftGrid,
+    learner: Learner,
+    episode: int,
+    *,
+    learn: bool,
+    explore: bool | None,
+    reset_seed: int | None,
+    frames: list[np.ndarray] | None,
+) -> Generator[Learner, None, EpisodeRows]:
+    """:func:`run_episode` as a generator that yields the learner where Algorithm 1 makes its
+    update (line 26), so that whoever drives it decides how: alone (:func:`_updating`) or
+    pooled with other runs (:func:`train_many`). Returns the episode's rows."""
     config = learner.config.env
     explore = learn if explore is None else explore
     if reset_seed is not None:
@@ -185,7 +221,7 @@ def run_episode(
             )  # line 25
             for i in reached:  # Eq. 8: CommA_i(t) = OwnTCB_i(t) when the objective is reached
                 learner.communicate(step, i, cells)
-            learner.update()  # line 26, Eq. 10
+            yield learner  # line 26, Eq. 10: the driver updates the learner's DQN here
         views, positions = next_views, next_positions
         step += 1
         if frames is not None:
@@ -241,12 +277,21 @@ def _episode_rows(
 class _Progress:
     """A tqdm bar showing episode, recent success rate and case-base size (or nothing)."""
 
-    def __init__(self, enabled: bool, start: int, total: int, label: str) -> None:
+    def __init__(
+        self, enabled: bool, start: int, total: int, label: str, position: int | None = None
+    ) -> None:
         self.bar = None
         if enabled:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, initial=start, desc=label, unit="ep", dynamic_ncols=True)
+            self.bar = tqdm(
+                total=total,
+                initial=start,
+                desc=label,
+                unit="ep",
+                dynamic_ncols=True,
+                position=position,
+            )
         self.recent: deque[float] = deque(maxlen=10)
 
     def update(self, rows: list[dict[str, int | float]]) -> None:
@@ -262,6 +307,25 @@ class _Progress:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def _check_options(
+    out_dir: Path | str | None, checkpoint_every: int | None, resume: bool, threads: int | None
+) -> None:
+    if checkpoint_every is not None and (
+        isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, int)
+    ):
+        raise ValueError(f"checkpoint_every must be a positive integer, got {checkpoint_every!r}")
+    if checkpoint_every is not None and checkpoint_every < 1:
+        raise ValueError(f"checkpoint_every must be ≥ 1, got {checkpoint_every}")
+    if checkpoint_every is not None and out_dir is None:
+        raise ValueError("checkpoint_every needs out_dir (checkpoints live in the run folder)")
+    if resume and out_dir is None:
+        raise ValueError("resume needs out_dir (the run folder to resume)")
+    if threads is not None and (
+        isinstance(threads, bool) or not isinstance(threads, int) or threads < 1
+    ):
+        raise ValueError(f"threads must be a positive integer, got {threads!r}")
 
 
 def train(
@@ -280,22 +344,23 @@ def train(
     """
     if not isinstance(config, TrainConfig):
         raise ValueError(f"config must be a TrainConfig, got {type(config).__name__}")
-    if checkpoint_every is not None and (
-        isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, int)
-    ):
-        raise ValueError(f"checkpoint_every must be a positive integer, got {checkpoint_every!r}")
-    if checkpoint_every is not None and checkpoint_every < 1:
-        raise ValueError(f"checkpoint_every must be ≥ 1, got {checkpoint_every}")
-    if checkpoint_every is not None and out_dir is None:
-        raise ValueError("checkpoint_every needs out_dir (checkpoints live in the run folder)")
-    if resume and out_dir is None:
-        raise ValueError("resume needs out_dir (the run folder to resume)")
+    _check_options(out_dir, checkpoint_every, resume, threads)
     if threads is not None:
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-            raise ValueError(f"threads must be a positive integer, got {threads!r}")
         torch.set_num_threads(threads)
-
     resolve_device(config.device)  # a device this machine lacks fails before anything is written
+    return _updating(_run_steps(config, out_dir, checkpoint_every, resume, progress, None))
+
+
+def _run_steps(
+    config: TrainConfig,
+    out_dir: Path | str | None,
+    checkpoint_every: int | None,
+    resume: bool,
+    progress: bool,
+    position: int | None,
+) -> Generator[Learner, None, TrainResult]:
+    """One run of :func:`train` as a generator that yields its learner at every update (the
+    driver makes it); returns the run's result. Holds the run folder's lock while it runs."""
     run_id = config.run_id()
     run_dir = None if out_dir is None else Path(out_dir) / run_id
     with run_folder_lock(run_dir):  # one writer per run folder (a second one waits)
@@ -314,10 +379,16 @@ def train(
             write_config(run_dir, config)
             episodes.write_episodes_csv(rows, run_dir / "episodes.csv")
 
-        bar = _Progress(progress, start, config.episodes, f"{config.algo} {run_id}")
+        bar = _Progress(progress, start, config.episodes, f"{config.algo} {run_id}", position)
         for episode in range(start, config.episodes):
-            episode_rows = run_episode(
-                env, learner, episode, reset_seed=env_seed if episode == start else None
+            episode_rows = yield from _episode_steps(
+                env,
+                learner,
+                episode,
+                learn=True,
+                explore=None,
+                reset_seed=env_seed if episode == start else None,
+                frames=None,
             )
             rows += episode_rows
             if run_dir is not None:
@@ -339,3 +410,128 @@ def train(
             atomic_write_json(run_dir / "summary.json", summary)  # last: marks the run finished
             (run_dir / "checkpoint.pt").unlink(missing_ok=True)
         return TrainResult(config, run_id, rows, summary, run_dir)
+
+
+# -- many runs as one computation ---------------------------------------------------------
+
+
+@dataclass
+class _Running:
+    """A run of :func:`train_many` in progress: where it is in ``configs``, its steps, and the
+    learner that its last yield asked to update."""
+
+    index: int
+    steps: Generator[Learner, None, TrainResult]
+    learner: Learner
+
+
+def _pools(running: list[_Running]) -> list[tuple[DQNPool, list[_Running]]]:
+    """One :class:`~d2cbrl.rl.pool.DQNPool` per group of runs whose DQNs can share an update."""
+    groups: dict[tuple[object, ...], list[_Running]] = {}
+    for run in running:
+        groups.setdefault(pool_key(run.learner.dqn), []).append(run)
+    return [(DQNPool([run.learner.dqn for run in group]), group) for group in groups.values()]
+
+
+def train_many(
+    configs: Sequence[TrainConfig],
+    *,
+    out_dir: Path | str | Sequence[Path | str] | None = None,
+    concurrent: int | None = None,
+    checkpoint_every: int | None = None,
+    resume: bool = False,
+    progress: bool = False,
+    threads: int | None = None,
+    on_error: Callable[[int, Exception], None] | None = None,
+    on_finish: Callable[[int, TrainResult], None] | None = None,
+) -> list[TrainResult | None]:
+    """Train several runs in lockstep, their DQN updates made as one computation.
+
+    Up to ``concurrent`` runs (default: all) step together, each with its own environment,
+    case memories, replay, ε and random streams; after every environment step of every run,
+    one batched Eq. 10 update covers the agents of all runs that are ready to learn
+    (:class:`~d2cbrl.rl.pool.DQNPool`; runs whose networks differ in shape, Eq. 10 constants
+    or device get a pool each). When a run finishes, the next config starts. Every run's
+    ``episodes.csv``, ``summary.json`` and weights are byte-identical to :func:`train` of that
+    config alone; each run keeps its own folder, checkpoints and resume (the options are those
+    of :func:`train`, applied to every run; ``out_dir`` is one folder for all runs or one per
+    config).
+
+    A run that raises stops the others, unless ``on_error(index, error)`` is given: then the
+    failed run is reported to it and dropped, its result is None, and the others go on.
+    ``on_finish(index, result)`` is called as each run ends. Returns the results in the order
+    of ``configs``.
+    """
+    configs = list(configs)
+    for i, config in enumerate(configs):
+        if not isinstance(config, TrainConfig):
+            raise ValueError(f"configs[{i}] must be a TrainConfig, got {type(config).__name__}")
+    if concurrent is None:
+        concurrent = max(len(configs), 1)
+    if isinstance(concurrent, bool) or not isinstance(concurrent, int) or concurrent < 1:
+        raise ValueError(f"concurrent must be a positive integer, got {concurrent!r}")
+    if out_dir is None or isinstance(out_dir, str | Path):
+        out_dirs = [out_dir] * len(configs)
+    else:
+        out_dirs = list(out_dir)
+        if len(out_dirs) != len(configs):
+            raise ValueError(
+                f"out_dir has {len(out_dirs)} folders for {len(configs)} configs; give one "
+                "folder, or one per config"
+            )
+    folders = {
+        (None if d is None else Path(d), c.run_id()) for d, c in zip(out_dirs, configs, strict=True)
+    }
+    if len(folders) != len(configs):
+        raise ValueError("configs of train_many must differ (each run has its own folder)")
+    for folder in out_dirs or [None]:
+        _check_options(folder, checkpoint_every, resume, threads)
+    if threads is not None:
+        torch.set_num_threads(threads)
+    for config in configs:
+        resolve_device(config.device)
+
+    results: list[TrainResult | None] = [None] * len(configs)
+    waiting = deque(range(len(configs)))
+    running: list[_Running] = []
+
+    def advance(run: _Running, first: bool) -> bool:
+        """Step ``run`` to its next update; False once it has finished (or failed)."""
+        try:
+            run.learner = next(run.steps) if first else run.steps.send(None)
+        except StopIteration as stop:
+            results[run.index] = stop.value
+            if on_finish is not None:
+                on_finish(run.index, stop.value)
+            return False
+        except Exception as error:
+            if on_error is None:
+                raise
+            on_error(run.index, error)
+            return False
+        return True
+
+    try:
+        pools: list[tuple[DQNPool, list[_Running]]] = []
+        changed = True
+        while waiting or running:
+            while waiting and len(running) < concurrent:
+                index = waiting.popleft()
+                steps = _run_steps(
+                    configs[index], out_dirs[index], checkpoint_every, resume, progress, index
+                )
+                run = _Running(index, steps, learner=None)  # type: ignore[arg-type]  # set next
+                if advance(run, first=True):
+                    running.append(run)
+                    changed = True
+            if changed:
+                pools, changed = _pools(running), False
+            for pool, group in pools:  # line 26 of every run, as one computation per pool
+                pool.update([k for k, run in enumerate(group) if run.learner.update_due()])
+            still = [run for run in running if advance(run, first=False)]
+            changed = changed or len(still) != len(running)
+            running = still
+    finally:
+        for run in running:  # an error: the other runs stop (their checkpoints stay valid)
+            run.steps.close()
+    return results

@@ -35,14 +35,14 @@ def _patch_run_episode(
     monkeypatch: pytest.MonkeyPatch, algo: str, episode: int, error: BaseException
 ) -> None:
     """Make ``algo``'s runs raise ``error`` when they reach ``episode``."""
-    real = training.run_episode
+    real = training._episode_steps
 
     def run_episode(env: Any, learner: Any, ep: int, **kwargs: Any) -> Any:
         if learner.config.algo == algo and ep == episode:
             raise error
         return real(env, learner, ep, **kwargs)
 
-    monkeypatch.setattr(training, "run_episode", run_episode)
+    monkeypatch.setattr(training, "_episode_steps", run_episode)
 
 
 def test_sweep_writes_run_folders_and_sweep_json(tmp_path: Path, reference: Callable) -> None:
@@ -130,13 +130,13 @@ def test_an_interrupted_sweep_resumes_from_checkpoints_byte_identical(
 
     monkeypatch.undo()
     episodes_run: list[tuple[str, int]] = []
-    real = training.run_episode
+    real = training._episode_steps
 
     def recording(env: Any, learner: Any, episode: int, **kwargs: Any) -> Any:
         episodes_run.append((learner.config.algo, episode))
         return real(env, learner, episode, **kwargs)
 
-    monkeypatch.setattr(training, "run_episode", recording)
+    monkeypatch.setattr(training, "_episode_steps", recording)
     result = _sweep(tmp_path, checkpoint_every=2)
     assert [o.status for o in result.outcomes] == ["skipped", "finished", "finished"]
     # dqn_sh_cbr continued from its checkpoint at episode 4; idqn was not run again.
@@ -264,3 +264,49 @@ def test_a_run_folder_in_use_by_another_process_is_reported_and_left_alone(
     assert error is not None and "in use by another process" in error
     assert sorted(p.name for p in busy.iterdir()) == [".lock"]  # nothing written, no error.txt
     assert _sweep(tmp_path).ok  # once the other writer is gone, a rerun completes it
+
+
+# -- several runs per process (train_many) ----------------------------------------------------
+
+
+def test_runs_per_process_gives_the_same_results(tmp_path: Path, reference: Callable) -> None:
+    result = _sweep(tmp_path, runs_per_process=2)
+    assert result.ok and [o.status for o in result.outcomes] == ["finished"] * 3
+    assert all(o.seconds is not None and o.seconds > 0 for o in result.outcomes)
+    assert_same_results(tmp_path, reference(SMOKE), SMOKE)
+
+
+def test_a_failing_run_of_a_lane_is_recorded_and_its_lane_mates_finish(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, reference: Callable
+) -> None:
+    _patch_run_episode(monkeypatch, "dqn_sh_cbr", 3, ValueError("boom at episode 3"))
+    result = _sweep(tmp_path, checkpoint_every=2, runs_per_process=3)
+    assert [o.status for o in result.outcomes] == ["finished", "failed", "finished"]
+    failed = result.failed[0]
+    assert failed.error == "ValueError: boom at episode 3"
+    assert (failed.run_dir / "error.txt").read_text().startswith("ValueError: boom")
+    assert (failed.run_dir / "checkpoint.pt").exists()
+    monkeypatch.undo()
+    again = _sweep(tmp_path, checkpoint_every=2, runs_per_process=3)
+    assert [o.status for o in again.outcomes] == ["skipped", "finished", "skipped"]
+    assert not (failed.run_dir / "error.txt").exists()
+    assert_same_results(tmp_path, reference(SMOKE), SMOKE)
+
+
+def test_lanes_deal_runs_to_the_workers_in_start_order() -> None:
+    from d2cbrl.experiments.sweep import _lanes, _Task
+
+    tasks = [_Task(i, None, Path("x"), None) for i in range(7)]  # type: ignore[arg-type]
+    positions = [[t.position for t in lane.tasks] for lane in _lanes(tasks, 4, workers=2)]
+    assert positions == [[0, 2, 4, 6], [1, 3, 5]]
+    positions = [[t.position for t in lane.tasks] for lane in _lanes(tasks, 3, workers=None)]
+    assert positions == [[0, 3, 6], [1, 4], [2, 5]]  # Ray: ceil(7 / 3) lanes
+    assert [len(lane.tasks) for lane in _lanes(tasks[:1], 4, workers=8)] == [1]
+    assert all(lane.concurrent == 3 for lane in _lanes(tasks, 3, workers=None))
+
+
+def test_runs_per_process_must_be_positive(tmp_path: Path) -> None:
+    for bad in (0, 1.5, True):
+        with pytest.raises(ValueError, match="runs_per_process"):
+            _sweep(tmp_path, runs_per_process=bad)
+    assert not (tmp_path / SMOKE).exists()

@@ -74,9 +74,12 @@ def test_update_equals_n_separate_dqns(
             torch.testing.assert_close(batched_grad[i].T, online[i].fc1.weight.grad)
             if step % copy_every == 0:
                 target[i].load_state_dict(online[i].state_dict())
+    # Adam divides by √v: where a gradient is near zero, float noise in it (another summation
+    # order) moves a weight by a visible part of one step (lr = 1e-3). 1e-4 is 10 % of a step;
+    # a wrong gradient (another agent's, a wrong loss) is off by whole steps on many weights.
     for i in range(n_agents):
-        _assert_same(_weights(dqn.online.agent_module(i)), _weights(online[i]), atol=1e-5)
-        _assert_same(_weights(dqn.target.agent_module(i)), _weights(target[i]), atol=1e-5)
+        _assert_same(_weights(dqn.online.agent_module(i)), _weights(online[i]), atol=1e-4)
+        _assert_same(_weights(dqn.target.agent_module(i)), _weights(target[i]), atol=1e-4)
 
 
 def test_target_is_copied_exactly_every_target_update_every_updates(make_dqn: MakeDQN) -> None:

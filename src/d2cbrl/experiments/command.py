@@ -131,6 +131,14 @@ def register(sub: Any) -> None:
         f"(--executor ray; default: {DEFAULT_RAY_TIMEOUT:g})",
     )
     parser.add_argument(
+        "--runs-per-process",
+        type=_int_at_least(1),
+        default=1,
+        metavar="K",
+        help="train K runs at a time in each worker, in lockstep with one batched update of "
+        "all their agents (results byte-identical to K=1; default: 1)",
+    )
+    parser.add_argument(
         "--checkpoint-every",
         type=_int_at_least(0),
         default=DEFAULT_CHECKPOINT_EVERY,
@@ -244,6 +252,7 @@ def _handle(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             executor=executor,
             checkpoint_every=args.checkpoint_every or None,
             progress=not args.no_progress,
+            runs_per_process=args.runs_per_process,
         )
     except KeyboardInterrupt as interrupt:
         stopped = isinstance(interrupt, _Stopped) or bool(_terminated)
@@ -271,6 +280,8 @@ def _rerun_command(args: argparse.Namespace) -> str:
         words += ["--address", args.address]
     if args.ray_timeout is not None:
         words += ["--ray-timeout", f"{args.ray_timeout:g}"]
+    if args.runs_per_process != 1:
+        words += ["--runs-per-process", str(args.runs_per_process)]
     if args.checkpoint_every != DEFAULT_CHECKPOINT_EVERY:
         words += ["--checkpoint-every", str(args.checkpoint_every)]
     if args.no_progress:

@@ -19,6 +19,7 @@ wait, and its folder is left alone.
 
 from __future__ import annotations
 
+import contextlib
 import time
 import traceback
 from collections.abc import Sequence
@@ -174,6 +175,73 @@ def _execute(task: _Task) -> _TaskResult:
     return _TaskResult(result.summary, None, time.perf_counter() - start)
 
 
+class _Lane(NamedTuple):
+    """Runs that one worker trains with :func:`~d2cbrl.training.train_many`, ``concurrent``
+    at a time (``--runs-per-process``), their updates pooled."""
+
+    tasks: tuple[_Task, ...]
+    concurrent: int
+
+
+def _execute_lane(lane: _Lane) -> list[_TaskResult]:
+    """:func:`_execute` for the runs of a lane, in one process, in lockstep; one result per
+    task, in order. A run that fails (or whose folder is in use) is recorded and the others
+    go on; each run's seconds are from the lane's start to the run's end."""
+    import torch
+
+    threads = torch.get_num_threads()
+    start = time.perf_counter()
+    results: list[_TaskResult | None] = [None] * len(lane.tasks)
+    ends: dict[int, float] = {}
+    with contextlib.ExitStack() as locks:
+        admitted: list[int] = []
+        for k, task in enumerate(lane.tasks):
+            try:
+                locks.enter_context(run_folder_lock(task.experiment_dir / task.config.run_id()))
+            except RunFolderInUse as error:
+                results[k] = _TaskResult(None, _describe(error), time.perf_counter() - start)
+            else:
+                admitted.append(k)
+
+        def failed(index: int, error: Exception) -> None:
+            task = lane.tasks[admitted[index]]
+            _record_error(task.experiment_dir / task.config.run_id(), error)
+            results[admitted[index]] = _TaskResult(
+                None, _describe(error), time.perf_counter() - start
+            )
+
+        try:
+            trained = training.train_many(
+                [lane.tasks[k].config for k in admitted],
+                out_dir=[lane.tasks[k].experiment_dir for k in admitted],
+                concurrent=lane.concurrent,
+                checkpoint_every=lane.tasks[0].checkpoint_every if lane.tasks else None,
+                resume=True,
+                threads=1,
+                on_error=failed,
+                on_finish=lambda index, _: ends.__setitem__(index, time.perf_counter() - start),
+            )
+        finally:
+            torch.set_num_threads(threads)
+        for index, (k, result) in enumerate(zip(admitted, trained, strict=True)):
+            if result is None:
+                continue
+            task = lane.tasks[k]
+            (task.experiment_dir / result.run_id / ERROR_FILE).unlink(missing_ok=True)
+            results[k] = _TaskResult(result.summary, None, ends.get(index, 0.0))
+    return [r if r is not None else _TaskResult(None, "not run", 0.0) for r in results]
+
+
+def _lanes(tasks: Sequence[_Task], per_process: int, workers: int | None) -> list[_Lane]:
+    """Deal ``tasks`` (in start order) round-robin into one lane per worker, or one lane per
+    ``per_process`` tasks when the executor has no fixed number of workers."""
+    count = -(-len(tasks) // per_process)  # ceil
+    if workers is not None:
+        count = min(count, workers)
+    count = max(count, 1)
+    return [_Lane(tuple(tasks[k::count]), per_process) for k in range(count) if tasks[k::count]]
+
+
 # -- the sweep -----------------------------------------------------------------------------
 
 
@@ -267,6 +335,7 @@ def run_sweep(
     checkpoint_every: int | None = None,
     progress: bool = True,
     progress_interval: float = PLAIN_INTERVAL_S,
+    runs_per_process: int = 1,
 ) -> SweepResult:
     """Train every run not finished yet into ``<out_dir>/<experiment>/<run_id>/``.
 
@@ -281,12 +350,22 @@ def run_sweep(
     and reported in the result; Ctrl-C propagates (rerun to continue). Bad arguments →
     ValueError before any write.
 
+    ``runs_per_process`` K > 1: each worker trains its share of the runs K at a time in
+    lockstep with one pooled update (:func:`~d2cbrl.training.train_many`; results are
+    byte-identical to K = 1). The runs are dealt, in start order, to one lane per worker
+    (``executor.workers`` where it has that, else one lane per K runs, e.g. on Ray); a lane's
+    runs are reported when the lane ends.
+
     ``progress``: show the episodes of all runs (a bar on a terminal, else a plain line every
     ``progress_interval`` seconds) and a line per finished run (:mod:`.progress`).
     """
     runs = list(runs)
     out_dir = Path(out_dir)
     _check_arguments(runs, executor, checkpoint_every)
+    if isinstance(runs_per_process, bool) or not isinstance(runs_per_process, int):
+        raise ValueError(f"runs_per_process must be a positive integer, got {runs_per_process!r}")
+    if runs_per_process < 1:
+        raise ValueError(f"runs_per_process must be ≥ 1, got {runs_per_process}")
     documents = _sweep_documents(out_dir, runs)  # validates before anything is written
     connect = getattr(executor, "connect", None)
     if callable(connect):
@@ -329,11 +408,23 @@ def run_sweep(
             _Task(i, runs[i].config, out_dir / runs[i].experiment, checkpoint_every)
             for i in pending
         ]
-        for done in executor.map_unordered(_execute, tasks):
-            i = done.item.position
-            outcome = _outcome(runs[i], out_dir, done.result, done.error)
-            outcomes[i] = outcome
-            shown.done(i, outcome)
+        if runs_per_process == 1:
+            for done in executor.map_unordered(_execute, tasks):
+                i = done.item.position
+                outcome = _outcome(runs[i], out_dir, done.result, done.error)
+                outcomes[i] = outcome
+                shown.done(i, outcome)
+        else:
+            lanes = _lanes(tasks, runs_per_process, getattr(executor, "workers", None))
+            for lane_done in executor.map_unordered(_execute_lane, lanes):
+                lane_results: list[_TaskResult | None] = list(lane_done.result or [])
+                if not lane_results:  # the worker itself died: every run of the lane failed
+                    lane_results = [None] * len(lane_done.item.tasks)
+                for task, result in zip(lane_done.item.tasks, lane_results, strict=True):
+                    i = task.position
+                    outcome = _outcome(runs[i], out_dir, result, lane_done.error)
+                    outcomes[i] = outcome
+                    shown.done(i, outcome)
     finally:
         shown.close()
     return SweepResult(out_dir, tuple(outcomes[i] for i in range(len(runs))))

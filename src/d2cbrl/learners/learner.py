@@ -193,8 +193,13 @@ class Learner:
 
     def update(self) -> None:
         """Line 26, Eq. 10: one gradient step for every agent, once every replay is ready."""
-        if self.dqn.ready():
+        if self.update_due():
             self.dqn.update()
+
+    def update_due(self) -> bool:
+        """Whether line 26 makes a gradient step now: every agent's replay is ready. A pooled
+        update (:func:`d2cbrl.training.train_many`) steps ``self.dqn`` exactly when this holds."""
+        return self.dqn.ready()
 
     # -- Eq. 8: communication action ----------------------------------------------------------
 

@@ -48,6 +48,33 @@ POSITION_DIM = 2  # (row, col) when global coordinates are observed
 STATE_FORMAT = "d2cbrl.rl.BatchedDQN/1"
 
 
+def eq10_gradients(
+    online: Im2colPass,
+    target: Im2colPass,
+    batch: ReplayBatch,
+    grad_q: Tensor,
+    *,
+    gamma: float,
+    w_cbr: float,
+) -> Tensor:
+    """Eq. 10 on ``batch`` (leading dims (N, B)): write ∂L_i/∂θ_i of every agent's loss into
+    the ``.grad`` of ``online``'s parameters and return the (N,) losses.
+
+    ``grad_q`` (N, B, n_actions) is a scratch buffer for ∂L/∂Q(s, ·). Agents share no
+    parameters, so the gradient of the sum of the losses is each agent's own gradient, and each
+    agent's numbers do not depend on which other agents are in the batch.
+    """
+    action = batch.action.unsqueeze(2)  # (N, B, 1)
+    q = online.forward(batch.view, batch.position)  # (N, B, n_actions)
+    q_taken = q.gather(2, action).squeeze(2).requires_grad_()  # (N, B): Q(s_i, a_i)
+    next_q = target.forward(batch.next_view, batch.next_position)
+    y = td_target(batch.reward, next_q.amax(dim=2), batch.terminated, gamma)  # (N, B)
+    losses = cbr_weighted_td_loss(q_taken, y, batch.from_case, w_cbr)  # (N,)
+    (grad_taken,) = torch.autograd.grad(losses.sum(), q_taken)  # ∂L/∂Q(s_i, a_i), Eq. 10
+    online.backward(grad_q.zero_().scatter_(2, action, grad_taken.unsqueeze(2)))
+    return losses.detach()
+
+
 class BatchedDQN:
     """N agents' DQNs: act greedily for all agents in one forward, store one step for all
     agents, and make one Eq. 10 update for all agents at once.
@@ -152,25 +179,29 @@ class BatchedDQN:
                 f"update() before every agent holds {self.config.learning_starts} transitions "
                 f"(replay sizes {self.replay.sizes().tolist()}); check ready() first"
             )
-        h = self.config
-        batch = self._to_device(self.replay.sample(h.batch_size, self._rng))
-        action = batch.action.unsqueeze(2)  # (N, B, 1)
+        losses = eq10_gradients(
+            self._online_pass,
+            self._target_pass,
+            self.sample_batch(),
+            self._grad_q,
+            gamma=self.config.gamma,
+            w_cbr=self.config.w_cbr,
+        )
+        self.apply_gradients()
+        return losses.cpu().numpy()
 
-        q = self._online_pass.forward(batch.view, batch.position)  # (N, B, n_actions)
-        q_taken = q.gather(2, action).squeeze(2).requires_grad_()  # (N, B): Q(s_i, a_i)
-        next_q = self._target_pass.forward(batch.next_view, batch.next_position)
-        target = td_target(batch.reward, next_q.amax(dim=2), batch.terminated, h.gamma)  # (N, B)
-        losses = cbr_weighted_td_loss(q_taken, target, batch.from_case, h.w_cbr)  # (N,)
+    def sample_batch(self) -> ReplayBatch:
+        """A minibatch of ``batch_size`` transitions per agent, drawn by this DQN's ``rng``, on
+        the device."""
+        return self._to_device(self.replay.sample(self.config.batch_size, self._rng))
 
-        # Agents share no parameters, so the gradient of the sum is each agent's own gradient.
-        (grad_taken,) = torch.autograd.grad(losses.sum(), q_taken)  # ∂L/∂Q(s_i, a_i), Eq. 10
-        grad_q = self._grad_q.zero_().scatter_(2, action, grad_taken.unsqueeze(2))
-        self._online_pass.backward(grad_q)  # ∂L/∂θ into every parameter's .grad
+    def apply_gradients(self) -> None:
+        """The Adam step from the gradients in the online parameters' ``.grad``; then, every
+        ``target_update_every`` updates, the target networks become exact copies."""
         self.optimizer.step()
         self._n_updates += 1
-        if self._n_updates % h.target_update_every == 0:
-            self.target.load_state_dict(self.online.state_dict())  # hard copy
-        return losses.detach().cpu().numpy()
+        if self._n_updates % self.config.target_update_every == 0:
+            self.target.load_state_dict(self.online.state_dict())  # hard copy, in place
 
     def _to_device(self, batch: ReplayBatch) -> ReplayBatch:
         """The CPU minibatch on the device: one copy per field (none on the CPU)."""

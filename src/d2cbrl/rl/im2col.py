@@ -117,8 +117,8 @@ class Im2colPass:
         n, b, _, o1, o2 = self.shape
         grads = self._grads
         for name, param in net.named_parameters():  # allocated once; reattached if unset
-            if name not in grads:
-                grads[name] = torch.zeros_like(param)
+            if name not in grads:  # a .grad that is already there is kept (DQNPool's)
+                grads[name] = torch.zeros_like(param) if param.grad is None else param.grad
             if param.grad is not grads[name]:
                 param.grad = grads[name]
 
