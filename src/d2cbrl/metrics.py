@@ -71,6 +71,7 @@ __all__ = [
     "bootstrap_ci",
     "iqm",
     "mean_std",
+    "paired_bootstrap_ci",
     "per_agent_average_reward",
     "per_agent_success_rate",
     "post_shift_anatomy",
@@ -663,6 +664,36 @@ def bootstrap_ci(
         n_resamples=n_resamples,
         confidence_level=confidence,
         method="percentile",
+        vectorized=False,
+        rng=rng,
+    )
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+def paired_bootstrap_ci(
+    a: npt.ArrayLike,
+    b: npt.ArrayLike,
+    statistic: Callable[[FloatArray, FloatArray], float],
+    rng: np.random.Generator,
+    n_resamples: int = 2000,
+    confidence: float = 0.95,
+) -> tuple[float, float]:
+    """Percentile-bootstrap CI of ``statistic(a, b)`` over paired samples: ``a[i]`` and
+    ``b[i]`` are one seed's values of two settings (the same layouts), and a resample draws
+    seeds, keeping each pair together (``scipy.stats.bootstrap(paired=True)``)."""
+    x, y = _as_values(a), _as_values(b)
+    if x.size != y.size:
+        raise ValueError(f"paired samples must have one length, got {x.size} and {y.size}")
+    if x.size == 1:
+        value = float(statistic(x, y))
+        return value, value
+    result = stats.bootstrap(
+        (x, y),
+        statistic,
+        n_resamples=n_resamples,
+        confidence_level=confidence,
+        method="percentile",
+        paired=True,
         vectorized=False,
         rng=rng,
     )

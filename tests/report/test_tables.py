@@ -183,7 +183,7 @@ def test_latex_is_a_booktabs_tabular_with_one_line_per_row(built: tuple[Path, li
         ("table1", 15),
         ("fig5_table", 16),  # 4 metrics (stored cases per agent and team) × 4 conditions
         ("fig6_table", 4),
-        ("table1_claims", 5),
+        ("table1_claims", 11),  # text claims 5, orderings 4, adaptation 2
     ):
         tex = (out / f"{name}.tex").read_text()
         assert "\\begin{tabular}" in tex and "\\end{tabular}" in tex
@@ -264,10 +264,47 @@ def test_a_missing_algorithm_leaves_its_cells_empty(tmp_path: Path) -> None:
     )
     exp = load_experiment(tmp_path / "exp1-coords")
     claims = tables.claims_table(exp, "table1", "t")
-    ours = {row[0]: row[-1] for row in claims.data}
+    ours = {row[0]: row[4] for row in claims.data}
     assert ours.pop("Avg Reward of D²CBRL-DQN (“… to”)") is not None
     assert set(ours.values()) == {None}  # no IDQN: nothing to compare with
-    assert [row[-1] for row in claims.rows].count("—") == 4
+    assert [row[3] for row in claims.rows].count("—") == len(claims.rows) - 1
+    assert {row[-1] for row in claims.data} == {"n/a (< 2 seeds)"}
+
+
+@pytest.mark.parametrize(
+    ("claimed", "low", "high", "n", "null", "verdict"),
+    [
+        (60.5, 40.0, 70.0, 5, 0.0, "yes (paper's value in CI)"),
+        (60.5, 10.0, 30.0, 5, 0.0, "direction only"),
+        (60.5, -30.0, -10.0, 5, 0.0, "no: the opposite holds"),
+        (60.5, -5.0, 30.0, 5, 0.0, "not shown (CI includes no effect)"),
+        (-20.0, -30.0, -10.0, 5, 0.0, "yes (paper's value in CI)"),  # a claimed decrease
+        (3.03, 1.2, 2.0, 5, 1.0, "direction only"),  # a ratio: no effect is 1
+        (None, 1.0, 4.0, 3, 0.0, "yes"),  # "adapts faster", no number
+        (96.8, 50.0, 150.0, 5, None, "yes (paper's value in CI)"),  # a value claim
+        (200.91, 50.0, 150.0, 5, None, "no (paper's value outside CI)"),
+        (60.5, 60.0, 61.0, 1, 0.0, "n/a (< 2 seeds)"),
+    ],
+)
+def test_claim_verdict(claimed, low, high, n, null, verdict) -> None:
+    assert tables.claim_verdict(claimed, low, high, n, null) == verdict
+
+
+def test_claims_carry_paired_cis_over_common_seeds(tmp_path: Path) -> None:
+    """Two seeds where D²CBRL-DQN beats IDQN by 10 and 30 points: the paired CI of the gain
+    lies within [10, 30] and excludes 0, so the gain holds; an unpaired seed is left out."""
+    for seed, (idqn, d2) in enumerate(((0.2, 0.3), (0.4, 0.7), (0.5, None))):
+        for algo, success in (("idqn", idqn), ("d2cbrl", d2)):
+            if success is not None:
+                run_dir = write_run(tmp_path / "exp1-nocoords", base_config(algo=algo, seed=seed))
+                summary = json.loads((run_dir / "summary.json").read_text())
+                summary["success_rate"] = success  # the value the tables read
+                (run_dir / "summary.json").write_text(json.dumps(summary))
+    claims = tables.claims_table(load_experiment(tmp_path / "exp1-nocoords"), "table2", "t")
+    row = next(r for r in claims.data if r[0] == "Success rate gain, D²CBRL-DQN − IDQN")
+    ci_low, ci_high, n_seeds, holds = row[5:]
+    assert n_seeds == 2 and 10.0 - 1e-9 <= ci_low <= ci_high <= 30.0 + 1e-9 and ci_low > 0
+    assert holds == "direction only"  # 54.3 pp lies outside [10, 30]
 
 
 def test_team_stored_cases_are_dashes_for_runs_written_before_the_column(

@@ -569,18 +569,116 @@ def _ratio(a: float | None, b: float | None) -> float | None:
     return None if a is None or b is None or b == 0 else a / b
 
 
-_UNIT_SUFFIX = {"%": " %", "pp": " pp", "×": "×", "reward": ""}
-_CLAIM_COLUMNS = ("claim", "unit", "paper_text", "paper_derived", "ours")
+_UNIT_SUFFIX = {"%": " %", "pp": " pp", "×": "×", "reward": "", "episodes": " ep"}
+_CLAIM_COLUMNS = (
+    "claim",
+    "unit",
+    "paper_text",
+    "paper_derived",
+    "ours",
+    "ci_low",
+    "ci_high",
+    "n_seeds",
+    "holds",
+)
 
 
 class ClaimRow(NamedTuple):
-    """One claim: the paper's text, the same quantity from the paper's own numbers, ours."""
+    """One claim: the paper's text, the same quantity from the paper's own numbers, ours with
+    its 95 % bootstrap CI over seeds, and whether the claim holds (:func:`claim_verdict`)."""
 
     claim: str
-    unit: str  # "%", "pp", "×" or "reward"
+    unit: str  # "%", "pp", "×", "reward" or "episodes"
     paper_text: float | str | None  # the number as printed, or the text's words if none
     paper_derived: float | None  # computed from the paper's tables / printed values
     ours: float | None  # from our means over seeds
+    ci_low: float | None = None
+    ci_high: float | None = None
+    n_seeds: int = 0  # seeds the CI is over (paired: seeds both settings have)
+    holds: str = ""
+
+
+# What "no effect" is for each kind of claim; None: the claim is a value, not a comparison.
+_NULL = {"reduction": 0.0, "difference": 0.0, "ratio": 1.0, "value": None}
+
+
+def claim_verdict(
+    claimed: float | None, low: float | None, high: float | None, n_seeds: int, null: float | None
+) -> str:
+    """Whether a claim holds at 95 % confidence, from our bootstrap CI ``[low, high]``.
+
+    A comparison (``null`` = its no-effect value, 0 or 1) holds when the CI lies on the
+    claimed side of ``null`` (the side of ``claimed``; above it when the paper gives no
+    number); the verdict then says whether the paper's value itself lies in our CI. A value
+    claim (``null`` None) holds when the paper's value lies in our CI. Fewer than two seeds
+    give no CI.
+    """
+    if low is None or high is None or n_seeds < 2:
+        return "n/a (< 2 seeds)"
+    inside = claimed is not None and low <= claimed <= high
+    if null is None:
+        return "yes (paper's value in CI)" if inside else "no (paper's value outside CI)"
+    side = 1.0 if claimed is None or claimed >= null else -1.0
+    if side * (low - null) > 0:
+        if claimed is None:
+            return "yes"
+        return "yes (paper's value in CI)" if inside else "direction only"
+    if side * (high - null) < 0:
+        return "no: the opposite holds"
+    return "not shown (CI includes no effect)"
+
+
+def _per_seed(condition: Condition | None, metric_id: str) -> dict[int, float]:
+    if condition is None:
+        return {}
+    metric = METRICS[metric_id]
+    return {run.seed: v for run in condition.runs if (v := metric.per_run(run)) is not None}
+
+
+def _claim_statistic(kind: str) -> Callable[[np.ndarray, np.ndarray], float]:
+    """The claim's number from two settings' per-seed values ``x`` (before / baseline) and
+    ``y`` (after / ours)."""
+    if kind == "reduction":
+        return lambda x, y: 100.0 * (np.mean(x) - np.mean(y)) / np.mean(x)
+    if kind == "difference":
+        return lambda x, y: float(np.mean(y) - np.mean(x))
+    if kind == "ratio":
+        return lambda x, y: float(np.mean(x) / np.mean(y))
+    return lambda x, y: float(np.mean(y))  # "value": y alone
+
+
+def _claim(
+    text: str,
+    unit: str,
+    kind: str,
+    paper_text: float | str | None,
+    paper_derived: float | None,
+    baseline: Condition | None,
+    ours: Condition | None,
+    metric_id: str,
+    ours_value: float | None,
+) -> ClaimRow:
+    """A claim row with the paired bootstrap CI (over the seeds both settings have) of
+    ``kind`` ("reduction", "difference", "ratio" of ``baseline`` → ``ours``, or "value" of
+    ``ours``) and its verdict."""
+    y_seeds = _per_seed(ours, metric_id)
+    x_seeds = y_seeds if kind == "value" else _per_seed(baseline, metric_id)
+    seeds = sorted(set(x_seeds) & set(y_seeds))
+    low = high = None
+    statistic = _claim_statistic(kind)
+    x = np.array([x_seeds[s] for s in seeds])
+    y = np.array([y_seeds[s] for s in seeds])
+    if seeds and not (
+        kind in ("reduction", "ratio") and np.mean(x if kind == "reduction" else y) == 0
+    ):
+        uid = "" if ours is None else ours.uid
+        rng = bootstrap_rng(f"claim:{text}:{metric_id}", uid)
+        low, high = metrics.paired_bootstrap_ci(x, y, statistic, rng, BOOTSTRAP_RESAMPLES)
+    claimed = paper_text if isinstance(paper_text, float | int) else paper_derived
+    holds = claim_verdict(
+        None if claimed is None else float(claimed), low, high, len(seeds), _NULL[kind]
+    )
+    return ClaimRow(text, unit, paper_text, paper_derived, ours_value, low, high, len(seeds), holds)
 
 
 def _claim_text(value: float | str | None, unit: str, digits: int | None = 2) -> str:
@@ -589,50 +687,73 @@ def _claim_text(value: float | str | None, unit: str, digits: int | None = 2) ->
         return _DASH
     if isinstance(value, str):
         return value
-    sign = "+" if unit in ("pp", "reward") and value > 0 else ""
+    sign = "+" if unit in ("pp", "reward", "episodes") and value > 0 else ""
     number = f"{value:g}" if digits is None else _num(value, digits)
     return f"{sign}{number}{_UNIT_SUFFIX[unit]}"
+
+
+def _ci_text(row: ClaimRow) -> str:
+    if row.ci_low is None or row.ci_high is None or row.n_seeds < 2:
+        return _DASH
+    low, high = _claim_text(row.ci_low, row.unit), _claim_text(row.ci_high, row.unit)
+    return f"[{low}, {high}] ({row.n_seeds} seeds)"
 
 
 def _claims(name: str, title: str, rows: Sequence[ClaimRow], derived_header: str) -> Table:
     return Table(
         name=name,
         title=title,
-        header=("Claim", "Paper (text)", derived_header, "Ours"),
-        align="lrrr",
+        header=("Claim", "Paper (text)", derived_header, "Ours", "Ours, 95 % CI", "Holds?"),
+        align="lrrrrl",
         rows=tuple(
             (
                 r.claim,
                 _claim_text(r.paper_text, r.unit, None),
                 _claim_text(r.paper_derived, r.unit),
                 _claim_text(r.ours, r.unit),
+                _ci_text(r),
+                r.holds or _DASH,
             )
             for r in rows
         ),
         data_header=_CLAIM_COLUMNS,
         data=tuple(tuple(r) for r in rows),
-        notes=("Ours: from the means over seeds of the table above.",),
+        notes=(
+            "Ours: from the means over seeds of the table above. CI: percentile bootstrap over "
+            "seeds, paired (a resample keeps each seed's runs of both settings together: they "
+            "meet the same layouts). Holds?: a comparison holds when its CI lies on the "
+            "claimed side of no effect (then: is the paper's value in our CI?); a value claim "
+            "when the paper's value lies in our CI.",
+        ),
     )
 
 
 def claims_table(experiment: ExperimentResults, name: str, title: str) -> Table:
-    """The relative claims of the paper's text about Table I (``"table1"``) or II, vs. ours.
+    """The claims of the paper's Section VI-B about Table I (``"table1"``) or II, vs. ours,
+    each with our 95 % CI and whether it holds (:func:`claim_verdict`).
 
-    The paper's "Avg Steps" reduction is compared with ours on both readings of "Avg Steps"
-    (steps to convergence, average episode length). "Paper (from its Table …)" recomputes
-    each claim from the table, which the text does not always match (71.65 % vs. 71.7 %).
+    The text's relative claims (steps reduction on both readings of "Avg Steps", the reward
+    "flip", the success gain); the orderings of the table (D²CBRL-DQN above DQN_Sh(CBR)
+    above IDQN in reward and success rate); and the faster adaptation after each shift that
+    Figs. 3–4 illustrate (fewer recovery episodes than each baseline). "Paper (from its
+    Table …)" recomputes each claim from the table, which the text does not always match
+    (71.65 % vs. 71.7 %).
     """
     claims = {c.id: c for c in paper.CLAIMS[name]}
     published = paper.PAPER_TABLES[name]
-    idqn, d2 = _find(experiment, "idqn"), _find(experiment, "d2cbrl")
-    p_idqn, p_d2 = published["idqn"], published["d2cbrl"]
+    idqn, shared, d2 = (_find(experiment, a) for a in ("idqn", "dqn_sh_cbr", "d2cbrl"))
+    p_idqn, p_shared, p_d2 = published["idqn"], published["dqn_sh_cbr"], published["d2cbrl"]
     steps = claims["steps_reduction"]
     rows = [
-        ClaimRow(
+        _claim(
             f"{steps.text} — ours as {reading}",
             "%",
+            "reduction",
             steps.value,
             _reduction(p_idqn.avg_steps.mean, p_d2.avg_steps.mean),
+            idqn,
+            d2,
+            metric_id,
             _reduction(_mean_of(idqn, metric_id), _mean_of(d2, metric_id)),
         )
         for metric_id, reading in (
@@ -641,11 +762,15 @@ def claims_table(experiment: ExperimentResults, name: str, title: str) -> Table:
         )
     ]
     rows += [
-        ClaimRow(
+        _claim(
             claims[claim_id].text,
             "reward",
+            "value",
             claims[claim_id].value,
             published_row.avg_reward.mean,
+            None,
+            condition,
+            "average_reward",
             _mean_of(condition, "average_reward"),
         )
         for claim_id, condition, published_row in (
@@ -655,16 +780,62 @@ def claims_table(experiment: ExperimentResults, name: str, title: str) -> Table:
     ]
     gain = claims["success_gain"]
     rows.append(
-        ClaimRow(
+        _claim(
             gain.text,
             "pp",
+            "difference",
             gain.value,
             _difference(p_d2.success_rate.mean, p_idqn.success_rate.mean),
+            idqn,
+            d2,
+            "success_rate",
             _difference(_mean_of(d2, "success_rate"), _mean_of(idqn, "success_rate")),
         )
     )
     roman = {"table1": "I", "table2": "II"}[name]
+    for metric_id, unit, label, value in (
+        ("average_reward", "reward", "Avg Reward", lambda row: row.avg_reward.mean),
+        ("success_rate", "pp", "Success rate", lambda row: row.success_rate.mean),
+    ):
+        for (high, p_high), (low, p_low) in (
+            ((d2, p_d2), (shared, p_shared)),
+            ((shared, p_shared), (idqn, p_idqn)),
+        ):
+            rows.append(
+                _claim(
+                    f"Ordering: {label}, {_label_of(high)} − {_label_of(low)} > 0",
+                    unit,
+                    "difference",
+                    f"Table {roman}'s order",
+                    value(p_high) - value(p_low),
+                    low,
+                    high,
+                    metric_id,
+                    _difference(_mean_of(high, metric_id), _mean_of(low, metric_id)),
+                )
+            )
+    for baseline in (idqn, shared):
+        rows.append(
+            _claim(
+                f"Faster adaptation: recovery after shift, {_label_of(baseline)} − D²CBRL-DQN > 0",
+                "episodes",
+                "difference",
+                "“adapts faster” (Figs. 3–4)",
+                None,
+                d2,
+                baseline,
+                "recovery_after_shift",
+                _difference(
+                    _mean_of(baseline, "recovery_after_shift"),
+                    _mean_of(d2, "recovery_after_shift"),
+                ),
+            )
+        )
     return _claims(name + "_claims", title, rows, f"Paper (from its Table {roman})")
+
+
+def _label_of(condition: Condition | None) -> str:
+    return _DASH if condition is None else algo_label(condition.key.algo)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -715,20 +886,28 @@ def fig5_claims(experiment: ExperimentResults) -> Table:
             papers = algo == "d2cbrl" and math.isclose(delta_zero, active)
             name = f"{algo_label(algo)}, δ⁰ = 0 → {delta_zero:g}"
             rows.append(
-                ClaimRow(
+                _claim(
                     f"Stored-case reduction, {name}",
                     "×",
+                    "ratio",
                     paper.FIG5_STORED_CASES_REDUCTION if papers else None,
                     _ratio(stored[("d2cbrl", 0.0)], stored[("d2cbrl", active)]) if papers else None,
+                    off,
+                    on,
+                    "stored_cases",
                     _ratio(_mean_of(off, "stored_cases"), _mean_of(on, "stored_cases")),
                 )
             )
             rows += [
-                ClaimRow(
+                _claim(
                     f"{label}, {name}",
                     unit,
+                    "difference",
                     "“slightly reduces”" if papers else None,  # §VI-C, no number given
                     None,
+                    off,
+                    on,
+                    metric_id,
                     _difference(_mean_of(on, metric_id), _mean_of(off, metric_id)),
                 )
                 for metric_id, unit, label in (
