@@ -44,7 +44,7 @@ def _hand_run(
             **changes,
         }
     )
-    env = ShiftGrid(**vars(config.env), shift_schedule=Fixed(layout))  # on the drawn layout
+    env = ShiftGrid(**{**vars(config.env), "shift_schedule": Fixed(layout)})  # on the drawn layout
     return env, make_learner(config, run_streams(config.seed)[1])
 
 

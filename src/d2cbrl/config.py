@@ -21,11 +21,32 @@ from typing import Any, Literal, get_args, get_origin, get_type_hints
 
 ALGORITHMS = ("idqn", "dqn_sh_cbr", "d2cbrl")
 Algorithm = Literal["idqn", "dqn_sh_cbr", "d2cbrl"]
+#: What a shift changes (:data:`d2cbrl.env.layouts.SHIFT_SCHEDULES` builds each).
+SHIFT_SCHEDULES = ("full_resample", "target_only", "obstacles_only", "drift_obstacles")
 
 
 def _param(default: Any, flag: str, help: str, **extra: Any) -> Any:
-    """A config field with its CLI flag and help text (the schema's single source)."""
+    """A config field with its CLI flag and help text (the schema's single source).
+
+    ``added=True`` marks a field added after runs were published: at its default it is left
+    out of the run id (:func:`_id_data`), so that every earlier run keeps its id and folder.
+    """
     return field(default=default, metadata={"flag": flag, "help": help, **extra})
+
+
+def _id_data(cls: type, data: dict[str, Any]) -> dict[str, Any]:
+    """``data`` (a :meth:`TrainConfig.to_dict` tree of ``cls``) without the ``added`` fields
+    that hold their default: what the run id hashes."""
+    hints = get_type_hints(cls)
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        value = data[f.name]
+        if dataclasses.is_dataclass(hints[f.name]):
+            value = _id_data(hints[f.name], value)
+        elif f.metadata.get("added") and value == f.default:
+            continue
+        out[f.name] = value
+    return out
 
 
 def _is_int(value: Any) -> bool:
@@ -108,6 +129,16 @@ class EnvConfig(_Validated):
         "--collision",
         "a collision: stay put and go on (stay) or end the agent's episode (terminate)",
         choices=("stay", "terminate"),
+    )
+    shift_schedule: Literal["full_resample", "target_only", "obstacles_only", "drift_obstacles"] = (
+        _param(
+            "full_resample",
+            "--shift-schedule",
+            "what a shift changes: obstacles and target (full_resample, the paper's), the target "
+            "only, the obstacles only, or 2 obstacles moved per shift (drift_obstacles)",
+            choices=SHIFT_SCHEDULES,
+            added=True,
+        )
     )
 
     def _check(self) -> None:
@@ -196,11 +227,19 @@ class CBRConfig(_Validated):
         "start (displacement) or same view (view); with coordinates always the same problem",
         choices=("displacement", "view"),
     )
+    max_cases: int | None = _param(
+        None,
+        "--max-cases",
+        "per-agent cap K on each case base (dqn_sh_cbr: the one shared base); Retain evicts the "
+        "lowest trust, then the least recently used (default: unbounded)",
+        added=True,
+    )
 
     def _check(self) -> None:
         for name in ("t_init", "delta_plus", "delta_minus", "delta_zero", "theta_min"):
             self._require(name, 0 <= getattr(self, name) <= 1, "in [0, 1]")
         self._require("epsilon_d", self.epsilon_d > 0, "> 0")
+        self._require("max_cases", self.max_cases is None or self.max_cases >= 1, "≥ 1")
 
 
 @dataclass(frozen=True)
@@ -281,8 +320,10 @@ class TrainConfig(_Validated):
 
         ``device`` enters it unless it is ``"cpu"``: a cuda run is a different result from a cpu
         run of the same config, and every cpu run keeps the id it had before the field existed.
+        So do the fields marked ``added`` (``cbr.max_cases``, ``env.shift_schedule``): only a
+        value other than their default enters it.
         """
-        data = self.to_dict()
+        data = _id_data(TrainConfig, self.to_dict())
         if data["device"] == "cpu":
             del data["device"]
         canonical = json.dumps(data, sort_keys=True, separators=(",", ":"))

@@ -344,6 +344,116 @@ def test_case_base_agrees_with_literal_reference(operations: list[tuple], epsilo
         assert all(c.trust >= 0.0 for c in base.cases())
 
 
+# ---------------------------------------------------------------- bounded memories
+
+
+def bounded_base(max_cases: int, *, exact: bool = False, **kwargs: float) -> CaseBase:
+    return CaseBase(SIZE, exact=exact, config=CBRConfig(max_cases=max_cases, **kwargs))
+
+
+def test_bounded_retain_evicts_the_rule_s_victim() -> None:
+    """Hand-made: a, b, c retained in episode 0; b reused in episode 1 (failure: its trust
+    drops), a reused in episode 2 (success: up), c never. With K = 3 a fourth case d evicts the
+    lowest trust, b; then e evicts, among the three at t_init 0.5 (c, d, e), the least
+    recently used — c, last used at its retention in episode 0."""
+    base = bounded_base(3)
+    a, b, c, d, e = (cells(i) for i in range(5))
+    base.retain([case(a), case(b), case(c)])
+    base.revise([b], False, episode=1)  # b: 0.5 → 0.4, last used 1
+    base.revise([a], True, episode=2)  # a: 0.5 → 0.6, last used 2; b and c decay by δ⁰
+    assert trusts(base) == {a: 0.6, b: 0.3, c: 0.4}
+    assert [base.last_used(p) for p in (a, b, c)] == [2, 1, 0]
+    base.retain([case(d, episode=3)])
+    assert [k.problem for k in base.cases()] == [a, c, d]  # b, the least trusted, went
+    base.revise([], False, episode=4)  # a failure without reuse changes nothing
+    base.retain([case(e, episode=4)])
+    assert [k.problem for k in base.cases()] == [a, d, e]  # c (0.4) was the lowest now
+    # Equal trust: the least recently used goes, whatever the insertion order.
+    tied = bounded_base(2)
+    tied.retain([case(a), case(b)])
+    tied.revise([a], False, episode=5)  # a: 0.4, last used 5; b stays 0.5 (failure, unreused)
+    tied.revise([b], False, episode=5)  # b: 0.4, last used 5; a stays
+    tied.revise([a], True, episode=6)  # a: 0.5 used 6; b: 0.3 decays
+    tied.revise([b], True, episode=7)  # b: 0.4 used 7; a: 0.4 decays
+    tied.retain([case(c, episode=7)])  # c enters at 0.5: evicts the older use of 0.4: a
+    assert [k.problem for k in tied.cases()] == [b, c]
+
+
+def test_bounded_base_needs_the_episode_to_revise() -> None:
+    with pytest.raises(ValueError, match="episode"):
+        bounded_base(3).revise([], True)
+    with pytest.raises(ValueError, match="max_cases"):
+        CBRConfig(max_cases=0)
+
+
+@pytest.mark.parametrize("exact", [True, False])
+@pytest.mark.parametrize("max_cases", [1, 4, 9])
+def test_bounded_memory_stays_within_k_and_consistent(exact: bool, max_cases: int) -> None:
+    """A seeded random sequence of Revise / Retain: ≤ K cases after every Retain, and the
+    exact-match index and nearest-neighbour matrix agree with the stored cases."""
+    rng = np.random.default_rng(11)
+    base = bounded_base(max_cases, exact=exact, delta_zero=0.05)
+    for episode in range(40):
+        problems = [bytes(r) for r in (rng.random((6, SIZE)) < 0.3).astype(np.uint8)]
+        stored = [k.problem for k in base.cases()]
+        reused = list(rng.choice(len(stored), size=min(2, len(stored)), replace=False))
+        success = bool(rng.random() < 0.6)
+        base.revise([stored[i] for i in reused], success, episode=episode)
+        steps = rng.integers(1, 9, size=len(problems))
+        base.retain(
+            [case(p, steps=int(s), episode=episode) for p, s in zip(problems, steps, strict=True)]
+        )
+        assert len(base) <= max_cases
+        held = base.cases()
+        assert all(base.get(k.problem) == k for k in held)  # the exact-match index
+        assert base._rows == {k.problem: row for row, k in enumerate(held)}
+        if not exact:
+            matrix = base._matrix[: len(base)]  # the incremental matrix
+            assert matrix.tolist() == [list(k.problem) for k in held]
+            norms = base._sq_norms[: len(base)]
+            assert norms.tolist() == [float(sum(x * x for x in k.problem)) for k in held]
+            for query in problems:
+                assert base.retrieve(query) == _reference_retrieve(base, query)
+    assert base.nbytes() == len(base) * (SIZE + 40)
+
+
+def test_unbounded_base_ignores_the_episode_of_revise() -> None:
+    """The default base behaves as before: revising with or without the episode is the same."""
+    with_episode, without = nearest_base(), nearest_base()
+    for base in (with_episode, without):
+        base.retain([case(cells(i), steps=i + 1) for i in range(5)])
+    with_episode.revise([cells(1)], True, episode=3)
+    without.revise([cells(1)], True)
+    assert with_episode.cases() == without.cases()
+
+
+def test_bounded_state_dict_round_trip_keeps_last_use() -> None:
+    base = bounded_base(3)
+    base.retain([case(cells(0)), case(cells(1)), case(cells(2))])
+    base.revise([cells(0)], True, episode=4)
+    state = base.state_dict()
+    assert state["last_used"].tolist() == [4, 0, 0] and state["max_cases"] == 3
+    restored = bounded_base(3)
+    restored.load_state_dict(_through_files(state))
+    for b in (base, restored):
+        b.revise([cells(1)], True, episode=5)
+        b.retain([case(cells(3), episode=5), case(cells(4), episode=5)])
+    assert restored.cases() == base.cases()
+    assert restored.state_dict()["last_used"].tolist() == base.state_dict()["last_used"].tolist()
+    with pytest.raises(ValueError, match="max_cases"):
+        nearest_base().load_state_dict(state)  # an unbounded base refuses a bounded state
+
+
+def test_version_1_state_loads_as_unbounded_last_used_at_retention() -> None:
+    state = _used_base(exact=False).state_dict()
+    old = {k: v for k, v in state.items() if k not in ("max_cases", "last_used")}
+    old["version"] = 1
+    restored = nearest_base(delta_zero=0.2)
+    restored.load_state_dict(old)
+    assert restored.cases() == _used_base(exact=False).cases()
+    assert restored.state_dict()["last_used"].tolist() == state["episode"].tolist()
+
+
 # ---------------------------------------------------------------- state_dict
 
 
@@ -412,7 +522,9 @@ def test_empty_state_dict_round_trip() -> None:
     [
         (lambda s: s.pop("trust"), "missing"),
         (lambda s: s.update(extra=1), "unknown"),
-        (lambda s: s.update(version=2), "version"),
+        (lambda s: s.update(version=99), "version"),
+        (lambda s: s.update(max_cases=5), "max_cases"),
+        (lambda s: s.update(last_used=s["last_used"] - 100), "last_used"),
         (lambda s: s.update(problem_size=SIZE + 1), "problem_size"),
         (lambda s: s.update(exact=True), "exact"),
         (lambda s: s.update(theta_min=0.2), "theta_min"),

@@ -10,6 +10,7 @@ from hypothesis.extra import numpy as hnp
 
 from d2cbrl.cbr import (
     Case,
+    bounded_mask,
     exact_case_index,
     merge_temporary,
     nearest_case_index,
@@ -96,6 +97,16 @@ def test_retained_mask_keeps_trust_at_theta_min() -> None:
 def _matrix(rows: list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
     matrix = np.array(rows, dtype=np.float32)
     return matrix, (matrix**2).sum(axis=1).astype(np.float32)
+
+
+def test_bounded_mask_evicts_lowest_trust_then_least_recently_used_then_oldest() -> None:
+    trust = np.array([0.5, 0.3, 0.5, 0.5, 0.9, 0.3])
+    last_used = np.array([4, 9, 2, 2, 0, 9])
+    # Over a cap of 3, three go: the two at 0.3 (rows 1 and 5), then among the 0.5s the least
+    # recently used (rows 2 and 3, used in episode 2) the older one, row 2.
+    assert bounded_mask(trust, last_used, 3).tolist() == [True, False, False, True, True, False]
+    assert bounded_mask(trust, last_used, 6).all() and bounded_mask(trust, last_used, 9).all()
+    assert bounded_mask(trust, last_used, 1).tolist() == [False, False, False, False, True, False]
 
 
 def test_exact_case_index_requires_trust() -> None:

@@ -251,3 +251,61 @@ def test_flush_keeps_drops_and_range_decided_at_send_time() -> None:
     ch = channel(range_limit=1.0)
     ch.broadcast(0, 0, trajectory(), np.array([[0.0, 0.0], [0.0, 1.0], [5.0, 5.0]]))
     assert list(ch.flush()) == [1]  # agent 2 was out of range when the message left
+
+
+# ---------------------------------------------------------------- each fault alone (issue 10)
+
+
+def _script(ch: Channel[Case], positions: np.ndarray, steps: int = 60) -> dict:
+    """A seeded script of broadcasts (one per step, sender and length drawn), then a flush:
+    ``{(step, receiver): cases}`` of everything delivered (flush at step ``steps``)."""
+    script = np.random.default_rng(21)
+    got: dict[tuple[int, int], list[Case]] = {}
+    for step in range(steps):
+        for receiver, cases in ch.deliver(step).items():
+            got[(step, receiver)] = cases
+        if step < steps - 25:  # the last broadcasts arrive by delivery, not by flush
+            sender = int(script.integers(0, len(positions)))
+            cases = trajectory(int(script.integers(1, 9)), source=sender)
+            ch.broadcast(step, sender, cases, positions)
+    for receiver, cases in ch.flush().items():
+        got[(steps, receiver)] = cases
+    return got
+
+
+POSITIONS = np.array([[0.0, 0.0], [0.0, 3.0], [4.0, 0.0], [9.0, 9.0]])  # 4 agents
+
+
+def test_each_fault_alone_changes_exactly_what_it_should() -> None:
+    perfect = _script(channel(4), POSITIONS)
+    assert perfect and all(step < 60 for step, _ in perfect)
+    # Dropped: nothing ever arrives, not even at the end of the episode.
+    assert _script(channel(4, drop_prob=1.0), POSITIONS) == {}
+    # Delayed by d: the same messages, each exactly d steps later.
+    for d in (1, 5, 20):
+        delayed = _script(channel(4, delay=d), POSITIONS)
+        assert delayed == {(step + d, r): cases for (step, r), cases in perfect.items()}
+    # Out of range (3 cells, inclusive): a receiver farther from the sender gets nothing.
+    ranged = _script(channel(4, range_limit=3.0), POSITIONS)
+    expected: dict[tuple[int, int], list[Case]] = {}
+    for (step, receiver), cases in perfect.items():
+        near = [
+            c for c in cases if np.linalg.norm(POSITIONS[c.source] - POSITIONS[receiver]) <= 3.0
+        ]
+        if near:
+            expected[(step, receiver)] = near
+    assert ranged == expected and ranged != perfect
+    assert all(r != 3 for _, r in ranged)  # agent 3 is out of everyone's range
+    # Budget: every message keeps its 3 cases nearest the target; timing and receivers as before.
+    budgeted = _script(channel(4, case_budget=3), POSITIONS)
+    assert budgeted.keys() == perfect.keys()
+    for key, cases in perfect.items():
+        assert budgeted[key] == [c for c in cases if c.steps_to_go <= 3]
+    assert max(len(c) for c in perfect.values()) > 3  # the budget did bind
+
+
+def test_faults_are_seeded_and_deterministic() -> None:
+    faults = {"drop_prob": 0.5, "delay": 2, "range_limit": 5.0, "case_budget": 4}
+    first = _script(channel(4, seed=5, **faults), POSITIONS)
+    assert first == _script(channel(4, seed=5, **faults), POSITIONS)
+    assert first != _script(channel(4, seed=6, **faults), POSITIONS)

@@ -200,7 +200,7 @@ def test_bad_names_profiles_and_seeds_are_value_errors(kwargs: dict, message: st
 def test_the_readings_studies_are_experiment_1_with_more_axes() -> None:
     from d2cbrl.experiments.grids import ALL_EXPERIMENTS, STUDIES
 
-    assert list(STUDIES) == ["readings-coords", "readings-nocoords", "readings-nocoords-cbr"]
+    assert list(STUDIES)[:3] == ["readings-coords", "readings-nocoords", "readings-nocoords-cbr"]
     assert list(ALL_EXPERIMENTS) == [*PAPER_EXPERIMENTS, *STUDIES]
     for profile in PROFILES:
         coords = experiment_runs("readings-coords", profile)
@@ -223,3 +223,74 @@ def test_the_readings_studies_are_experiment_1_with_more_axes() -> None:
     labels = {tuple(r.label.values()) for r in experiment_runs("readings-nocoords-cbr", "quick")}
     assert ("d2cbrl", "terminate", 0.5) in labels
     assert all(r.config.algo == "idqn" for r in experiment_runs("readings-nocoords", "quick"))
+
+
+# ---------------------------------------------------------------- issue 10's studies
+
+ISSUE10 = {"exp-comm": 11, "exp-memory": 8, "exp-scale": 12, "exp-shifts": 12}  # settings
+
+
+def _flat(config: TrainConfig) -> dict[str, object]:
+    from d2cbrl.config import leaf_fields
+
+    return {name: _get(config, name) for name, _ in leaf_fields()}
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+@pytest.mark.parametrize("name", list(ISSUE10))
+def test_issue10_studies_are_experiment_1_nocoords_with_their_axes(name: str, profile: str) -> None:
+    from d2cbrl.experiments.grids import STUDIES
+
+    experiment = STUDIES[name]
+    runs = experiment_runs(name, profile)
+    base = PAPER_EXPERIMENTS["exp1-nocoords"].scale(profile)
+    assert len(experiment.settings(profile)) == ISSUE10[name]
+    assert len(runs) == ISSUE10[name] * base.seeds
+    assert len({r.run_id for r in runs}) == len(runs)
+    for run in runs:  # the profile's size, as Experiment 1 without coordinates
+        assert run.config.episodes == base.overrides["episodes"]
+        assert not run.config.env.global_coords
+    # The paper's default setting of each study is Experiment 1's own run (one id, one folder).
+    exp1 = {r.run_id for r in experiment_runs("exp1-nocoords", profile)}
+    assert (
+        len(exp1 & {r.run_id for r in runs})
+        == {"exp-memory": 2, "exp-comm": 2}.get(name, 3) * base.seeds
+    )
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_exp_comm_sweeps_one_fault_at_a_time_from_the_perfect_channel(profile: str) -> None:
+    runs = {r.label["channel"]: r.config for r in experiment_runs("exp-comm", profile, seeds=[0])}
+    perfect = _flat(runs.pop("perfect"))
+    assert _flat(runs.pop("no sharing")) == {**perfect, "sharing": False}
+    assert _flat(runs.pop("dqn_sh_cbr")) == {**perfect, "algo": "dqn_sh_cbr"}
+    faults: dict[str, list[object]] = {}
+    for label, config in runs.items():
+        differ = {k: v for k, v in _flat(config).items() if perfect[k] != v}
+        assert len(differ) == 1, label  # exactly one fault
+        ((field, value),) = differ.items()
+        assert label.startswith(field.removeprefix("channel."))
+        faults.setdefault(field, []).append(value)
+    assert faults["channel.drop_prob"] == [0.25, 0.5, 0.75, 1.0]
+    assert faults["channel.delay"] == [5, 20]
+    grid = perfect["env.grid_size"]
+    assert faults["channel.range_limit"] == [float(round(grid / 3))]  # a third of the side
+    assert faults["channel.case_budget"] == [round(grid / 3)]
+
+
+def test_exp_memory_exp_scale_exp_shifts_axes() -> None:
+    memory = experiment_runs("exp-memory", "paper", seeds=[0])
+    assert [(r.config.algo, r.config.cbr.max_cases) for r in memory] == [
+        (algo, k) for algo in ("dqn_sh_cbr", "d2cbrl") for k in (None, 100, 50, 20)
+    ]
+    smoke = {r.config.cbr.max_cases for r in experiment_runs("exp-memory", "smoke")}
+    assert smoke == {None, 20, 10, 5}
+    scale = experiment_runs("exp-scale", "quick", seeds=[0])
+    assert {(r.config.algo, r.config.env.n_agents) for r in scale} == {
+        (a, n) for a in ("idqn", "dqn_sh_cbr", "d2cbrl") for n in (2, 3, 4, 5)
+    }
+    shifts = experiment_runs("exp-shifts", "quick", seeds=[0])
+    assert [r.label["shift_schedule"] for r in shifts[:4]] == [
+        "full_resample", "target_only", "obstacles_only", "drift_obstacles"
+    ]  # fmt: skip
+    assert all(make_env(r.config).shift_schedule is not None for r in shifts)

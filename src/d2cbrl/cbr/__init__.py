@@ -5,10 +5,11 @@ numpy only. The paper's rules are the pure functions of :mod:`d2cbrl.cbr.rules`
 storage that applies them quickly.
 """
 
-from d2cbrl.cbr.case import Case, make_problem
+from d2cbrl.cbr.case import CASE_FIELD_BYTES, Case, case_bytes, make_problem, problem_bytes
 from d2cbrl.cbr.case_base import CaseBase
 from d2cbrl.cbr.rules import (
     TRUST_DECIMALS,
+    bounded_mask,
     exact_case_index,
     merge_temporary,
     nearest_case_index,
@@ -19,16 +20,20 @@ from d2cbrl.cbr.rules import (
 from d2cbrl.cbr.temporary import OthersTCB, OwnTCB, loop_erased
 
 __all__ = [
+    "CASE_FIELD_BYTES",
     "TRUST_DECIMALS",
     "Case",
     "CaseBase",
     "OthersTCB",
     "OwnTCB",
+    "bounded_mask",
+    "case_bytes",
     "exact_case_index",
     "loop_erased",
     "make_problem",
     "merge_temporary",
     "nearest_case_index",
+    "problem_bytes",
     "replaces_existing",
     "retained_mask",
     "revise_trust",

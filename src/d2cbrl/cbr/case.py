@@ -7,6 +7,11 @@ it, in which episode) for analysis; no rule of the paper reads it.
 
 Problems are ``bytes`` so that a case is immutable, hashable (the exact-match index)
 and cheap to share between agents without copying.
+
+A case's size in bytes (:func:`case_bytes`, for memory and bandwidth budgets) is its problem
+plus its five numeric fields at 8 bytes each (action, steps_to_go, source, episode: int64;
+trust: float64), as :class:`~d2cbrl.cbr.case_base.CaseBase` stores them; the case base's own
+bookkeeping (indexes, the nearest-neighbour matrix, the last-use episode) is not counted.
 """
 
 from __future__ import annotations
@@ -18,7 +23,10 @@ import numpy.typing as npt
 
 from d2cbrl.checks import as_float, as_int
 
-__all__ = ["Case", "make_problem"]
+__all__ = ["CASE_FIELD_BYTES", "Case", "case_bytes", "make_problem", "problem_bytes"]
+
+#: Bytes of a case besides its problem: action, trust, steps_to_go, source, episode, 8 each.
+CASE_FIELD_BYTES = 5 * 8
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,3 +92,14 @@ def make_problem(
     if pos.shape != (2,) or not np.issubdtype(pos.dtype, np.integer):
         raise ValueError(f"position must be 2 integers (row, col), got {position!r}")
     return problem + pos.astype("<i8").tobytes()
+
+
+def problem_bytes(view_size: int, global_coords: bool) -> int:
+    """Length of :func:`make_problem`'s problem for an ``F × F`` view: ``4·F·F``, plus 16
+    (two int64) with global coordinates."""
+    return 4 * view_size * view_size + (16 if global_coords else 0)
+
+
+def case_bytes(view_size: int, global_coords: bool) -> int:
+    """Size in bytes of one case (see the module doc): problem plus :data:`CASE_FIELD_BYTES`."""
+    return problem_bytes(view_size, global_coords) + CASE_FIELD_BYTES

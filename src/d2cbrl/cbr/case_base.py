@@ -9,6 +9,16 @@ the storage that makes them fast:
   squared norms, grown by capacity doubling and appended to incrementally, so that
   nearest-neighbour retrieval is one matrix–vector product;
 * removals compact every array in place, preserving insertion order.
+
+Bounded memories (beyond the paper, issue 10): with ``config.max_cases = K`` Retain ends by
+evicting cases until at most K remain (:func:`~d2cbrl.cbr.rules.bounded_mask`: lowest trust
+first, then least recently used, then oldest), so the base holds ≤ K cases after every Retain.
+A case's *last use* is the latest episode whose Revise listed it as reused (its action was
+executed in that episode, after Retrieve returned it); a case never reused since it was
+retained — entered, or was replaced by a better candidate — counts from its retention
+episode, the ``episode`` of the case that was retained. Evictions compact the arrays, the
+matrix and the exact-match index like any other removal. Unbounded (the default), nothing
+of this runs and the base behaves exactly as before.
 """
 
 from __future__ import annotations
@@ -19,8 +29,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from d2cbrl.cbr.case import Case
+from d2cbrl.cbr.case import CASE_FIELD_BYTES, Case
 from d2cbrl.cbr.rules import (
+    bounded_mask,
     exact_case_index,
     nearest_case_index,
     replaces_existing,
@@ -32,8 +43,16 @@ from d2cbrl.config import CBRConfig
 __all__ = ["CaseBase"]
 
 _INITIAL_CAPACITY = 64
-_STATE_VERSION = 1
-_HYPERPARAMETERS = ("theta_min", "epsilon_d", "t_init", "delta_plus", "delta_minus", "delta_zero")
+_STATE_VERSION = 2  # 2: + max_cases and last_used (issue 10); a version 1 state still loads
+_HYPERPARAMETERS = (
+    "theta_min",
+    "epsilon_d",
+    "t_init",
+    "delta_plus",
+    "delta_minus",
+    "delta_zero",
+    "max_cases",
+)
 # state_dict array entries: name -> dtype (all shaped (n_cases,) except problems).
 _STATE_ARRAYS: dict[str, type[np.generic]] = {
     "problems": np.uint8,
@@ -42,6 +61,7 @@ _STATE_ARRAYS: dict[str, type[np.generic]] = {
     "steps_to_go": np.int64,
     "source": np.int64,
     "episode": np.int64,
+    "last_used": np.int64,
 }
 
 
@@ -75,6 +95,7 @@ class CaseBase:
         self.theta_min = config.theta_min
         self.epsilon_d = config.epsilon_d
         self.t_init = config.t_init
+        self.max_cases = config.max_cases
         self._allocate(_INITIAL_CAPACITY)
 
     # ------------------------------------------------------------------ storage
@@ -89,6 +110,7 @@ class CaseBase:
         self._steps_to_go = np.zeros(capacity, dtype=np.int64)
         self._source = np.zeros(capacity, dtype=np.int64)
         self._episode = np.zeros(capacity, dtype=np.int64)
+        self._last_used = np.zeros(capacity, dtype=np.int64)  # episode of last reuse/retention
         # Only nearest-neighbour retrieval needs the problems as vectors.
         matrix_rows = 0 if self.exact else capacity
         self._matrix = np.zeros((matrix_rows, self.problem_size), dtype=np.float32)
@@ -107,16 +129,18 @@ class CaseBase:
 
         self._action, self._trust = grown(self._action), grown(self._trust)
         self._steps_to_go, self._source = grown(self._steps_to_go), grown(self._source)
-        self._episode = grown(self._episode)
+        self._episode, self._last_used = grown(self._episode), grown(self._last_used)
         self._matrix, self._sq_norms = grown(self._matrix), grown(self._sq_norms)
 
     def _write(self, row: int, case: Case) -> None:
-        """Store ``case``'s solution and provenance in ``row``, with trust t_init."""
+        """Store ``case``'s solution and provenance in ``row``, with trust t_init, retained
+        (so last used) in ``case.episode``."""
         self._action[row] = case.action
         self._trust[row] = self.t_init
         self._steps_to_go[row] = case.steps_to_go
         self._source[row] = case.source
         self._episode[row] = case.episode
+        self._last_used[row] = case.episode
 
     def _append(self, case: Case) -> None:
         """Insert ``case`` as the newest row."""
@@ -136,7 +160,15 @@ class CaseBase:
         """Drop the rows where ``keep`` is False, compacting in insertion order."""
         kept = np.flatnonzero(keep)
         n_kept = len(kept)
-        for array in (self._action, self._trust, self._steps_to_go, self._source, self._episode):
+        arrays = (
+            self._action,
+            self._trust,
+            self._steps_to_go,
+            self._source,
+            self._episode,
+            self._last_used,
+        )
+        for array in arrays:
             array[:n_kept] = array[kept]  # fancy indexing copies first: overlap is safe
         if not self.exact:
             self._matrix[:n_kept] = self._matrix[kept]
@@ -191,7 +223,9 @@ class CaseBase:
             )
         return None if row is None else self._case_at(row)
 
-    def revise(self, reused: Collection[bytes], success: bool) -> None:
+    def revise(
+        self, reused: Collection[bytes], success: bool, *, episode: int | None = None
+    ) -> None:
         """Revise (Eq. 6) every stored case with one agent's episode outcome.
 
         Args:
@@ -199,8 +233,15 @@ class CaseBase:
                 action was executed this episode. Problems no longer in the base (e.g.
                 removed by an earlier Retain of a shared base) are ignored.
             success: whether that agent reached the target.
+            episode: the episode being revised: the reused cases' last use (for a bounded
+                base's eviction; required when ``max_cases`` is set).
         """
+        if episode is None and self.max_cases is not None:
+            raise ValueError("revise needs the episode when the case base is bounded (max_cases)")
         reused_rows = {self._rows[p] for p in reused if p in self._rows}
+        if episode is not None:
+            for row in reused_rows:
+                self._last_used[row] = max(int(self._last_used[row]), episode)
         c = self.config
         for row in range(self._n):
             self._trust[row] = revise_trust(
@@ -220,7 +261,8 @@ class CaseBase:
         trust t_init (the candidate's own trust is ignored). A stored problem is replaced
         — action, steps_to_go, provenance, and trust reset to t_init, keeping its place
         in insertion order — only by a candidate with strictly smaller steps_to_go.
-        Finally every case with trust < θ_min is removed.
+        Then every case with trust < θ_min is removed; finally, with ``max_cases`` set,
+        cases are evicted down to ``max_cases`` (:func:`~d2cbrl.cbr.rules.bounded_mask`).
         """
         for candidate in candidates:
             row = self._rows.get(candidate.problem)
@@ -231,6 +273,10 @@ class CaseBase:
         keep = retained_mask(self._trust[: self._n], self.theta_min)
         if not keep.all():
             self._keep_rows(keep)
+        if self.max_cases is not None and self._n > self.max_cases:
+            self._keep_rows(
+                bounded_mask(self._trust[: self._n], self._last_used[: self._n], self.max_cases)
+            )
 
     # ------------------------------------------------------------------ inspection
 
@@ -239,6 +285,17 @@ class CaseBase:
         self._check_problem(problem, "problem")
         row = self._rows.get(problem)
         return None if row is None else self._case_at(row)
+
+    def last_used(self, problem: bytes) -> int | None:
+        """The episode of the stored case's last use (see the module doc), or None."""
+        self._check_problem(problem, "problem")
+        row = self._rows.get(problem)
+        return None if row is None else int(self._last_used[row])
+
+    def nbytes(self) -> int:
+        """The stored cases' size in bytes (:func:`~d2cbrl.cbr.case.case_bytes`: problem plus
+        :data:`~d2cbrl.cbr.case.CASE_FIELD_BYTES` per case)."""
+        return self._n * (self.problem_size + CASE_FIELD_BYTES)
 
     def cases(self) -> list[Case]:
         """All stored cases, oldest first."""
@@ -262,7 +319,8 @@ class CaseBase:
         """Everything needed to restore the base: numpy arrays and Python primitives only.
 
         Arrays: ``problems`` ``(n_cases, problem_size)`` uint8; ``action``, ``steps_to_go``,
-        ``source``, ``episode`` ``(n_cases,)`` int64; ``trust`` ``(n_cases,)`` float64.
+        ``source``, ``episode``, ``last_used`` ``(n_cases,)`` int64; ``trust`` ``(n_cases,)``
+        float64.
         """
         n = self._n
         problems = np.frombuffer(b"".join(self._problems), dtype=np.uint8)
@@ -277,6 +335,7 @@ class CaseBase:
             "steps_to_go": self._steps_to_go[:n].copy(),
             "source": self._source[:n].copy(),
             "episode": self._episode[:n].copy(),
+            "last_used": self._last_used[:n].copy(),
         }
         return state
 
@@ -288,6 +347,7 @@ class CaseBase:
         """
         if not isinstance(state, dict):
             raise ValueError(f"state must be a dict, got {type(state).__name__}")
+        state = _upgraded(state)
         expected = {"version", "problem_size", "exact", *_HYPERPARAMETERS, *_STATE_ARRAYS}
         if missing := sorted(expected - state.keys()):
             raise ValueError(f"state_dict is missing {missing}")
@@ -315,7 +375,7 @@ class CaseBase:
                 f"got {problems.shape}"
             )
         n = problems.shape[0]
-        for name in ("action", "trust", "steps_to_go", "source", "episode"):
+        for name in ("action", "trust", "steps_to_go", "source", "episode", "last_used"):
             if state[name].shape != (n,):
                 raise ValueError(
                     f"state_dict[{name!r}] must have shape ({n},), got {state[name].shape}"
@@ -323,7 +383,8 @@ class CaseBase:
         trust = state["trust"]
         if not np.all((trust >= 0.0) & (trust <= 1.0)):  # also rejects NaN
             raise ValueError("state_dict['trust'] must lie in [0, 1]")
-        for name, minimum in (("action", 0), ("steps_to_go", 1), ("source", 0), ("episode", 0)):
+        minimums = (("action", 0), ("steps_to_go", 1), ("source", 0), ("episode", 0))
+        for name, minimum in (*minimums, ("last_used", 0)):
             if n and state[name].min() < minimum:
                 raise ValueError(f"state_dict[{name!r}] must be >= {minimum}")
         problem_list = [row.tobytes() for row in problems]
@@ -336,9 +397,23 @@ class CaseBase:
         self._steps_to_go[:n] = state["steps_to_go"]
         self._source[:n] = state["source"]
         self._episode[:n] = state["episode"]
+        self._last_used[:n] = state["last_used"]
         if not self.exact:
             self._matrix[:n] = problems  # cast to float32 on assignment
             self._sq_norms[:n] = _sq_norms(problems)
         self._problems = problem_list
         self._rows = {problem: row for row, problem in enumerate(problem_list)}
         self._n = n
+
+
+def _upgraded(state: dict[str, Any]) -> dict[str, Any]:
+    """A version 1 state (before bounded memories) as version 2: unbounded, and every case
+    last used when it was retained. Other states are returned as they are."""
+    if state.get("version") != 1 or "episode" not in state:
+        return state
+    return {
+        **state,
+        "version": _STATE_VERSION,
+        "max_cases": None,
+        "last_used": np.array(state["episode"], copy=True),
+    }

@@ -20,6 +20,7 @@ from d2cbrl.cbr.case import Case
 
 __all__ = [
     "TRUST_DECIMALS",
+    "bounded_mask",
     "exact_case_index",
     "merge_temporary",
     "nearest_case_index",
@@ -75,6 +76,24 @@ def replaces_existing(candidate_steps_to_go: int, stored_steps_to_go: int) -> bo
 def retained_mask(trust: npt.NDArray[np.float64], theta_min: float) -> npt.NDArray[np.bool_]:
     """Retain: which cases survive — "cases with trust below θ_min are discarded"."""
     return np.asarray(trust) >= theta_min
+
+
+def bounded_mask(
+    trust: npt.NDArray[np.float64], last_used: npt.NDArray[np.int64], max_cases: int
+) -> npt.NDArray[np.bool_]:
+    """Bounded Retain (beyond the paper, issue 10): which cases survive a cap of ``max_cases``.
+
+    While more than ``max_cases`` cases are stored, evict the lowest trust first; among equal
+    trust the least recently used (smallest ``last_used``, the episode of the case's last
+    reuse, else of its retention); among those the earliest inserted (lowest row). Rows are in
+    insertion order, so the result keeps the ``max_cases`` best by (trust, last use, row).
+    """
+    n = len(trust)
+    keep = np.ones(n, dtype=np.bool_)
+    if n > max_cases:
+        order = np.lexsort((np.arange(n), last_used, trust))  # trust first, then last use, row
+        keep[order[: n - max_cases]] = False
+    return keep
 
 
 def exact_case_index(

@@ -9,11 +9,13 @@ checkpoint.
 
 A :class:`ShiftSchedule` decides *what* changes at a shift; the environment decides *when*
 (every ``shift_every`` episodes). The paper's schedule (Section VI-A) is :class:`FullResample`.
+:data:`SHIFT_SCHEDULES` names the four built in (the config's ``env.shift_schedule``).
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -26,6 +28,7 @@ __all__ = [
     "ENV_STREAM",
     "LAYOUT_STREAM",
     "MAX_LAYOUT_TRIES",
+    "SHIFT_SCHEDULES",
     "STARTS_STREAM",
     "DriftObstacles",
     "FullResample",
@@ -35,6 +38,7 @@ __all__ = [
     "ShiftSchedule",
     "TargetOnly",
     "all_reachable",
+    "make_schedule",
     "sample_layout",
     "sample_starts",
 ]
@@ -378,3 +382,22 @@ class DriftObstacles:
 
     def __repr__(self) -> str:
         return f"DriftObstacles(n_moved={self.n_moved})"
+
+
+#: The built-in schedules by name (``env.shift_schedule``): what a shift changes.
+SHIFT_SCHEDULES: dict[str, Callable[[], ShiftSchedule]] = {
+    "full_resample": FullResample,
+    "target_only": TargetOnly,
+    "obstacles_only": ObstaclesOnly,
+    "drift_obstacles": DriftObstacles,  # 2 obstacles moved per shift
+}
+
+
+def make_schedule(name: str) -> ShiftSchedule:
+    """A fresh schedule of :data:`SHIFT_SCHEDULES`; ValueError naming the valid ones otherwise."""
+    if name not in SHIFT_SCHEDULES:
+        raise ValueError(
+            f"shift_schedule must be a ShiftSchedule or one of {', '.join(SHIFT_SCHEDULES)}, "
+            f"got {name!r}"
+        )
+    return SHIFT_SCHEDULES[name]()

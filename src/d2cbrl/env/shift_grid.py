@@ -95,7 +95,10 @@ Arguments
 - ``collision`` (``"stay"``): what a collision does besides its penalty: ``"stay"`` (the agent
   stays put and goes on) or ``"terminate"`` (its episode ends, unsuccessful).
 - ``render_mode`` (None): ``"rgb_array"`` or ``"ansi"``.
-- ``shift_schedule`` (None → ``FullResample()``): what changes at a shift.
+- ``shift_schedule`` (None → ``FullResample()``): what changes at a shift; a
+  :class:`~d2cbrl.env.layouts.ShiftSchedule`, or the name of a built-in one
+  (:data:`~d2cbrl.env.layouts.SHIFT_SCHEDULES`: ``"full_resample"``, ``"target_only"``,
+  ``"obstacles_only"``, ``"drift_obstacles"``).
 
 Invalid arguments, actions or options raise ``ValueError`` naming the problem, before any
 state changes. Returned arrays are fresh every call; the layout's arrays are read-only.
@@ -122,7 +125,7 @@ from d2cbrl.env.core import (
     step_reward,
     view_at,
 )
-from d2cbrl.env.layouts import FullResample, Layout, LayoutSpec, ShiftSchedule
+from d2cbrl.env.layouts import FullResample, Layout, LayoutSpec, ShiftSchedule, make_schedule
 from d2cbrl.env.render import render_ansi, render_rgb
 
 __all__ = ["ShiftGrid"]
@@ -163,7 +166,7 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
         global_coords: bool = False,
         collision: str = "stay",
         render_mode: str | None = None,
-        shift_schedule: ShiftSchedule | None = None,
+        shift_schedule: ShiftSchedule | str | None = None,
     ) -> None:
         self.grid_size = as_int(grid_size, "grid_size", minimum=2)
         self.n_agents = as_int(n_agents, "n_agents", minimum=1)
@@ -198,6 +201,8 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
         self.render_mode = render_mode
         if shift_schedule is None:
             shift_schedule = FullResample()
+        elif isinstance(shift_schedule, str):
+            shift_schedule = make_schedule(shift_schedule)
         elif not isinstance(shift_schedule, ShiftSchedule):
             raise ValueError(
                 f"shift_schedule must have a layout(index, spec) method, got {shift_schedule!r}"

@@ -32,6 +32,25 @@ same number of layouts and so of shifts per run):
 - ``smoke``: seconds, for tests: an 8×8-ish grid, a 5×5 view, a few episodes, one seed, a tiny
   replay.
 
+Beyond the paper (issue 10), :data:`STUDIES`: ``readings-*`` (issue 8), and
+
+==================  =====================================================  ===================
+study               grid (paper profile; all without coordinates)          report section
+==================  =====================================================  ===================
+``exp-comm``        D²CBRL-DQN under each channel fault alone (drop,        success, reward,
+                    delay, range, budget: one-factor sweeps from the        recovery vs fault
+                    perfect channel) + no sharing and DQN_Sh(CBR);
+                    500 ep × 5 seeds = 55 runs
+``exp-memory``      {dqn_sh_cbr, d2cbrl} × max_cases ∈ {∞, 100, 50, 20};     cases, bytes vs
+                    500 ep × 5 seeds = 40 runs                              success, reward
+``exp-scale``       the three learners × N ∈ {2, 3, 4, 5}; 60 runs           generic
+``exp-shifts``      the three learners × the four shift schedules; 60 runs  generic
+==================  =====================================================  ===================
+
+A one-factor sweep is a :class:`Variants` axis: named settings, each a bundle of overrides,
+where the axes' product would hold settings nobody asked for (every fault at once, or a
+"no sharing" DQN_Sh(CBR)).
+
 Seeds are ``0 … k−1``; the environment's layouts derive from the run seed alone
 (:func:`d2cbrl.training.run_streams`), so all settings run with one seed meet the same layouts
 (paired comparisons).
@@ -44,7 +63,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from d2cbrl.config import TrainConfig
+from d2cbrl.config import SHIFT_SCHEDULES, TrainConfig
 
 __all__ = [
     "ALL_EXPERIMENTS",
@@ -55,6 +74,8 @@ __all__ = [
     "Experiment",
     "RunSpec",
     "Scale",
+    "Variant",
+    "Variants",
     "experiment_configs",
     "experiment_runs",
     "get_experiment",
@@ -74,6 +95,39 @@ class Axis:
     name: str
     field: str
     values: tuple[Any, ...]
+
+    def label_of(self, value: Any) -> Any:
+        """What a run's label holds for ``value``: the value itself."""
+        return value
+
+    def changes(self, value: Any) -> dict[str, Any]:
+        """The config overrides of ``value``: its one field."""
+        return {self.field: value}
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One named setting of a :class:`Variants` axis: config overrides (dotted field → value)."""
+
+    name: str
+    overrides: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class Variants:
+    """A dimension of named settings, each its own bundle of overrides (one-factor sweeps and
+    reference settings beside them). A run's label holds the variant's ``name``."""
+
+    name: str
+    values: tuple[Variant, ...]
+
+    def label_of(self, value: Variant) -> str:
+        """The variant's name."""
+        return value.name
+
+    def changes(self, value: Variant) -> dict[str, Any]:
+        """The variant's overrides."""
+        return dict(value.overrides)
 
 
 @dataclass(frozen=True)
@@ -127,7 +181,7 @@ class Experiment:
     name: str
     description: str
     artefacts: tuple[str, ...]  # the paper's tables / figures it reproduces ("table1", "fig3a")
-    axes: tuple[Axis, ...]
+    axes: tuple[Axis | Variants, ...]
     profiles: Mapping[str, Scale]
 
     def axis_values(self, profile: str) -> dict[str, tuple[Any, ...]]:
@@ -142,11 +196,21 @@ class Experiment:
 
     def settings(self, profile: str = "paper") -> list[dict[str, Any]]:
         """The grid's settings as labels (axis name → value), the axes' product in order."""
+        return [label for label, _ in self._grid(profile)]
+
+    def _grid(self, profile: str) -> list[tuple[dict[str, Any], dict[str, Any]]]:
+        """(label, config overrides) of every setting, the axes' product in order."""
         values = self.axis_values(profile)
-        names = list(values)
-        return [
-            dict(zip(names, combo, strict=True)) for combo in itertools.product(*values.values())
+        per_axis = [
+            [(axis.name, axis.label_of(v), axis.changes(v)) for v in values[axis.name]]
+            for axis in self.axes
         ]
+        grid = []
+        for combo in itertools.product(*per_axis):
+            label = {name: value for name, value, _ in combo}
+            changes = {f: v for _, _, overrides in combo for f, v in overrides.items()}
+            grid.append((label, changes))
+        return grid
 
     def n_runs(self, profile: str = "paper") -> int:
         """Settings × seeds under ``profile``."""
@@ -160,12 +224,10 @@ class Experiment:
         scale = self.scale(profile)
         seed_list = list(range(scale.seeds)) if seeds is None else _checked_seeds(seeds)
         base = TrainConfig().replace(**scale.overrides)
-        fields = {axis.name: axis.field for axis in self.axes}
-        settings = self.settings(profile)
+        grid = self._grid(profile)
         out: list[RunSpec] = []
         for seed in seed_list:
-            for label in settings:
-                changes = {fields[name]: value for name, value in label.items()}
+            for label, changes in grid:
                 config = base.replace(seed=seed, **changes)
                 out.append(RunSpec(self.name, profile, dict(label), config))
         return out
@@ -414,6 +476,86 @@ STUDIES["readings-nocoords-cbr"] = Experiment(
         Axis("epsilon_d", "cbr.epsilon_d", (0.5, 1.5, 2.5)),
     ),
     profiles=PAPER_EXPERIMENTS["exp1-nocoords"].profiles,
+)
+
+
+# -- issue 10: unreliable radios, bounded memories, bigger teams, other shifts -----------------
+#
+# All on Experiment 1's no-coordinates profiles (the paper's harder setting, and Experiment 2's).
+
+_NOCOORDS = PAPER_EXPERIMENTS["exp1-nocoords"].profiles
+
+
+def _comm_variants(radius: float, budget: int) -> tuple[Variant, ...]:
+    """Each fault of the channel alone, from the perfect channel, and the two references.
+    ``radius`` and ``budget`` are a third of the profile's grid side (cells, cases)."""
+    return (
+        Variant("no sharing", {"algo": "d2cbrl", "sharing": False}),
+        Variant("dqn_sh_cbr", {"algo": "dqn_sh_cbr"}),
+        Variant("perfect", {"algo": "d2cbrl"}),  # drop 0, delay 0, unlimited range and budget
+        Variant("drop_prob=0.25", {"algo": "d2cbrl", "channel.drop_prob": 0.25}),
+        Variant("drop_prob=0.5", {"algo": "d2cbrl", "channel.drop_prob": 0.5}),
+        Variant("drop_prob=0.75", {"algo": "d2cbrl", "channel.drop_prob": 0.75}),
+        Variant("drop_prob=1.0", {"algo": "d2cbrl", "channel.drop_prob": 1.0}),
+        Variant("delay=5", {"algo": "d2cbrl", "channel.delay": 5}),
+        Variant("delay=20", {"algo": "d2cbrl", "channel.delay": 20}),
+        Variant(f"range_limit={radius:g}", {"algo": "d2cbrl", "channel.range_limit": radius}),
+        Variant(f"case_budget={budget}", {"algo": "d2cbrl", "channel.case_budget": budget}),
+    )
+
+
+def _with_axis_values(
+    profiles: Mapping[str, Scale], values: Mapping[str, Mapping[str, tuple[Any, ...]]]
+) -> dict[str, Scale]:
+    """``profiles`` with per-profile ``axis_values`` (profile → axis name → values)."""
+    return {
+        name: Scale(scale.seeds, scale.overrides, {**scale.axis_values, **values.get(name, {})})
+        for name, scale in profiles.items()
+    }
+
+
+STUDIES["exp-comm"] = Experiment(
+    name="exp-comm",
+    description="D²CBRL-DQN over an unreliable radio: each fault of the channel alone (drop "
+    "probability, delay, range limit, case budget), beside no sharing and DQN_Sh(CBR); "
+    "no coordinates",
+    artefacts=(),
+    axes=(Variants("channel", _comm_variants(10.0, 10)),),  # paper: G = 30
+    profiles=_with_axis_values(
+        _NOCOORDS,
+        {
+            "quick": {"channel": _comm_variants(5.0, 5)},  # G = 15
+            "smoke": {"channel": _comm_variants(3.0, 3)},  # G = 8
+        },
+    ),
+)
+STUDIES["exp-memory"] = Experiment(
+    name="exp-memory",
+    description="bounded memories: DQN_Sh(CBR) and D²CBRL-DQN with at most K cases per case "
+    "base, K ∈ {unbounded, 100, 50, 20}; no coordinates",
+    artefacts=(),
+    axes=(
+        Axis("algo", "algo", ("dqn_sh_cbr", "d2cbrl")),
+        Axis("max_cases", "cbr.max_cases", (None, 100, 50, 20)),
+    ),
+    # The smoke runs' bases hold tens of cases: smaller caps, so that eviction runs there.
+    profiles=_with_axis_values(_NOCOORDS, {"smoke": {"max_cases": (None, 20, 10, 5)}}),
+)
+STUDIES["exp-scale"] = Experiment(
+    name="exp-scale",
+    description="team size: the three learners with N ∈ {2, 3, 4, 5} agents (the paper's "
+    "Section VI-A sizes); no coordinates",
+    artefacts=(),
+    axes=(_ALGOS, Axis("n_agents", "env.n_agents", (2, 3, 4, 5))),
+    profiles=_NOCOORDS,
+)
+STUDIES["exp-shifts"] = Experiment(
+    name="exp-shifts",
+    description="kinds of shift: the three learners under each shift schedule (full resample, "
+    "target only, obstacles only, drifting obstacles); no coordinates",
+    artefacts=(),
+    axes=(_ALGOS, Axis("shift_schedule", "env.shift_schedule", SHIFT_SCHEDULES)),
+    profiles=_NOCOORDS,
 )
 
 

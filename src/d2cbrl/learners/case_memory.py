@@ -9,6 +9,9 @@
 
 All three satisfy :class:`CaseMemory`; the learner composes one with a DQN and, for D²CBRL-DQN,
 a :class:`~d2cbrl.comm.Channel`.
+
+``cbr.max_cases = K`` bounds every case base (D²CBRL-DQN: each agent's own; DQN_Sh(CBR): the one
+shared base) to K cases after each Retain (:mod:`d2cbrl.cbr.case_base`, bounded memories).
 """
 
 from __future__ import annotations
@@ -133,7 +136,7 @@ class SharedCaseMemory:
         """Unified Revise: Eq. 6 once per agent outcome (agent order); then Retain every
         successful agent's trajectory (no channel: nothing is received)."""
         for agent_reused, agent_success in zip(reused, success, strict=True):
-            self.case_base.revise(agent_reused, agent_success)
+            self.case_base.revise(agent_reused, agent_success, episode=episode)
         candidates: list[Case] = []
         for agent, (own, others) in enumerate(zip(own_tcbs, others_tcbs, strict=True)):
             candidates += retain_candidates(
@@ -186,7 +189,7 @@ class DistributedCaseMemory:
     ) -> None:
         """Per agent: Revise with its own outcome, then Retain own ∪ received (Eq. 7)."""
         for agent, case_base in enumerate(self.case_bases):
-            case_base.revise(reused[agent], success[agent])
+            case_base.revise(reused[agent], success[agent], episode=episode)
             case_base.retain(
                 retain_candidates(
                     own_tcbs[agent],

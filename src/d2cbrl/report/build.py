@@ -9,9 +9,12 @@ experiment         tables                                      figures
 ``exp1-nocoords``  ``table2`` (Table II), ``table2_claims``    ``fig4a``, ``fig4b``
 ``exp2``           ``fig5_table``, ``fig5_claims``             ``fig5a`` cases, ``fig5b`` bars
 ``exp3``           ``fig6_table``                              ``fig6a`` reward, ``fig6b`` success
+``exp-comm``       ``exp_comm_table`` (+ sent bytes)           ``exp_comm_faults`` vs each fault
+``exp-memory``     ``exp_memory_table`` (cases, KiB)           ``exp_memory_memory``
 anything else      ``<name>_table``                            ``<name>_reward``, ``_steps``
 =================  ==========================================  ================================
 
+The two studies beyond the paper (issue 10, :mod:`.studies`) have no paper artefact.
 Every experiment also gets ``<name>_adaptation``, adaptation after each shift (recovery,
 zero-shot success, AUC20, post-shift collisions and their share from cases), and the figure
 ``<name>_recovery`` of recovery per shift per condition — beyond the paper (issue 10); ``<name>``
@@ -33,7 +36,7 @@ from typing import NamedTuple
 from matplotlib.figure import Figure
 
 from d2cbrl.io import atomic_write_bytes
-from d2cbrl.report import figures, readme, tables
+from d2cbrl.report import figures, readme, studies, tables
 from d2cbrl.report.conditions import ExperimentResults, load_results
 from d2cbrl.report.tables import Table
 
@@ -148,6 +151,30 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         reproduces="Fig. 6",
         tables=lambda e: [tables.fig6_table(e)],
         figures=_exp3_figures,
+    ),
+    "exp-comm": ExperimentSpec(
+        title="Unreliable radios (issue 10)",
+        reproduces="",
+        tables=lambda e: [studies.comm_table(e, "exp_comm_table")],
+        figures=lambda e: [
+            (
+                "exp_comm_faults",
+                "exp-comm: success, reward and recovery after shift against each channel fault",
+                lambda: studies.fault_figure(e, "exp-comm — D²CBRL-DQN under each channel fault"),
+            )
+        ],
+    ),
+    "exp-memory": ExperimentSpec(
+        title="Bounded memories (issue 10)",
+        reproduces="",
+        tables=lambda e: [studies.memory_table(e, "exp_memory_table")],
+        figures=lambda e: [
+            (
+                "exp_memory_memory",
+                "exp-memory: success and reward against the memory held",
+                lambda: studies.memory_figure(e, "exp-memory — success and reward vs memory"),
+            )
+        ],
     ),
 }
 
@@ -265,7 +292,7 @@ def _found_table(experiments: Sequence[ExperimentResults]) -> list[str]:
         spec = EXPERIMENTS.get(e.name)
         seeds = ", ".join(map(str, e.seeds)) or "—"
         lines.append(
-            f"| `{e.name}` | {spec.reproduces if spec else '—'} | {e.profile or 'unknown'} "
+            f"| `{e.name}` | {(spec.reproduces if spec else '') or '—'} | {e.profile or 'unknown'} "
             f"| {len(e.conditions)} | {e.n_finished} | {len(e.unfinished)} "
             f"| {len(e.unreadable)} | {e.not_started} | {seeds} |"
         )
@@ -317,7 +344,9 @@ def build_report(
         used |= {slug, e.name}
         if spec is None:
             spec = _generic(slug)
-        heading = f"## {spec.title} (`{e.name}`)" if spec.reproduces else f"## `{e.name}`"
+        heading = (
+            f"## {spec.title} (`{e.name}`)" if spec.title != "Other runs" else f"## `{e.name}`"
+        )
         sections += [heading, ""]
         if spec.reproduces:
             sections.append(f"Reproduces the paper's {spec.reproduces}.  ")

@@ -38,6 +38,7 @@ import numpy as np
 import pandas as pd
 
 from d2cbrl import metrics
+from d2cbrl.cbr import case_bytes
 from d2cbrl.report import paper
 from d2cbrl.report.conditions import ALGO_LABELS, Condition, ExperimentResults, Run, algo_label
 
@@ -119,6 +120,30 @@ def _post_shift_case_share(run: Run) -> float | None:
     return None if value is None else 100.0 * value
 
 
+def _case_kib(run: Run) -> float:
+    """KiB of one case of this run (:func:`d2cbrl.cbr.case_bytes`)."""
+    env = run.config.env
+    return case_bytes(env.view_size, env.global_coords) / 1024
+
+
+def _stored_kib(key: str) -> Callable[[Run], float | None]:
+    def value(run: Run) -> float | None:
+        cases = run.value(key)
+        return None if cases is None else cases * _case_kib(run)
+
+    return value
+
+
+def _sent_kib_bound(run: Run) -> float | None:
+    """Upper bound of the KiB the team broadcasts per episode (issue 10), from the episode
+    table: each broadcast carries the sender's loop-erased trajectory, at most its episode
+    length in cases (and at most the channel's case budget)."""
+    table, budget = run.table, run.config.channel.case_budget
+    cases = table["length"] if budget is None else np.minimum(table["length"], budget)
+    n_episodes = len(np.unique(table["episode"]))
+    return float((table["messages_sent"] * cases).sum()) * _case_kib(run) / n_episodes
+
+
 #: The metrics of the tables, by id. Success rate is in percent, as the paper prints it.
 METRICS: dict[str, Metric] = {
     m.id: m
@@ -150,6 +175,9 @@ METRICS: dict[str, Metric] = {
             1,
             _from_summary("stored_cases_team"),
         ),
+        Metric("stored_kib", "Stored KiB (per agent)", "KiB", 1, _stored_kib("stored_cases")),
+        Metric("stored_kib_team", "Stored KiB (team)", "KiB", 1, _stored_kib("stored_cases_team")),
+        Metric("sent_kib_bound", "Sent KiB / episode (≤)", "KiB", 2, _sent_kib_bound),
         Metric(
             "zero_shot_success_after_shift",
             "Zero-shot Success after Shift (%)",

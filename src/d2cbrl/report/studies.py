@@ -1,0 +1,222 @@
+"""Report sections of issue 10's studies (beyond the paper): ``exp-comm`` and ``exp-memory``.
+
+``exp-comm``: D²CBRL-DQN under each channel fault alone. :func:`comm_fault` reads a
+condition's fault from its config (never from a sweep label, so hand-made folders report
+too); :func:`fault_figure` plots success, reward and recovery against each fault's level,
+with D²CBRL-DQN without sharing and DQN_Sh(CBR) as horizontal reference lines, and
+:func:`comm_table` adds the bytes broadcast per episode (an upper bound, see
+``sent_kib_bound`` in :mod:`.tables`).
+
+``exp-memory``: :func:`memory_figure` plots success and reward against the memory held —
+per agent, in KiB (cases × :func:`d2cbrl.cbr.case_bytes`) — one line per learner through its
+caps K; :func:`memory_table` gives cases and bytes beside success and reward.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, NamedTuple
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from d2cbrl.config import ChannelConfig
+from d2cbrl.report import figures, tables
+from d2cbrl.report.conditions import Condition, ExperimentResults, algo_label
+from d2cbrl.report.tables import METRICS, Table
+
+__all__ = [
+    "FAULTS",
+    "comm_fault",
+    "comm_table",
+    "fault_figure",
+    "memory_figure",
+    "memory_table",
+]
+
+#: The channel's faults, in the order of the figure's columns: field → axis label.
+FAULTS: dict[str, str] = {
+    "drop_prob": "drop probability",
+    "delay": "delay (steps)",
+    "range_limit": "range limit (cells)",
+    "case_budget": "case budget (cases / message)",
+}
+_PANELS = (("success_rate", "Success rate (%)"), ("average_reward", "Average reward"))
+_RECOVERY = ("recovery_after_shift", "Recovery (episodes)")
+
+
+class _Point(NamedTuple):
+    mean: float
+    std: float
+
+
+def _over_seeds(condition: Condition, metric_id: str) -> _Point | None:
+    """Mean ± sample std over seeds of one metric (no bootstrap: the figures show no IQM)."""
+    per_run = METRICS[metric_id].per_run
+    values = [v for v in (per_run(run) for run in condition.runs) if v is not None]
+    if not values:
+        return None
+    std = float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+    return _Point(float(np.mean(values)), std)
+
+
+def comm_fault(condition: Condition) -> tuple[str, Any] | None:
+    """``(fault, level)`` of a D²CBRL-DQN condition with sharing whose channel differs from
+    the perfect one in at most one fault (``("perfect", None)`` when in none); None for
+    anything else (references, or several faults at once)."""
+    config = condition.config
+    if config.algo != "d2cbrl" or not config.sharing:
+        return None
+    perfect = ChannelConfig()
+    differ = [f for f in FAULTS if getattr(config.channel, f) != getattr(perfect, f)]
+    if not differ:
+        return ("perfect", None)
+    if len(differ) > 1:
+        return None
+    return (differ[0], getattr(config.channel, differ[0]))
+
+
+def _references(experiment: ExperimentResults) -> list[Condition]:
+    """No sharing, then DQN_Sh(CBR): the reference lines."""
+    no_sharing = [c for c in experiment.conditions if c.key.algo == "d2cbrl" and not c.key.sharing]
+    central = [c for c in experiment.conditions if c.key.algo == "dqn_sh_cbr"]
+    return no_sharing + central
+
+
+def _level_text(fault: str, level: Any) -> str:
+    if level is None:
+        return "0" if fault in ("drop_prob", "delay") else "∞"
+    return f"{level:g}"
+
+
+def _sweep(experiment: ExperimentResults, fault: str) -> list[tuple[str, Condition]]:
+    """(level text, condition) along one fault: the perfect channel first, then by level."""
+    points = []
+    for condition in experiment.conditions:
+        found = comm_fault(condition)
+        if found is not None and found[0] in ("perfect", fault):
+            points.append((found[1], condition))
+    points.sort(key=lambda p: (p[0] is not None, p[0] if p[0] is not None else 0))
+    if fault in ("range_limit", "case_budget"):  # unlimited is the loosest: last
+        points = points[1:] + points[:1] if points and points[0][0] is None else points
+    return [(_level_text(fault, level), c) for level, c in points]
+
+
+def fault_figure(experiment: ExperimentResults, title: str) -> Figure:
+    """Success, reward and recovery after shift (rows) against each fault's level (columns):
+    D²CBRL-DQN's mean ± 1 std over seeds, the references as horizontal lines."""
+    rows = (*_PANELS, _RECOVERY)
+    fig = Figure(figsize=(12, 8), layout="constrained")
+    axes = fig.subplots(len(rows), len(FAULTS), squeeze=False, sharey="row")
+    references = _references(experiment)
+    for column, (fault, xlabel) in enumerate(FAULTS.items()):
+        points = _sweep(experiment, fault)
+        for row, (metric_id, ylabel) in enumerate(rows):
+            ax = axes[row][column]
+            aggs = [_over_seeds(c, metric_id) for _, c in points]
+            shown = [(i, a) for i, a in enumerate(aggs) if a is not None]
+            if shown:
+                x = np.array([i for i, _ in shown])
+                mean = np.array([a.mean for _, a in shown])
+                std = np.array([a.std for _, a in shown])
+                colour = figures.ALGO_COLOURS[("d2cbrl", True)]
+                ax.errorbar(x, mean, yerr=std, color=colour, marker="o", ms=4, capsize=3,
+                            label=algo_label("d2cbrl"))  # fmt: skip
+            for reference in references:
+                agg = _over_seeds(reference, metric_id)
+                if agg is not None:
+                    colour = figures.ALGO_COLOURS.get(
+                        (reference.key.algo, reference.key.sharing), "#555555"
+                    )
+                    ax.axhline(agg.mean, color=colour, ls="--", lw=1.2, label=reference.label)
+            ax.set_xticks(range(len(points)), [text for text, _ in points])
+            if row == len(rows) - 1:
+                ax.set_xlabel(xlabel)
+            if column == 0:
+                ax.set_ylabel(ylabel)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=max(1, len(labels)))
+    fig.suptitle(title, fontsize=12, fontweight="bold")
+    return fig
+
+
+def comm_table(experiment: ExperimentResults, name: str) -> Table:
+    """Success, reward, recovery and bytes sent per condition of ``exp-comm``."""
+    return tables._long_table(  # the report's one long-table layout
+        name,
+        f"`{experiment.name}`: D²CBRL-DQN under each channel fault (beyond the paper)",
+        experiment.conditions,
+        ("success_rate", "average_reward", "recovery_after_shift", "sent_kib_bound"),
+        notes=(
+            "Sent KiB / episode (≤): an upper bound from the episode table — each broadcast "
+            "counted at min(the sender's episode length, the case budget) cases, a case being "
+            "its problem (4·F·F bytes, + 16 with coordinates) plus five 8-byte fields; exact "
+            "when the trajectory has no loop.",
+        ),
+    )
+
+
+def _memory_lines(experiment: ExperimentResults) -> dict[str, list[Condition]]:
+    """Case-based conditions by learner label, each sorted from the largest memory down."""
+    lines: dict[str, list[Condition]] = {}
+    for condition in experiment.conditions:
+        if condition.key.algo in ("dqn_sh_cbr", "d2cbrl"):
+            name = algo_label(condition.key.algo, condition.key.sharing)
+            lines.setdefault(name, []).append(condition)
+    for group in lines.values():
+        group.sort(key=lambda c: -(c.config.cbr.max_cases or np.inf))
+    return lines
+
+
+def memory_figure(experiment: ExperimentResults, title: str) -> Figure:
+    """Success and reward (panels) against the memory each agent holds (mean KiB over the
+    run), one line per learner through its caps K, each point labelled with K."""
+    fig = Figure(figsize=(10, 4.4), layout="constrained")
+    axes = fig.subplots(1, len(_PANELS), squeeze=False)[0]
+    for ax, (metric_id, ylabel) in zip(axes, _PANELS, strict=True):
+        for name, group in _memory_lines(experiment).items():
+            points = []
+            for condition in group:
+                memory = _over_seeds(condition, "stored_kib")
+                value = _over_seeds(condition, metric_id)
+                if memory is not None and value is not None:
+                    points.append((memory.mean, value.mean, value.std, condition))
+            if not points:
+                continue
+            colour = figures.ALGO_COLOURS.get((group[0].key.algo, group[0].key.sharing), "#555555")
+            x, y, err = (np.array([p[i] for p in points]) for i in range(3))
+            ax.errorbar(x, y, yerr=err, color=colour, marker="o", ms=4, capsize=3, label=name)
+            for xi, yi, _, condition in points:
+                k = condition.config.cbr.max_cases
+                ax.annotate("K=∞" if k is None else f"K={k}", (xi, yi), fontsize=7,
+                            xytext=(3, 3), textcoords="offset points")  # fmt: skip
+        ax.set_xlabel("Stored per agent (KiB, mean over episodes)")
+        ax.set_ylabel(ylabel)
+    handles, labels = axes[0].get_legend_handles_labels()
+    if labels:
+        fig.legend(handles, labels, loc="outside lower center", ncols=len(labels))
+    fig.suptitle(title, fontsize=12, fontweight="bold")
+    return fig
+
+
+def memory_table(experiment: ExperimentResults, name: str) -> Table:
+    """Memory in cases and KiB beside success and reward, per condition of ``exp-memory``."""
+    metric_ids: Sequence[str] = (
+        "stored_cases",
+        "stored_kib",
+        "stored_cases_team",
+        "stored_kib_team",
+        "success_rate",
+        "average_reward",
+    )
+    return tables._long_table(  # the report's one long-table layout
+        name,
+        f"`{experiment.name}`: bounded memories, cases and bytes (beyond the paper)",
+        experiment.conditions,
+        metric_ids,
+        notes=(
+            "KiB = cases × (problem bytes + 40): the problem is the 4·F·F view (+ 16 bytes "
+            "with coordinates), plus five 8-byte fields (action, trust, steps to go, source, "
+            "episode).",
+        ),
+    )

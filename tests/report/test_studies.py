@@ -1,0 +1,104 @@
+"""Report sections of issue 10's studies, on synthetic results: exp-comm and exp-memory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from d2cbrl.report import build_report
+from d2cbrl.report.conditions import load_experiment
+from d2cbrl.report.studies import comm_fault, fault_figure, memory_figure, memory_table
+from d2cbrl.report.tables import METRICS, aggregate
+from report.synthetic_results import SEEDS, base_config, write_run, write_sweep
+
+FAULTS = [{"channel.drop_prob": 1.0}, {"channel.range_limit": 4.0}, {"channel.case_budget": 3}]
+
+
+@pytest.fixture(scope="module")
+def studies_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("studies")
+    comm = [base_config(algo="d2cbrl", seed=s, **f) for f in [{}, *FAULTS] for s in SEEDS]
+    comm += [base_config(algo="d2cbrl", sharing=False, seed=s) for s in SEEDS]
+    comm += [base_config(algo="dqn_sh_cbr", seed=s) for s in SEEDS]
+    for i, config in enumerate(comm):
+        write_run(root / "exp-comm", config, quality=0.3 + 0.05 * (i // 2), team=True)
+    write_sweep(root / "exp-comm", "exp-comm", comm)
+    memory = [
+        base_config(algo=a, seed=s, **{"cbr.max_cases": k})
+        for a in ("dqn_sh_cbr", "d2cbrl")
+        for k in (None, 20)
+        for s in SEEDS
+    ]
+    for config in memory:
+        write_run(root / "exp-memory", config, team=True)
+    write_sweep(root / "exp-memory", "exp-memory", memory)
+    return root
+
+
+def test_comm_fault_reads_the_fault_from_the_config(studies_dir: Path) -> None:
+    e = load_experiment(studies_dir / "exp-comm")
+    found = sorted(
+        (f for f in (comm_fault(c) for c in e.conditions) if f is not None),
+        key=str,
+    )
+    assert found == sorted(
+        [("perfect", None), ("drop_prob", 1.0), ("range_limit", 4.0), ("case_budget", 3)],
+        key=str,
+    )  # fmt: skip
+    refs = [c for c in e.conditions if comm_fault(c) is None]
+    assert {(c.key.algo, c.key.sharing) for c in refs} == {("d2cbrl", False), ("dqn_sh_cbr", True)}
+
+
+def test_fault_figure_plots_each_fault_against_the_references(studies_dir: Path) -> None:
+    e = load_experiment(studies_dir / "exp-comm")
+    fig = fault_figure(e, "faults")
+    axes = fig.axes
+    assert len(axes) == 3 * 4  # success, reward, recovery × drop, delay, range, budget
+    drop = axes[0]  # success against the drop probability: 0, 1
+    assert [t.get_text() for t in drop.get_xticklabels()] == ["0", "1"]
+    assert [t.get_text() for t in axes[1].get_xticklabels()] == ["0"]  # no delay run here
+    assert [t.get_text() for t in axes[2].get_xticklabels()] == ["4", "∞"]  # unlimited last
+    references = [line for line in drop.get_lines() if line.get_linestyle() == "--"]
+    no_sharing = next(c for c in e.conditions if not c.key.sharing)
+    expected = aggregate(no_sharing, METRICS["success_rate"])
+    assert expected is not None
+    assert len(references) == 2
+    assert any(np.allclose(r.get_ydata(), expected.mean) for r in references)
+    # drop probability 1.0 is plotted at its own level (synthetic: differs from perfect)
+    d2 = next(line for line in drop.get_lines() if line.get_marker() == "o")
+    assert len(d2.get_xdata()) == 2
+
+
+def test_sent_bytes_bound_and_stored_bytes_on_a_run(studies_dir: Path) -> None:
+    e = load_experiment(studies_dir / "exp-comm")
+    budget = next(c for c in e.conditions if comm_fault(c) == ("case_budget", 3))
+    run = budget.runs[0]
+    table = run.table
+    case_kib = (4 * 9 * 9 + 40) / 1024  # the default 9×9 view, no coordinates
+    expected = (table["messages_sent"] * np.minimum(table["length"], 3)).sum() * case_kib / 20
+    assert METRICS["sent_kib_bound"].per_run(run) == pytest.approx(expected)
+    assert expected > 0
+    stored = METRICS["stored_kib"].per_run(run)
+    assert stored == pytest.approx(run.value("stored_cases") * case_kib)
+
+
+def test_memory_table_and_figure(studies_dir: Path) -> None:
+    e = load_experiment(studies_dir / "exp-memory")
+    table = memory_table(e, "m")
+    assert {row[0] for row in table.rows} >= {"Stored KiB (per agent)", "Success Rate (%)"}
+    fig = memory_figure(e, "memory")
+    lines = [line for line in fig.axes[0].get_lines() if line.get_marker() == "o"]
+    assert len(lines) == 2 and all(len(line.get_xdata()) == 2 for line in lines)  # K = ∞, 20
+    texts = sorted(t.get_text() for t in fig.axes[0].texts)
+    assert texts == sorted(["K=∞", "K=20"] * 2)
+
+
+def test_build_report_writes_the_study_sections(studies_dir: Path, tmp_path: Path) -> None:
+    written = {p.name for p in build_report(studies_dir, tmp_path)}
+    assert {"exp_comm_table.md", "exp_comm_faults.png", "exp_memory_table.md"} <= written
+    assert "exp_memory_memory.png" in written
+    report = (tmp_path / "report.md").read_text()
+    assert "## Unreliable radios (issue 10) (`exp-comm`)" in report
+    assert "## Bounded memories (issue 10) (`exp-memory`)" in report
