@@ -132,3 +132,15 @@ def test_stored_cpu_runs_keep_their_folder_names() -> None:
         config = TrainConfig.from_dict(stored["config"])
         assert config.device == "cpu"
         assert config.run_id() == stored["run_id"] == path.parent.name
+
+
+def test_agent_id_is_param_sharing_only_and_enters_the_run_id_only_when_on() -> None:
+    shared = TrainConfig(algo="param_sharing")
+    assert "agent_id" in shared.to_dict()  # in config.json
+    with_id = shared.replace(agent_id=True)
+    assert with_id.run_id() != shared.run_id()
+    old = TrainConfig().to_dict()
+    del old["agent_id"]  # a config.json written before the field existed
+    assert TrainConfig.from_dict(old).run_id() == TrainConfig().run_id() == "f5ef68ee9763"
+    with pytest.raises(ValueError, match=r"agent_id=True \(--agent-id\) applies to param_sharing"):
+        TrainConfig(algo="d2cbrl", agent_id=True)

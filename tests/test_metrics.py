@@ -546,3 +546,23 @@ def test_aggregate_over_seeds() -> None:
     assert result.iqm == pytest.approx(11.0)  # cut 1 each end -> 10, 11, 12
     assert result.iqm_ci_low <= result.iqm <= result.iqm_ci_high
     assert json.dumps(result._asdict())
+
+
+def test_probability_of_improvement_on_hand_made_numbers() -> None:
+    from d2cbrl.metrics import probability_of_improvement, probability_of_improvement_ci
+
+    # x = (1, 3), y = (2, 3): pairs 1>2 no, 1>3 no, 3>2 yes, 3=3 half → 1.5 / 4.
+    assert probability_of_improvement([1, 3], [2, 3]) == 0.375
+    assert probability_of_improvement([2, 3], [1, 3]) == 0.625  # P(X>Y) + P(Y>X) = 1
+    assert probability_of_improvement([5, 6, 7], [1, 2]) == 1.0
+    assert probability_of_improvement([1.0], [1.0]) == 0.5
+    low, high = probability_of_improvement_ci([5, 6, 7], [1, 2], np.random.default_rng(0))
+    assert low == high == 1.0  # every resample still has X above Y
+    low, high = probability_of_improvement_ci(
+        [1, 3], [2, 3], np.random.default_rng(0), n_resamples=500
+    )
+    assert 0.0 <= low <= 0.375 <= high <= 1.0
+    again = probability_of_improvement_ci([1, 3], [2, 3], np.random.default_rng(0), n_resamples=500)
+    assert again == (low, high)
+    with pytest.raises(ValueError, match="y"):
+        probability_of_improvement([1], [])

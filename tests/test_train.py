@@ -13,6 +13,7 @@ import pytest
 import torch
 
 from d2cbrl import TrainConfig, train
+from d2cbrl.config import ALGORITHMS
 from d2cbrl.episodes import EPISODE_COLUMNS
 from d2cbrl.runs import load_learner, load_result, run_streams
 from tiny_configs import tiny
@@ -71,9 +72,9 @@ def test_layouts_are_paired_across_algorithms() -> None:
     """Every algorithm run with one seed meets the same layouts (same shortest paths)."""
     paths = {
         algo: [(r["episode"], r["layout"], r["shortest_path"]) for r in train(tiny(algo)).episodes]
-        for algo in ("idqn", "dqn_sh_cbr", "d2cbrl")
+        for algo in ALGORITHMS
     }
-    assert paths["idqn"] == paths["dqn_sh_cbr"] == paths["d2cbrl"]
+    assert all(paths[algo] == paths["idqn"] for algo in ALGORITHMS)
     assert run_streams(3)[0] == run_streams(3)[0] != run_streams(4)[0]
 
 
@@ -156,10 +157,20 @@ class _Killed(Exception):
     pass
 
 
-def test_resume_in_process_matches_uninterrupted(tmp_path: Path, monkeypatch) -> None:
+@pytest.mark.parametrize(
+    "config",
+    [
+        tiny(episodes=7),
+        tiny("shared_replay", episodes=7),
+        tiny("param_sharing", episodes=7, agent_id=True),
+    ],
+    ids=["d2cbrl", "shared_replay", "param_sharing"],
+)
+def test_resume_in_process_matches_uninterrupted(
+    tmp_path: Path, monkeypatch, config: TrainConfig
+) -> None:
     import d2cbrl.training as train_module
 
-    config = tiny(episodes=7)
     full = train(config, out_dir=tmp_path / "full")
     real = train_module.run_episode
 
@@ -179,6 +190,8 @@ def test_resume_in_process_matches_uninterrupted(tmp_path: Path, monkeypatch) ->
     for name in ("episodes.csv", "summary.json"):
         assert (run_dir / name).read_bytes() == (full.run_dir / name).read_bytes()
     assert not (run_dir / "checkpoint.pt").exists()
+    a, b = _weights(run_dir), _weights(full.run_dir)
+    assert all(torch.equal(a[k], b[k]) for k in a)
 
 
 def _cli(out: Path, *extra: str) -> list[str]:

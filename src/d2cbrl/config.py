@@ -19,8 +19,10 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args, get_origin, get_type_hints
 
-ALGORITHMS = ("idqn", "dqn_sh_cbr", "d2cbrl")
-Algorithm = Literal["idqn", "dqn_sh_cbr", "d2cbrl"]
+# The paper's three learners in the paper's order, then the two sharing baselines of issue 10
+# (transitions, parameters); the report sorts conditions in this order.
+ALGORITHMS = ("idqn", "dqn_sh_cbr", "d2cbrl", "shared_replay", "param_sharing")
+Algorithm = Literal["idqn", "dqn_sh_cbr", "d2cbrl", "shared_replay", "param_sharing"]
 
 
 def _param(default: Any, flag: str, help: str, **extra: Any) -> Any:
@@ -236,10 +238,20 @@ class TrainConfig(_Validated):
     """Everything that defines one training run; its hash is the run id."""
 
     algo: Algorithm = _param(
-        "d2cbrl", "--algo", "learner: idqn, dqn_sh_cbr or d2cbrl", choices=ALGORITHMS
+        "d2cbrl",
+        "--algo",
+        "learner: idqn, dqn_sh_cbr, d2cbrl (the paper's), shared_replay (IDQN + broadcast of "
+        "successful episodes' transitions) or param_sharing (one DQN for all agents)",
+        choices=ALGORITHMS,
     )
     sharing: bool = _param(
         True, "--no-sharing", "d2cbrl only: turn the broadcast channel off", negate=True
+    )
+    agent_id: bool = _param(
+        False,
+        "--agent-id",
+        "param_sharing only: append the agent's one-hot id to the shared network's input "
+        "(default off: the agents are interchangeable)",
     )
     episodes: int = _param(300, "--episodes", "training episodes")
     seed: int = _param(0, "--seed", "run seed: the root of every random stream")
@@ -264,6 +276,10 @@ class TrainConfig(_Validated):
             raise ValueError(
                 f"sharing=False (--no-sharing) applies to d2cbrl only, not {self.algo}"
             )
+        if self.agent_id and self.algo != "param_sharing":
+            raise ValueError(
+                f"agent_id=True (--agent-id) applies to param_sharing only, not {self.algo}"
+            )
 
     # -- serialisation ---------------------------------------------------------------------
 
@@ -281,10 +297,13 @@ class TrainConfig(_Validated):
 
         ``device`` enters it unless it is ``"cpu"``: a cuda run is a different result from a cpu
         run of the same config, and every cpu run keeps the id it had before the field existed.
+        ``agent_id`` likewise enters it only when True.
         """
         data = self.to_dict()
         if data["device"] == "cpu":
             del data["device"]
+        if not data["agent_id"]:
+            del data["agent_id"]
         canonical = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(canonical.encode()).hexdigest()[:12]
 

@@ -25,7 +25,9 @@ metric                           definition (per run)
 
 Over seeds: :func:`mean_std` (the paper's "±"), :func:`iqm` and :func:`bootstrap_ci`
 (rliable's interquartile mean, ``scipy.stats.trim_mean``, with a percentile-bootstrap
-confidence interval, ``scipy.stats.bootstrap``).
+confidence interval, ``scipy.stats.bootstrap``); between two conditions,
+:func:`probability_of_improvement` P(X > Y) with :func:`probability_of_improvement_ci`
+(rliable's, Agarwal et al. 2021).
 
 Every metric takes a table as rows, as columns or as validated :class:`~d2cbrl.episodes.Episodes`;
 it is validated once (:func:`~d2cbrl.episodes.check_table`), and :func:`summarize` hands the
@@ -74,6 +76,8 @@ __all__ = [
     "per_agent_average_reward",
     "per_agent_success_rate",
     "post_shift_anatomy",
+    "probability_of_improvement",
+    "probability_of_improvement_ci",
     "recovery_after_shift",
     "shift_means",
     "steps_to_convergence",
@@ -694,3 +698,37 @@ def aggregate_over_seeds(
     return SeedAggregate(
         n=int(arr.size), mean=mean, std=std, iqm=iqm(arr), iqm_ci_low=low, iqm_ci_high=high
     )
+
+
+def probability_of_improvement(x: npt.ArrayLike, y: npt.ArrayLike) -> float:
+    """P(X > Y) over seeds, as rliable: the share of the ``len(x) · len(y)`` pairs of one run
+    of X and one of Y where X's value is higher, a tie counting one half (the Mann–Whitney U
+    statistic over ``len(x) · len(y)``). 1: X beats Y on every pair; 0.5: no difference."""
+    a, b = _as_values(x, "x"), _as_values(y, "y")
+    greater = a[:, None] > b[None, :]
+    ties = a[:, None] == b[None, :]
+    return float(np.mean(greater + 0.5 * ties))
+
+
+def probability_of_improvement_ci(
+    x: npt.ArrayLike,
+    y: npt.ArrayLike,
+    rng: np.random.Generator,
+    n_resamples: int = 2000,
+    confidence: float = 0.95,
+) -> tuple[float, float]:
+    """Percentile-bootstrap CI of :func:`probability_of_improvement`: each resample draws
+    ``len(x)`` runs of X and ``len(y)`` runs of Y with replacement, independently (rliable's
+    stratified bootstrap, one task), from ``rng``; then the (1 ∓ confidence)/2 quantiles."""
+    a, b = _as_values(x, "x"), _as_values(y, "y")
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    _check_window(n_resamples, "n_resamples")
+    if not 0.0 < _check_real(confidence, "confidence") < 1.0:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    xs = a[rng.integers(0, a.size, size=(n_resamples, a.size))]  # (R, n_x)
+    ys = b[rng.integers(0, b.size, size=(n_resamples, b.size))]  # (R, n_y)
+    pairs = (xs[:, :, None] > ys[:, None, :]) + 0.5 * (xs[:, :, None] == ys[:, None, :])
+    estimates = pairs.mean(axis=(1, 2))  # (R,)
+    low, high = np.quantile(estimates, [(1 - confidence) / 2, (1 + confidence) / 2])
+    return float(low), float(high)

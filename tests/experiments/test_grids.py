@@ -200,7 +200,12 @@ def test_bad_names_profiles_and_seeds_are_value_errors(kwargs: dict, message: st
 def test_the_readings_studies_are_experiment_1_with_more_axes() -> None:
     from d2cbrl.experiments.grids import ALL_EXPERIMENTS, STUDIES
 
-    assert list(STUDIES) == ["readings-coords", "readings-nocoords", "readings-nocoords-cbr"]
+    assert list(STUDIES) == [
+        "readings-coords",
+        "readings-nocoords",
+        "readings-nocoords-cbr",
+        "exp-sharing",
+    ]
     assert list(ALL_EXPERIMENTS) == [*PAPER_EXPERIMENTS, *STUDIES]
     for profile in PROFILES:
         coords = experiment_runs("readings-coords", profile)
@@ -223,3 +228,63 @@ def test_the_readings_studies_are_experiment_1_with_more_axes() -> None:
     labels = {tuple(r.label.values()) for r in experiment_runs("readings-nocoords-cbr", "quick")}
     assert ("d2cbrl", "terminate", 0.5) in labels
     assert all(r.config.algo == "idqn" for r in experiment_runs("readings-nocoords", "quick"))
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_exp_sharing_is_six_learners_by_coords_by_team_size(profile: str) -> None:
+    runs = experiment_runs("exp-sharing", profile)
+    n_seeds = {"paper": 5, "quick": 2, "smoke": 1}[profile]
+    assert len(runs) == 6 * 2 * 2 * n_seeds
+    learners = {
+        (r.config.algo, r.config.sharing, r.config.env.global_coords, r.config.env.n_agents)
+        for r in runs
+    }
+    assert learners == {
+        (algo, sharing, coords, n)
+        for algo, sharing in [
+            ("idqn", True),
+            ("param_sharing", True),
+            ("shared_replay", True),
+            ("dqn_sh_cbr", True),
+            ("d2cbrl", True),
+            ("d2cbrl", False),
+        ]
+        for coords in (True, False)
+        for n in (2, 4)
+    }
+    assert len({r.run_id for r in runs}) == len(runs)
+    assert all(not r.config.agent_id for r in runs)
+    # Experiment 1 without coordinates' profile, N set by the axis.
+    base = experiment_runs("exp1-nocoords", profile)[0].config
+    for run in runs:
+        c = run.config
+        assert (c.episodes, c.env.shift_every, c.env.grid_size, c.env.max_steps) == (
+            base.episodes,
+            base.env.shift_every,
+            base.env.grid_size,
+            base.env.max_steps,
+        )
+        assert c.exploration == base.exploration and c.dqn == base.dqn
+    # The paper's setting of each learner is the run of exp1 (N = 2, same coordinates).
+    exp1 = {r.run_id for r in experiment_runs("exp1-nocoords", profile)}
+    same = {
+        r.run_id
+        for r in runs
+        if r.label["n_agents"] == 2
+        and not r.label["global_coords"]
+        and r.label["learner"] in ("idqn", "dqn_sh_cbr", "d2cbrl")
+    }
+    assert same == exp1
+
+
+def test_a_compound_axis_sets_all_its_fields() -> None:
+    from d2cbrl.experiments.grids import Axis
+
+    axis = Axis("learner", None, ("a", "b"), sets={"a": {"algo": "idqn"}, "b": {"sharing": 0}})
+    assert axis.fields == ("algo", "sharing")
+    assert axis.changes("b") == {"sharing": 0}
+    assert Axis("n", "env.n_agents", (2,)).changes(2) == {"env.n_agents": 2}
+    with pytest.raises(ValueError, match="every value"):
+        Axis("learner", None, ("a", "b"), sets={"a": {"algo": "idqn"}})
+    with pytest.raises(ValueError, match="compound"):
+        Axis("n", "env.n_agents", (2,), sets={2: {}})

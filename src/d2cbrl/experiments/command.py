@@ -376,7 +376,7 @@ def _runs_table(runs: Sequence[RunSpec], out: Path, profile: str) -> str:
         group = [run for run in runs if run.experiment == name]
         flats = [_flat(run.config) for run in group]
         differ = {f for f in defaults if f != "seed" and len({repr(c[f]) for c in flats}) > 1}
-        axes = [axis.field for axis in experiment.axes if axis.field in differ]
+        axes = [f for axis in experiment.axes for f in axis.fields if f in differ]
         varying = axes + [f for f in defaults if f in differ and f not in axes]
         overrides = experiment.scale(profile).overrides
         seeds = " ".join(str(s) for s in dict.fromkeys(run.seed for run in group))

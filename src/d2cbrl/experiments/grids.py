@@ -18,6 +18,10 @@ experiment          grid (paper profile)                                   paper
                     300 ep × 15 seeds = 480 runs
 ==================  =====================================================  ===================
 
+Studies beyond the paper (:data:`STUDIES`): the ``readings-*`` grids (issue 8), and
+``exp-sharing`` (issue 10): learner ∈ {idqn, param_sharing, shared_replay, dqn_sh_cbr, d2cbrl,
+d2cbrl_no_sharing} × coords ∈ {on, off} × N ∈ {2, 4}; 500 episodes × 5 seeds = 120 runs.
+
 Profiles shrink an experiment without changing its structure (same algorithms, same axes,
 same number of layouts and so of shifts per run):
 
@@ -39,6 +43,7 @@ Seeds are ``0 … k−1``; the environment's layouts derive from the run seed al
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -69,11 +74,35 @@ class Axis:
 
     ``name`` is the key in each run's label (what the report groups and plots by), ``field``
     the dotted :class:`~d2cbrl.config.TrainConfig` field it sets, ``values`` its paper values.
+
+    A *compound* axis sets several fields at once (``field=None``): its values are names, and
+    ``sets`` maps each name to the fields it sets, e.g. the learner axis of ``exp-sharing``,
+    where ``"d2cbrl_no_sharing"`` is ``{"algo": "d2cbrl", "sharing": False}``.
     """
 
     name: str
-    field: str
+    field: str | None
     values: tuple[Any, ...]
+    sets: Mapping[Any, Mapping[str, Any]] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.field is None and set(self.sets) != set(self.values):
+            raise ValueError(f"axis {self.name}: sets must give the fields of every value")
+        if self.field is not None and self.sets:
+            raise ValueError(f"axis {self.name}: sets is for compound axes (field=None) only")
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """Every dotted config field the axis sets."""
+        if self.field is not None:
+            return (self.field,)
+        return tuple(dict.fromkeys(f for fields in self.sets.values() for f in fields))
+
+    def changes(self, value: Any) -> dict[str, Any]:
+        """The config fields (dotted name → value) that ``value`` of this axis sets."""
+        if self.field is not None:
+            return {self.field: value}
+        return dict(self.sets[value])
 
 
 @dataclass(frozen=True)
@@ -160,12 +189,16 @@ class Experiment:
         scale = self.scale(profile)
         seed_list = list(range(scale.seeds)) if seeds is None else _checked_seeds(seeds)
         base = TrainConfig().replace(**scale.overrides)
-        fields = {axis.name: axis.field for axis in self.axes}
+        axes = {axis.name: axis for axis in self.axes}
         settings = self.settings(profile)
         out: list[RunSpec] = []
         for seed in seed_list:
             for label in settings:
-                changes = {fields[name]: value for name, value in label.items()}
+                changes = {
+                    f: v
+                    for name, value in label.items()
+                    for f, v in axes[name].changes(value).items()
+                }
                 config = base.replace(seed=seed, **changes)
                 out.append(RunSpec(self.name, profile, dict(label), config))
         return out
@@ -414,6 +447,64 @@ STUDIES["readings-nocoords-cbr"] = Experiment(
         Axis("epsilon_d", "cbr.epsilon_d", (0.5, 1.5, 2.5)),
     ),
     profiles=PAPER_EXPERIMENTS["exp1-nocoords"].profiles,
+)
+
+
+# Issue 10: which kind of sharing helps — none (IDQN; D²CBRL-DQN without its channel),
+# parameters (one network), transitions (shared replay), cases (a central base; broadcast).
+# One experiment over coordinates on/off and N ∈ {2, 4}, so all settings share one profile:
+# Experiment 1 without coordinates' (500 episodes at paper size, the longer of the two, so
+# that the harder reading converges too; quick 150 episodes of 30 per layout), with N set by
+# the axis.
+_SHARING_LEARNERS = Axis(
+    "learner",
+    None,
+    ("idqn", "param_sharing", "shared_replay", "dqn_sh_cbr", "d2cbrl", "d2cbrl_no_sharing"),
+    sets={
+        "idqn": {"algo": "idqn"},
+        "param_sharing": {"algo": "param_sharing"},
+        "shared_replay": {"algo": "shared_replay"},
+        "dqn_sh_cbr": {"algo": "dqn_sh_cbr"},
+        "d2cbrl": {"algo": "d2cbrl"},
+        "d2cbrl_no_sharing": {"algo": "d2cbrl", "sharing": False},
+    },
+)
+STUDIES["exp-sharing"] = Experiment(
+    name="exp-sharing",
+    description="which sharing helps: none, parameters, transitions or cases; with and "
+    "without coordinates; N ∈ {2, 4}; 500 episodes",
+    artefacts=(),
+    axes=(
+        _SHARING_LEARNERS,
+        Axis("global_coords", "env.global_coords", (True, False)),
+        Axis("n_agents", "env.n_agents", (2, 4)),
+    ),
+    profiles={
+        "paper": Scale(5, {"episodes": 500}),
+        "quick": Scale(
+            2,
+            {
+                "episodes": 150,
+                "env.shift_every": 30,
+                "env.grid_size": 15,
+                "env.n_obstacles": 5,
+                "env.max_steps": 150,
+                "exploration.decay": 0.95 ** (100 / 30),
+            },
+        ),
+        "smoke": Scale(
+            1,
+            {
+                "episodes": 10,
+                "env.shift_every": 2,
+                "env.grid_size": 8,
+                "env.n_obstacles": 4,
+                "env.max_steps": 30,
+                "exploration.decay": 0.95 ** (100 / 2),
+                **_SMOKE_NETWORK,
+            },
+        ),
+    },
 )
 
 

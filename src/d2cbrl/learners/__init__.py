@@ -1,4 +1,5 @@
-"""The three learners of the paper as compositions of DQN, case memory and channel."""
+"""The paper's three learners and two sharing baselines (shared replay, parameter sharing),
+as compositions of DQN, case memory and channel."""
 
 from d2cbrl.learners.case_memory import (
     CaseMemory,
@@ -6,7 +7,7 @@ from d2cbrl.learners.case_memory import (
     NoCaseMemory,
     SharedCaseMemory,
 )
-from d2cbrl.learners.learner import Learner, make_learner, problem_size
+from d2cbrl.learners.learner import Learner, make_dqn, make_learner, problem_size, uses_channel
 from d2cbrl.learners.selection import Branch, Choice, decay_epsilon, select_action
 
 __all__ = [
@@ -18,7 +19,9 @@ __all__ = [
     "NoCaseMemory",
     "SharedCaseMemory",
     "decay_epsilon",
+    "make_dqn",
     "make_learner",
     "problem_size",
     "select_action",
+    "uses_channel",
 ]

@@ -1,18 +1,27 @@
-"""A team of N decentralised agents: per-agent DQN + case memory + (optional) channel.
+"""A team of N decentralised agents: DQN + case memory + (optional) channel.
 
-The three algorithms are compositions, not subclasses (see :func:`make_learner`):
+The five algorithms are compositions, not subclasses (see :func:`make_learner`):
 
-=============  =======================  =========================
-algorithm      case memory              channel
-=============  =======================  =========================
-``idqn``       :class:`NoCaseMemory`    none
-``dqn_sh_cbr`` :class:`SharedCaseMemory`  none
-``d2cbrl``     :class:`DistributedCaseMemory`  broadcast (``sharing=False``: none)
-=============  =======================  =========================
+=================  ==============  ===============================  ==========================
+algorithm          DQN             case memory                      channel carries
+=================  ==============  ===============================  ==========================
+``idqn``           per agent       :class:`NoCaseMemory`            nothing (no channel)
+``dqn_sh_cbr``     per agent       :class:`SharedCaseMemory`        nothing (no channel)
+``d2cbrl``         per agent       :class:`DistributedCaseMemory`   cases (``sharing=False``:
+                                                                    no channel)
+``shared_replay``  per agent       :class:`NoCaseMemory`            transitions
+``param_sharing``  one for all     :class:`NoCaseMemory`            nothing (no channel)
+=================  ==============  ===============================  ==========================
 
-Every agent keeps its own weights, replay, ``own_tcb`` and ``others_tcb``; the N networks are
-evaluated and trained as one batched computation (:class:`~d2cbrl.rl.BatchedDQN`), which is
-numerically the same as N separate networks.
+"Per agent": every agent keeps its own weights and replay; the N networks are evaluated and
+trained as one batched computation (:class:`~d2cbrl.rl.BatchedDQN`), which is numerically the
+same as N separate networks. "One for all": :class:`~d2cbrl.rl.shared.SharedDQN`, one network
+and one replay for the team (its module docstring gives our reading of its replay and update
+schedule). What a channel carries and where it lands: :mod:`d2cbrl.learners.sharing`.
+
+:attr:`Learner.poolable` is True iff :attr:`Learner.dqn` is a plain per-agent
+:class:`~d2cbrl.rl.BatchedDQN` of the run's N agents, whose update may be pooled with other
+runs'; for ``param_sharing`` it is False (its ``dqn`` is a :class:`SharedDQN`).
 """
 
 from __future__ import annotations
@@ -35,7 +44,9 @@ from d2cbrl.learners.case_memory import (
     SharedCaseMemory,
 )
 from d2cbrl.learners.selection import Choice, decay_epsilon, select_action
+from d2cbrl.learners.sharing import CaseSharing, Sharing, TransitionSharing
 from d2cbrl.rl import BatchedDQN, Transition
+from d2cbrl.rl.shared import SharedDQN
 
 
 def problem_size(view_size: int, global_coords: bool) -> int:
@@ -47,11 +58,46 @@ def make_case_memory(config: TrainConfig) -> CaseMemory:
     """The case memory of ``config.algo``; exact retrieval (Eq. 4) iff global coordinates."""
     env = config.env
     size = problem_size(env.view_size, env.global_coords)
-    if config.algo == "idqn":
+    if config.algo in ("idqn", "shared_replay", "param_sharing"):
         return NoCaseMemory()
     if config.algo == "dqn_sh_cbr":
         return SharedCaseMemory(size, exact=env.global_coords, cbr=config.cbr)
     return DistributedCaseMemory(env.n_agents, size, exact=env.global_coords, cbr=config.cbr)
+
+
+def make_dqn(
+    config: TrainConfig, torch_generator: torch.Generator, rng: np.random.Generator
+) -> BatchedDQN | SharedDQN:
+    """The DQN of ``config.algo``: one network for all agents (``param_sharing``), else one
+    per agent. ``torch_generator`` draws the initial weights, ``rng`` the minibatches."""
+    env = config.env
+    if config.algo == "param_sharing":
+        return SharedDQN(
+            env.n_agents,
+            env.view_size,
+            env.grid_size,
+            global_coords=env.global_coords,
+            agent_id=config.agent_id,
+            config=config.dqn,
+            torch_generator=torch_generator,
+            rng=rng,
+            device=config.device,
+        )
+    return BatchedDQN(
+        env.n_agents,
+        env.view_size,
+        env.grid_size,
+        global_coords=env.global_coords,
+        config=config.dqn,
+        torch_generator=torch_generator,
+        rng=rng,
+        device=config.device,
+    )
+
+
+def uses_channel(config: TrainConfig) -> bool:
+    """Whether the run's agents broadcast: D²CBRL-DQN with sharing, and shared replay."""
+    return (config.algo == "d2cbrl" and config.sharing) or config.algo == "shared_replay"
 
 
 def _generator_state(rng: np.random.Generator) -> dict[str, Any]:
@@ -69,24 +115,21 @@ class Learner:
         torch_generator = torch.Generator().manual_seed(
             int(init_seed.generate_state(1, np.uint64)[0])
         )
-        self.dqn = BatchedDQN(
-            env.n_agents,
-            env.view_size,
-            env.grid_size,
-            global_coords=env.global_coords,
-            config=config.dqn,
-            torch_generator=torch_generator,
-            rng=np.random.default_rng(replay_seed),
-            device=config.device,
-        )
+        self.dqn = make_dqn(config, torch_generator, np.random.default_rng(replay_seed))
+        self.poolable = isinstance(self.dqn, BatchedDQN)
         self.memory = make_case_memory(config)
-        self._channel_rng = np.random.default_rng(channel_seed)
-        self.channel: Channel | None = None
-        if config.algo == "d2cbrl" and config.sharing:
-            self.channel = Channel(env.n_agents, rng=self._channel_rng, config=config.channel)
         self.rng = np.random.default_rng(action_seed)
         self.own_tcbs = [OwnTCB(config.cbr.t_init) for _ in range(env.n_agents)]
         self.others_tcbs = [OthersTCB() for _ in range(env.n_agents)]
+        self._channel_rng = np.random.default_rng(channel_seed)
+        self.channel: Channel | None = None
+        self.sharing: Sharing | None = None
+        if uses_channel(config):
+            self.channel = Channel(env.n_agents, rng=self._channel_rng, config=config.channel)
+            if isinstance(self.dqn, BatchedDQN) and config.algo == "shared_replay":
+                self.sharing = TransitionSharing(env.n_agents, self.dqn)
+            else:
+                self.sharing = CaseSharing(self.own_tcbs, self.others_tcbs)
         self.reused: list[set[bytes]] = [set() for _ in range(env.n_agents)]
         # Without coordinates the agent knows "the same state" from its own displacement.
         self._erase_by_displacement = (
@@ -110,17 +153,16 @@ class Learner:
         if self.channel is not None:
             self.channel.clear()
             self.channel.reset_counters()
+        if self.sharing is not None:
+            self.sharing.begin_episode()
 
     # -- Eq. 9: communication observation ---------------------------------------------------
 
     def receive(self, step: int) -> None:
-        """Messages due at ``step`` enter the receivers' ``others_tcb`` (Eq. 5, second line)."""
-        if self.channel is not None:
-            self._file(self.channel.deliver(step))
-
-    def _file(self, delivered: dict[int, list[Any]]) -> None:
-        for receiver, cases in delivered.items():
-            self.others_tcbs[receiver].receive(cases)
+        """Messages due at ``step`` reach the receivers: cases their ``others_tcb`` (Eq. 5,
+        second line), transitions their replay."""
+        if self.channel is not None and self.sharing is not None:
+            self.sharing.file(self.channel.deliver(step))
 
     # -- Fig. 2: action selection -----------------------------------------------------------
 
@@ -188,8 +230,11 @@ class Learner:
     # -- Algorithm 1, lines 25–26 -----------------------------------------------------------
 
     def store(self, transition: Transition, agent_mask: np.ndarray) -> None:
-        """Line 25: the step's transition of every agent in ``agent_mask`` enters its replay."""
+        """Line 25: the step's transition of every agent in ``agent_mask`` enters its replay
+        (and, for shared replay, the agent's record of this episode)."""
         self.dqn.store(transition, agent_mask)
+        if self.sharing is not None:
+            self.sharing.record(transition, agent_mask)
 
     def update(self) -> None:
         """Line 26, Eq. 10: one gradient step for every agent, once every replay is ready."""
@@ -199,18 +244,18 @@ class Learner:
     # -- Eq. 8: communication action ----------------------------------------------------------
 
     def communicate(self, step: int, agent: int, cells: np.ndarray) -> None:
-        """``agent`` reached the target at ``step``: broadcast its ``own_tcb`` once."""
-        if self.channel is not None:
-            cases = self.own_tcbs[agent].to_cases(source=agent, episode=self.episode)
-            self.channel.broadcast(step, agent, cases, cells)
+        """``agent`` reached the target at ``step``: broadcast its ``own_tcb`` (or, for
+        shared replay, its episode's transitions) once."""
+        if self.channel is not None and self.sharing is not None:
+            self.channel.broadcast(step, agent, self.sharing.message(agent, self.episode), cells)
 
     # -- Algorithm 1, lines 29–33 -----------------------------------------------------------
 
     def end_episode(self, success: list[bool]) -> None:
         """Messages still in flight arrive (or not, per the channel's config); Revise and
         Retain (Eqs. 6–7); then decay ε1 and ε2."""
-        if self.channel is not None:
-            self._file(self.channel.flush())
+        if self.channel is not None and self.sharing is not None:
+            self.sharing.file(self.channel.flush())
         self.memory.end_episode(self.episode, self.own_tcbs, self.others_tcbs, self.reused, success)
         schedule = self.config.exploration
         self.epsilon_case = decay_epsilon(
@@ -268,4 +313,4 @@ def make_learner(config: TrainConfig, seeds: np.random.SeedSequence) -> Learner:
     return Learner(config, seeds)
 
 
-__all__ = ["Learner", "make_learner", "problem_size"]
+__all__ = ["Learner", "make_dqn", "make_learner", "problem_size", "uses_channel"]

@@ -9,6 +9,9 @@ experiment         tables                                      figures
 ``exp1-nocoords``  ``table2`` (Table II), ``table2_claims``    ``fig4a``, ``fig4b``
 ``exp2``           ``fig5_table``, ``fig5_claims``             ``fig5a`` cases, ``fig5b`` bars
 ``exp3``           ``fig6_table``                              ``fig6a`` reward, ``fig6b`` success
+``exp-sharing``    ``exp_sharing_coords`` / ``_nocoords``      ``exp_sharing_<coords>_n<N>_reward``
+                   (Tables I/II style), ``exp_sharing_poi``    and ``_success`` per setting
+                   (P(D²CBRL-DQN > each))
 anything else      ``<name>_table``                            ``<name>_reward``, ``_steps``
 =================  ==========================================  ================================
 
@@ -24,6 +27,7 @@ in the folder, ``readme_tables.md`` holds the README's results table (:mod:`.rea
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 import re
 from collections.abc import Callable, Sequence
@@ -34,7 +38,7 @@ from matplotlib.figure import Figure
 
 from d2cbrl.io import atomic_write_bytes
 from d2cbrl.report import figures, readme, tables
-from d2cbrl.report.conditions import ExperimentResults, load_results
+from d2cbrl.report.conditions import Condition, ExperimentResults, load_results
 from d2cbrl.report.tables import Table
 
 __all__ = ["EXPERIMENTS", "MAX_CURVES", "ExperimentSpec", "build_report"]
@@ -133,7 +137,69 @@ def _exp3_figures(e: ExperimentResults) -> list[FigureMaker]:
     ]
 
 
-#: The paper's experiments by id (DESIGN §4).
+def _sharing_panels(e: ExperimentResults) -> dict[tuple[bool, int], list[Condition]]:
+    """exp-sharing's conditions per (global coords, N), coords first."""
+    panels: dict[tuple[bool, int], list[Condition]] = {}
+    for c in e.conditions:
+        panels.setdefault((c.key.global_coords, c.key.n_agents), []).append(c)
+    return dict(sorted(panels.items(), key=lambda item: (not item[0][0], item[0][1])))
+
+
+def _coords_text(coords: bool) -> str:
+    return "with global coordinates" if coords else "without global coordinates"
+
+
+def _sharing_tables(e: ExperimentResults) -> list[Table]:
+    out = []
+    for coords, style in ((True, "I"), (False, "II")):
+        conditions = [c for c in e.conditions if c.key.global_coords == coords]
+        if conditions:
+            out.append(
+                tables.conditions_table(
+                    e,
+                    f"exp_sharing_{'coords' if coords else 'nocoords'}",
+                    f"Table {style} style — which sharing helps, {_coords_text(coords)}",
+                    conditions,
+                )
+            )
+    out.append(
+        tables.improvement_table(
+            e,
+            "exp_sharing_poi",
+            "Probability of improvement of D²CBRL-DQN over each learner, per setting",
+        )
+    )
+    return out
+
+
+def _sharing_figures(e: ExperimentResults) -> list[FigureMaker]:
+    makers: list[FigureMaker] = []
+    for (coords, n), conditions in _sharing_panels(e).items():
+        if len(conditions) > MAX_CURVES:
+            continue
+        stem = f"exp_sharing_{'coords' if coords else 'nocoords'}_n{n}"
+        setting = f"{_coords_text(coords)}, N = {n}"
+        for column, what, ylabel in (
+            ("return", "average rewards", "Average reward per episode"),
+            ("success", "success rate", "Success rate per episode"),
+        ):
+            makers.append(
+                (
+                    f"{stem}_{'reward' if column == 'return' else column}",
+                    f"exp-sharing: {what}, {setting}",
+                    functools.partial(
+                        figures.curves_figure,
+                        conditions,
+                        column,
+                        title=f"exp-sharing — {what.capitalize()}, {setting}",
+                        ylabel=ylabel,
+                    ),
+                )
+            )
+    return makers
+
+
+#: The paper's experiments by id (DESIGN §4), and the studies beyond it with their own section.
 EXPERIMENTS: dict[str, ExperimentSpec] = {
     "exp1-coords": _exp1("table1", "fig3", coords=True),
     "exp1-nocoords": _exp1("table2", "fig4", coords=False),
@@ -148,6 +214,12 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         reproduces="Fig. 6",
         tables=lambda e: [tables.fig6_table(e)],
         figures=_exp3_figures,
+    ),
+    "exp-sharing": ExperimentSpec(
+        title="Which sharing helps — cases vs transitions vs parameters (beyond the paper)",
+        reproduces="",
+        tables=_sharing_tables,
+        figures=_sharing_figures,
     ),
 }
 
@@ -265,7 +337,7 @@ def _found_table(experiments: Sequence[ExperimentResults]) -> list[str]:
         spec = EXPERIMENTS.get(e.name)
         seeds = ", ".join(map(str, e.seeds)) or "—"
         lines.append(
-            f"| `{e.name}` | {spec.reproduces if spec else '—'} | {e.profile or 'unknown'} "
+            f"| `{e.name}` | {(spec.reproduces if spec else '') or '—'} | {e.profile or 'unknown'} "
             f"| {len(e.conditions)} | {e.n_finished} | {len(e.unfinished)} "
             f"| {len(e.unreadable)} | {e.not_started} | {seeds} |"
         )
@@ -317,7 +389,8 @@ def build_report(
         used |= {slug, e.name}
         if spec is None:
             spec = _generic(slug)
-        heading = f"## {spec.title} (`{e.name}`)" if spec.reproduces else f"## `{e.name}`"
+        own = e.name in EXPERIMENTS and spec is EXPERIMENTS[e.name]
+        heading = f"## {spec.title} (`{e.name}`)" if own else f"## `{e.name}`"
         sections += [heading, ""]
         if spec.reproduces:
             sections.append(f"Reproduces the paper's {spec.reproduces}.  ")

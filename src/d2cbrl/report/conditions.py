@@ -43,11 +43,14 @@ __all__ = [
 
 # Run = d2cbrl.results.RunFolder: one finished run (config, summary.json, episode table).
 
-#: Display names of the algorithms, as the paper writes them.
+#: Display names of the algorithms, as the paper writes them (and of the two sharing
+#: baselines beyond the paper, issue 10).
 ALGO_LABELS: dict[str, str] = {
     "idqn": "IDQN",
     "dqn_sh_cbr": "DQN_Sh(CBR)",
     "d2cbrl": "D²CBRL-DQN",
+    "shared_replay": "Shared replay",
+    "param_sharing": "Parameter sharing",
 }
 
 

@@ -71,6 +71,8 @@ ALGO_COLOURS: dict[tuple[str, bool], str] = {
     ("dqn_sh_cbr", True): "#0072B2",  # blue
     ("d2cbrl", True): "#009E73",  # bluish green
     ("d2cbrl", False): "#E69F00",  # orange
+    ("shared_replay", True): "#CC79A7",  # reddish purple
+    ("param_sharing", True): "#56B4E9",  # sky blue
 }
 _OTHER_COLOUR = "#555555"
 _LINE_STYLES = ("-", "--", ":", "-.")

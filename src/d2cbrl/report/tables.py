@@ -53,9 +53,11 @@ __all__ = [
     "aggregate",
     "bootstrap_rng",
     "claims_table",
+    "conditions_table",
     "fig5_claims",
     "fig5_table",
     "fig6_table",
+    "improvement_table",
     "latex_escape",
     "paper_table",
     "readme_exp1_table",
@@ -822,6 +824,103 @@ def summary_table(experiment: ExperimentResults, name: str) -> Table:
         f"Summary of `{experiment.name}`",
         experiment.conditions,
         (*_TABLE_METRICS, "stored_cases", "stored_cases_team"),
+    )
+
+
+def conditions_table(
+    experiment: ExperimentResults, name: str, title: str, conditions: Sequence[Condition]
+) -> Table:
+    """Table I / II's metrics (without the paper's column) for some of an experiment's
+    conditions, with mean ± std and IQM [95 % CI]."""
+    return _long_table(
+        name,
+        title,
+        conditions,
+        _TABLE_METRICS,
+        first_column="Algorithm",
+        notes=(_unconverged_note(dataclasses.replace(experiment, conditions=tuple(conditions))),),
+    )
+
+
+_SETTING_TEXT: dict[str, Callable[[object], str]] = {
+    "global_coords": lambda v: "coords" if v else "no coords",
+    "n_agents": lambda v: f"N={v}",
+}
+
+
+def _setting_text(field: str, value: object) -> str:
+    """``no coords``, ``N=4``; other key fields as ``field=value``."""
+    text = _SETTING_TEXT.get(field)
+    return f"{field}={value}" if text is None else text(value)
+
+
+#: The metrics of :func:`improvement_table` (higher is better for both).
+IMPROVEMENT_METRICS: tuple[str, ...] = ("success_rate", "average_reward")
+
+
+def _improvement_cell(
+    metric: Metric, better: Condition, other: Condition
+) -> tuple[str, float | None, float | None, float | None]:
+    """P(better > other) on ``metric`` over seeds, as text and as (estimate, CI low, high)."""
+    x = [v for run in better.runs if (v := metric.per_run(run)) is not None]
+    y = [v for run in other.runs if (v := metric.per_run(run)) is not None]
+    if not x or not y:
+        return _DASH, None, None, None
+    estimate = metrics.probability_of_improvement(x, y)
+    rng = bootstrap_rng(metric.id, f"{better.uid}\n{other.uid}")
+    low, high = metrics.probability_of_improvement_ci(x, y, rng, n_resamples=BOOTSTRAP_RESAMPLES)
+    return f"{estimate:.2f} [{low:.2f}, {high:.2f}]", estimate, low, high
+
+
+def improvement_table(
+    experiment: ExperimentResults,
+    name: str,
+    title: str,
+    *,
+    algo: str = "d2cbrl",
+    within: Sequence[str] = ("global_coords", "n_agents"),
+) -> Table:
+    """The probability of improvement of ``algo`` (with sharing) over each other condition
+    with the same ``within`` key fields (rliable's P(X > Y) over seeds, with a 95 %
+    percentile-bootstrap CI), on :data:`IMPROVEMENT_METRICS`."""
+    groups: dict[tuple[object, ...], list[Condition]] = {}
+    for condition in experiment.conditions:
+        groups.setdefault(tuple(getattr(condition.key, f) for f in within), []).append(condition)
+    header = ["Setting", f"{algo_label(algo)} vs.", "Seeds"]
+    header += [f"P(better): {METRICS[m].label}" for m in IMPROVEMENT_METRICS]
+    rows: list[tuple[str, ...]] = []
+    data: list[tuple[Cell, ...]] = []
+    starts: list[int] = []
+    for key, conditions in groups.items():
+        mine = [c for c in conditions if c.key.algo == algo and c.key.sharing]
+        if len(mine) != 1:
+            continue
+        setting = ", ".join(_setting_text(f, v) for f, v in zip(within, key, strict=True))
+        starts.append(len(rows))
+        for other in conditions:
+            if other is mine[0]:
+                continue
+            cells = [_improvement_cell(METRICS[m], mine[0], other) for m in IMPROVEMENT_METRICS]
+            seeds = f"{len(mine[0].runs)} vs {len(other.runs)}"
+            rows.append((setting, algo_label(other.key.algo, other.key.sharing), seeds,
+                         *(c[0] for c in cells)))  # fmt: skip
+            for metric_id, (_, estimate, low, high) in zip(IMPROVEMENT_METRICS, cells, strict=True):
+                data.append((setting, algo, other.label, metric_id, estimate, low, high))
+    return Table(
+        name=name,
+        title=title,
+        header=tuple(header),
+        align="llr" + "l" * len(IMPROVEMENT_METRICS),
+        rows=tuple(rows),
+        data_header=("setting", "algo", "versus", "metric", "probability", "ci_low", "ci_high"),
+        data=tuple(data),
+        notes=(
+            f"P(better) = P(X > Y): the share of (seed of {algo_label(algo)}, seed of the "
+            "other) pairs where ours is higher, ties counting ½ (rliable); 0.5 = no "
+            f"difference. 95 % percentile-bootstrap CI ({BOOTSTRAP_RESAMPLES} resamples of "
+            "each condition's seeds, independently).",
+        ),
+        group_starts=tuple(starts),
     )
 
 

@@ -54,7 +54,11 @@ class BatchedDQN:
 
     ``config`` is the run's validated :class:`~d2cbrl.config.DQNConfig`; ``device`` the run's
     ``device`` (``"auto"`` is resolved here too; a missing GPU is a ValueError naming
-    ``device``, raised before anything is built). Inputs of the
+    ``device``, raised before anything is built). ``extra_inputs`` widens the position input
+    by that many features after the (normalised) coordinates, for a wrapper that acts and
+    stores through :attr:`online` and :attr:`replay` itself with its own inputs (the
+    parameter-sharing DQN's agent id, :class:`~d2cbrl.rl.shared.SharedDQN`); with it,
+    :meth:`greedy_actions` and :meth:`store` are not to be used. Inputs of the
     per-step methods (:meth:`greedy_actions`, :meth:`store`, :meth:`update`) are trusted: they
     come from the environment and the learner, which validate them where they enter.
     """
@@ -70,15 +74,19 @@ class BatchedDQN:
         torch_generator: torch.Generator,
         rng: np.random.Generator,
         device: str = "cpu",
+        extra_inputs: int = 0,
     ) -> None:
-        as_int(grid_size, "grid_size", minimum=2)  # G − 1 > 0 normalises positions
+        as_int(grid_size, "grid_size", minimum=2)
+        self.extra_inputs = as_int(
+            extra_inputs, "extra_inputs", minimum=0
+        )  # G − 1 > 0 normalises positions
         self.device = resolve_device(device)
         self.n_agents = n_agents
         self.view_size = view_size
         self.grid_size = int(grid_size)
         self.global_coords = bool(global_coords)
         self.config = config
-        self.position_dim = POSITION_DIM if global_coords else 0
+        self.position_dim = (POSITION_DIM if global_coords else 0) + self.extra_inputs
         self.online = BatchedQNetwork(
             n_agents,
             view_size,
@@ -193,6 +201,8 @@ class BatchedDQN:
             "view_size": self.view_size,
             "grid_size": self.grid_size,
             "global_coords": self.global_coords,
+            # Only when used, so that checkpoints written before the field stay loadable.
+            **({"extra_inputs": self.extra_inputs} if self.extra_inputs else {}),
             # Plain Python numbers (a numpy float is a float too), for weights_only loading;
             # the key is "hyper" as before, so that earlier checkpoints stay loadable.
             "hyper": {
