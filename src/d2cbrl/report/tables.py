@@ -999,6 +999,8 @@ def readme_exp1_table(
     success, reward = METRICS["success_rate"], METRICS["average_reward"]
     rows = []
     for algo, label in ALGO_LABELS.items():
+        if algo not in paper.TABLE_I:
+            continue  # the sharing baselines beyond the paper are not in Experiment 1
         row = [label]
         for experiment, published in settings:
             condition = None if experiment is None else _find(experiment, algo)
