@@ -15,15 +15,25 @@ from tiny_configs import tiny
 RUN_FILES = ("episodes.csv", "summary.json", "config.json")
 
 
-def _learner_state(run_dir: Path) -> dict[str, torch.Tensor]:
-    """Online and target weights and Adam moments of the run's final model."""
+def _flat(prefix: str, value: object) -> dict[str, object]:
+    if isinstance(value, dict):
+        out: dict[str, object] = {}
+        for k, v in value.items():
+            out |= _flat(f"{prefix}.{k}", v)
+        return out
+    if isinstance(value, list | tuple):
+        out = {}
+        for i, v in enumerate(value):
+            out |= _flat(f"{prefix}.{i}", v)
+        return out
+    return {prefix: value}
+
+
+def _learner_state(run_dir: Path) -> dict[str, object]:
+    """The final model's DQN state, flattened: online and target weights, Adam moments and
+    step counts, replay, minibatch rng."""
     _, learner = load_learner(run_dir)
-    dqn = learner.dqn
-    state = {f"online.{k}": v for k, v in dqn.online.state_dict().items()}
-    state |= {f"target.{k}": v for k, v in dqn.target.state_dict().items()}
-    for i, moments in dqn.optimizer.state_dict()["state"].items():
-        state |= {f"adam.{i}.{k}": v for k, v in moments.items()}
-    return state
+    return _flat("dqn", learner.dqn.state_dict())
 
 
 def _assert_same_run(a: Path, b: Path) -> None:
@@ -31,8 +41,13 @@ def _assert_same_run(a: Path, b: Path) -> None:
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
     sa, sb = _learner_state(a), _learner_state(b)
     assert sa.keys() == sb.keys()
-    for key in sa:
-        assert torch.equal(sa[key], sb[key]), key
+    assert any(isinstance(v, torch.Tensor) for v in sa.values())
+    for key, a_value in sa.items():
+        b_value = sb[key]
+        if isinstance(a_value, torch.Tensor):
+            assert torch.equal(a_value, b_value), key  # type: ignore[arg-type]
+        else:
+            assert a_value == b_value, key
 
 
 # Different algorithms, seeds, lengths, team sizes and learning rates; one with coordinates
@@ -42,6 +57,8 @@ MIXED = [
     tiny("dqn_sh_cbr", seed=2, episodes=7),
     tiny("d2cbrl", seed=3, episodes=6, **{"env.n_agents": 3, "dqn.lr": 3e-4}),
     tiny("d2cbrl", seed=4, episodes=4, **{"env.global_coords": True}),
+    tiny("param_sharing", seed=5, episodes=4),  # one network for all agents: updates alone
+    tiny("shared_replay", seed=6, episodes=5),
 ]
 
 
@@ -57,7 +74,7 @@ def alone(tmp_path_factory) -> Path:
 @pytest.mark.parametrize(
     ("configs", "concurrent"),
     [(MIXED[2:3], None), (MIXED[:3], None), (MIXED, 2)],
-    ids=["K=1", "K=3", "4 runs, 2 at a time"],
+    ids=["K=1", "K=3", "6 runs, 2 at a time"],
 )
 def test_each_run_is_byte_identical_to_running_it_alone(
     tmp_path: Path, alone: Path, configs, concurrent

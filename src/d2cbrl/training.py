@@ -26,7 +26,7 @@ from d2cbrl.config import TrainConfig
 from d2cbrl.env import ShiftGrid
 from d2cbrl.io import atomic_write_json, run_folder_lock
 from d2cbrl.learners import Branch, Learner, make_learner
-from d2cbrl.rl import Transition
+from d2cbrl.rl import BatchedDQN, Transition
 from d2cbrl.rl.device import resolve_device
 from d2cbrl.rl.pool import DQNPool, pool_key
 from d2cbrl.runs import (
@@ -426,11 +426,16 @@ class _Running:
 
 
 def _pools(running: list[_Running]) -> list[tuple[DQNPool, list[_Running]]]:
-    """One :class:`~d2cbrl.rl.pool.DQNPool` per group of runs whose DQNs can share an update."""
-    groups: dict[tuple[object, ...], list[_Running]] = {}
+    """One :class:`~d2cbrl.rl.pool.DQNPool` per group of runs whose DQNs can share an update
+    (learners whose DQN is not a per-agent :class:`~d2cbrl.rl.BatchedDQN` update alone)."""
+    groups: dict[tuple[object, ...], list[tuple[BatchedDQN, _Running]]] = {}
     for run in running:
-        groups.setdefault(pool_key(run.learner.dqn), []).append(run)
-    return [(DQNPool([run.learner.dqn for run in group]), group) for group in groups.values()]
+        dqn = run.learner.dqn
+        if run.learner.poolable and isinstance(dqn, BatchedDQN):
+            groups.setdefault(pool_key(dqn), []).append((dqn, run))
+    return [
+        (DQNPool([dqn for dqn, _ in group]), [run for _, run in group]) for group in groups.values()
+    ]
 
 
 def train_many(
@@ -528,6 +533,9 @@ def train_many(
                 pools, changed = _pools(running), False
             for pool, group in pools:  # line 26 of every run, as one computation per pool
                 pool.update([k for k, run in enumerate(group) if run.learner.update_due()])
+            for run in running:
+                if not run.learner.poolable:
+                    run.learner.update()
             still = [run for run in running if advance(run, first=False)]
             changed = changed or len(still) != len(running)
             running = still

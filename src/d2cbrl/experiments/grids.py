@@ -18,6 +18,10 @@ experiment          grid (paper profile)                                   paper
                     300 ep × 15 seeds = 480 runs
 ==================  =====================================================  ===================
 
+Studies beyond the paper (:data:`STUDIES`): the ``readings-*`` grids (issue 8), and
+``exp-sharing`` (issue 10): learner ∈ {idqn, param_sharing, shared_replay, dqn_sh_cbr, d2cbrl,
+d2cbrl_no_sharing} × coords ∈ {on, off} × N ∈ {2, 4}; 500 episodes × 5 seeds = 120 runs.
+
 Profiles shrink an experiment without changing its structure (same algorithms, same axes,
 same number of layouts and so of shifts per run):
 
@@ -90,11 +94,17 @@ class Axis:
 
     ``name`` is the key in each run's label (what the report groups and plots by), ``field``
     the dotted :class:`~d2cbrl.config.TrainConfig` field it sets, ``values`` its paper values.
+    (A dimension whose values set several fields at once is a :class:`Variants`.)
     """
 
     name: str
     field: str
     values: tuple[Any, ...]
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """The dotted config fields the axis sets: its one field."""
+        return (self.field,)
 
     def label_of(self, value: Any) -> Any:
         """What a run's label holds for ``value``: the value itself."""
@@ -120,6 +130,11 @@ class Variants:
 
     name: str
     values: tuple[Variant, ...]
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """Every dotted config field some variant sets, in order of first appearance."""
+        return tuple(dict.fromkeys(f for v in self.values for f in v.overrides))
 
     def label_of(self, value: Variant) -> str:
         """The variant's name."""
@@ -556,6 +571,60 @@ STUDIES["exp-shifts"] = Experiment(
     artefacts=(),
     axes=(_ALGOS, Axis("shift_schedule", "env.shift_schedule", SHIFT_SCHEDULES)),
     profiles=_NOCOORDS,
+)
+# Issue 10: which kind of sharing helps — none (IDQN; D²CBRL-DQN without its channel),
+# parameters (one network), transitions (shared replay), cases (a central base; broadcast).
+# One experiment over coordinates on/off and N ∈ {2, 4}, so all settings share one profile:
+# Experiment 1 without coordinates' (500 episodes at paper size, the longer of the two, so
+# that the harder reading converges too; quick 150 episodes of 30 per layout), with N set by
+# the axis.
+_SHARING_LEARNERS = Variants(
+    "learner",
+    (
+        Variant("idqn", {"algo": "idqn"}),
+        Variant("param_sharing", {"algo": "param_sharing"}),
+        Variant("shared_replay", {"algo": "shared_replay"}),
+        Variant("dqn_sh_cbr", {"algo": "dqn_sh_cbr"}),
+        Variant("d2cbrl", {"algo": "d2cbrl"}),
+        Variant("d2cbrl_no_sharing", {"algo": "d2cbrl", "sharing": False}),
+    ),
+)
+STUDIES["exp-sharing"] = Experiment(
+    name="exp-sharing",
+    description="which sharing helps: none, parameters, transitions or cases; with and "
+    "without coordinates; N ∈ {2, 4}; 500 episodes",
+    artefacts=(),
+    axes=(
+        _SHARING_LEARNERS,
+        Axis("global_coords", "env.global_coords", (True, False)),
+        Axis("n_agents", "env.n_agents", (2, 4)),
+    ),
+    profiles={
+        "paper": Scale(5, {"episodes": 500}),
+        "quick": Scale(
+            2,
+            {
+                "episodes": 150,
+                "env.shift_every": 30,
+                "env.grid_size": 15,
+                "env.n_obstacles": 5,
+                "env.max_steps": 150,
+                "exploration.decay": 0.95 ** (100 / 30),
+            },
+        ),
+        "smoke": Scale(
+            1,
+            {
+                "episodes": 10,
+                "env.shift_every": 2,
+                "env.grid_size": 8,
+                "env.n_obstacles": 4,
+                "env.max_steps": 30,
+                "exploration.decay": 0.95 ** (100 / 2),
+                **_SMOKE_NETWORK,
+            },
+        ),
+    },
 )
 
 
