@@ -68,6 +68,7 @@ def test_help_on_every_subcommand(command: list[str]) -> None:
             "--case-budget",
             "--checkpoint-every",
             "--resume",
+            "--tensorboard",
         ):
             assert flag in result.stdout, flag
 

@@ -125,6 +125,14 @@ def _build_parser() -> argparse.ArgumentParser:
     out.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default: 1)")
     out.add_argument("--gif", type=Path, default=None, help="also render the final policy to GIF")
     out.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    out.add_argument(
+        "--tensorboard",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="also write per-agent and team scalars of every episode to DIR/<run_id>/ for "
+        "TensorBoard (pip install 'd2cbrl[tensorboard]')",
+    )
 
     render = sub.add_parser(
         "render",
@@ -155,6 +163,13 @@ def _cmd_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
         config = config_from_args(args)
     except ValueError as error:
         parser.error(str(error))
+    if args.tensorboard is not None:
+        from d2cbrl.monitor import require_tensorboard
+
+        try:
+            require_tensorboard()
+        except ImportError as error:
+            parser.error(str(error))
     from d2cbrl.training import train
 
     try:
@@ -165,6 +180,7 @@ def _cmd_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
             resume=args.resume,
             progress=not args.no_progress,
             threads=args.threads,
+            tensorboard=args.tensorboard,
         )
     except ValueError as error:  # bad files (a corrupt checkpoint, another run's folder, …)
         print(f"d2cbrl train: error: {error}", file=sys.stderr)

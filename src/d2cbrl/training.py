@@ -10,6 +10,7 @@ uninterrupted run's.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from collections import deque
 from collections.abc import Callable, Generator, Sequence
@@ -26,6 +27,7 @@ from d2cbrl.config import TrainConfig
 from d2cbrl.env import ShiftGrid
 from d2cbrl.io import atomic_write_json, run_folder_lock
 from d2cbrl.learners import Branch, Learner, make_learner
+from d2cbrl.monitor import TensorBoardMonitor, require_tensorboard
 from d2cbrl.rl import Transition
 from d2cbrl.rl.device import resolve_device
 from d2cbrl.rl.pool import DQNPool, pool_key
@@ -336,19 +338,27 @@ def train(
     resume: bool = False,
     progress: bool = False,
     threads: int | None = None,
+    tensorboard: Path | str | None = None,
 ) -> TrainResult:
     """Run Algorithm 1 for ``config.episodes`` episodes; see the module docstring.
 
     ``threads`` sets ``torch.set_num_threads`` (1 is fastest per process on these CPUs; results
-    are bit-identical only for equal thread counts).
+    are bit-identical only for equal thread counts). ``tensorboard``: also write each episode's
+    per-agent and team scalars to ``<tensorboard>/<run_id>/`` (:mod:`d2cbrl.monitor`; needs the
+    ``tensorboard`` extra, else ImportError before anything is trained). A run that had
+    finished before writes nothing there.
     """
     if not isinstance(config, TrainConfig):
         raise ValueError(f"config must be a TrainConfig, got {type(config).__name__}")
     _check_options(out_dir, checkpoint_every, resume, threads)
+    if tensorboard is not None:
+        require_tensorboard()
     if threads is not None:
         torch.set_num_threads(threads)
     resolve_device(config.device)  # a device this machine lacks fails before anything is written
-    return _updating(_run_steps(config, out_dir, checkpoint_every, resume, progress, None))
+    return _updating(
+        _run_steps(config, out_dir, checkpoint_every, resume, progress, None, tensorboard)
+    )
 
 
 def _run_steps(
@@ -358,12 +368,15 @@ def _run_steps(
     resume: bool,
     progress: bool,
     position: int | None,
+    tensorboard: Path | str | None = None,
 ) -> Generator[Learner, None, TrainResult]:
     """One run of :func:`train` as a generator that yields its learner at every update (the
-    driver makes it); returns the run's result. Holds the run folder's lock while it runs."""
+    driver makes it); returns the run's result. Holds the run folder's lock while it runs, and
+    its TensorBoard writer (``<tensorboard>/<run_id>/``), if any, until it ends or fails."""
     run_id = config.run_id()
     run_dir = None if out_dir is None else Path(out_dir) / run_id
-    with run_folder_lock(run_dir):  # one writer per run folder (a second one waits)
+    # one writer per run folder (a second one waits)
+    with run_folder_lock(run_dir), contextlib.ExitStack() as stack:
         if run_dir is not None and (run_dir / "summary.json").exists():
             return load_result(run_dir)
 
@@ -379,6 +392,9 @@ def _run_steps(
             write_config(run_dir, config)
             episodes.write_episodes_csv(rows, run_dir / "episodes.csv")
 
+        board = None
+        if tensorboard is not None:  # closed when the run ends, fails or is closed
+            board = stack.enter_context(TensorBoardMonitor(tensorboard, run_id, start=start))
         bar = _Progress(progress, start, config.episodes, f"{config.algo} {run_id}", position)
         for episode in range(start, config.episodes):
             episode_rows = yield from _episode_steps(
@@ -400,6 +416,8 @@ def _run_steps(
                     and done < config.episodes
                 ):
                     save_run_state(run_dir / "checkpoint.pt", config, learner, done, rows)
+            if board is not None:
+                board.episode(episode, episode_rows)
             bar.update(episode_rows)
         bar.close()
 
@@ -433,6 +451,21 @@ def _pools(running: list[_Running]) -> list[tuple[DQNPool, list[_Running]]]:
     return [(DQNPool([run.learner.dqn for run in group]), group) for group in groups.values()]
 
 
+def _per_config(
+    folder: Path | str | Sequence[Path | str | None] | None, count: int, name: str
+) -> list[Path | str | None]:
+    """``folder`` (one for all configs, or one per config) as one entry per config."""
+    if folder is None or isinstance(folder, str | Path):
+        return [folder] * count
+    folders: list[Path | str | None] = list(folder)
+    if len(folders) != count:
+        raise ValueError(
+            f"{name} has {len(folders)} folders for {count} configs; give one folder, or one "
+            "per config"
+        )
+    return folders
+
+
 def train_many(
     configs: Sequence[TrainConfig],
     *,
@@ -444,6 +477,7 @@ def train_many(
     threads: int | None = None,
     on_error: Callable[[int, Exception], None] | None = None,
     on_finish: Callable[[int, TrainResult], None] | None = None,
+    tensorboard: Path | str | Sequence[Path | str | None] | None = None,
 ) -> list[TrainResult | None]:
     """Train several runs in lockstep, their DQN updates made as one computation.
 
@@ -454,8 +488,8 @@ def train_many(
     or device get a pool each). When a run finishes, the next config starts. Every run's
     ``episodes.csv``, ``summary.json`` and weights are byte-identical to :func:`train` of that
     config alone; each run keeps its own folder, checkpoints and resume (the options are those
-    of :func:`train`, applied to every run; ``out_dir`` is one folder for all runs or one per
-    config).
+    of :func:`train`, applied to every run; ``out_dir`` and ``tensorboard`` are each one folder
+    for all runs or one per config; each run has its own TensorBoard writer).
 
     A run that raises stops the others, unless ``on_error(index, error)`` is given: then the
     failed run is reported to it and dropped, its result is None, and the others go on.
@@ -470,15 +504,8 @@ def train_many(
         concurrent = max(len(configs), 1)
     if isinstance(concurrent, bool) or not isinstance(concurrent, int) or concurrent < 1:
         raise ValueError(f"concurrent must be a positive integer, got {concurrent!r}")
-    if out_dir is None or isinstance(out_dir, str | Path):
-        out_dirs = [out_dir] * len(configs)
-    else:
-        out_dirs = list(out_dir)
-        if len(out_dirs) != len(configs):
-            raise ValueError(
-                f"out_dir has {len(out_dirs)} folders for {len(configs)} configs; give one "
-                "folder, or one per config"
-            )
+    out_dirs = _per_config(out_dir, len(configs), "out_dir")
+    boards = _per_config(tensorboard, len(configs), "tensorboard")
     folders = {
         (None if d is None else Path(d), c.run_id()) for d, c in zip(out_dirs, configs, strict=True)
     }
@@ -486,6 +513,8 @@ def train_many(
         raise ValueError("configs of train_many must differ (each run has its own folder)")
     for folder in out_dirs or [None]:
         _check_options(folder, checkpoint_every, resume, threads)
+    if any(board is not None for board in boards):
+        require_tensorboard()
     if threads is not None:
         torch.set_num_threads(threads)
     for config in configs:
@@ -518,7 +547,13 @@ def train_many(
             while waiting and len(running) < concurrent:
                 index = waiting.popleft()
                 steps = _run_steps(
-                    configs[index], out_dirs[index], checkpoint_every, resume, progress, index
+                    configs[index],
+                    out_dirs[index],
+                    checkpoint_every,
+                    resume,
+                    progress,
+                    index,
+                    boards[index],
                 )
                 run = _Running(index, steps, learner=None)  # type: ignore[arg-type]  # set next
                 if advance(run, first=True):

@@ -148,6 +148,14 @@ def register(sub: Any) -> None:
         f"{DEFAULT_CHECKPOINT_EVERY})",
     )
     parser.add_argument(
+        "--tensorboard",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="also write per-agent and team scalars of every episode of every run trained to "
+        "DIR/<experiment>/<run_id>/ for TensorBoard (pip install 'd2cbrl[tensorboard]')",
+    )
+    parser.add_argument(
         "--no-progress",
         action="store_true",
         help="hide the progress (a bar over the episodes of all runs on a terminal, a line "
@@ -240,6 +248,13 @@ def _handle(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.list:
         print(_runs_table(runs, args.out, profile))
         return 0
+    if args.tensorboard is not None:
+        from d2cbrl.monitor import require_tensorboard
+
+        try:
+            require_tensorboard()
+        except ImportError as error:
+            parser.error(str(error))
     executor = _make_executor(args, parser)
     from d2cbrl.experiments.sweep import run_sweep
 
@@ -254,6 +269,7 @@ def _handle(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             checkpoint_every=args.checkpoint_every or None,
             progress=not args.no_progress,
             runs_per_process=args.runs_per_process,
+            tensorboard=args.tensorboard,
         )
     except KeyboardInterrupt as interrupt:
         stopped = isinstance(interrupt, _Stopped) or bool(_terminated)
@@ -285,6 +301,8 @@ def _rerun_command(args: argparse.Namespace) -> str:
         words += ["--runs-per-process", str(args.runs_per_process)]
     if args.checkpoint_every != DEFAULT_CHECKPOINT_EVERY:
         words += ["--checkpoint-every", str(args.checkpoint_every)]
+    if args.tensorboard is not None:
+        words += ["--tensorboard", str(args.tensorboard)]
     if args.no_progress:
         words.append("--no-progress")
     return shlex.join(words)

@@ -7,6 +7,9 @@
     <out_dir>/<experiment>/<run_id>/error.txt   only while the run's last attempt failed
     <out_dir>/<experiment>/<run_id>/.lock       only while a process writes the run
 
+With ``tensorboard=DIR`` each run also writes its scalars to ``DIR/<experiment>/<run_id>/``
+(:mod:`d2cbrl.monitor`), one TensorBoard run per run of the sweep.
+
 A run whose ``summary.json`` exists is finished and skipped without starting a worker; any
 other run is (re)started with ``train(..., resume=True)``, so it continues from its last
 checkpoint. Killing a sweep at any moment (Ctrl-C, SIGKILL) and rerunning the same call
@@ -39,6 +42,7 @@ from d2cbrl.io import (
     read_json,
     run_folder_lock,
 )
+from d2cbrl.monitor import require_tensorboard
 
 __all__ = ["ERROR_FILE", "SWEEP_FILE", "RunGroup", "RunOutcome", "SweepResult", "run_sweep"]
 
@@ -116,12 +120,14 @@ class SweepResult:
 
 
 class _Task(NamedTuple):
-    """What a worker needs for one run (picklable); ``position`` is its place in the sweep."""
+    """What a worker needs for one run (picklable); ``position`` is its place in the sweep,
+    ``tensorboard`` the folder of its experiment's TensorBoard runs (or None)."""
 
     position: int
     config: TrainConfig
     experiment_dir: Path
     checkpoint_every: int | None
+    tensorboard: Path | None = None
 
 
 class _TaskResult(NamedTuple):
@@ -163,6 +169,7 @@ def _execute(task: _Task) -> _TaskResult:
                     resume=True,
                     progress=False,
                     threads=1,
+                    tensorboard=task.tensorboard,
                 )
             except Exception as error:
                 _record_error(run_dir, error)
@@ -218,6 +225,7 @@ def _execute_lane(lane: _Lane) -> list[_TaskResult]:
                 checkpoint_every=lane.tasks[0].checkpoint_every if lane.tasks else None,
                 resume=True,
                 threads=1,
+                tensorboard=[lane.tasks[k].tensorboard for k in admitted],
                 on_error=failed,
                 on_finish=lambda index, _: ends.__setitem__(index, time.perf_counter() - start),
             )
@@ -336,6 +344,7 @@ def run_sweep(
     progress: bool = True,
     progress_interval: float = PLAIN_INTERVAL_S,
     runs_per_process: int = 1,
+    tensorboard: Path | str | None = None,
 ) -> SweepResult:
     """Train every run not finished yet into ``<out_dir>/<experiment>/<run_id>/``.
 
@@ -358,6 +367,10 @@ def run_sweep(
 
     ``progress``: show the episodes of all runs (a bar on a terminal, else a plain line every
     ``progress_interval`` seconds) and a line per finished run (:mod:`.progress`).
+
+    ``tensorboard``: each run trained writes its per-episode scalars to
+    ``<tensorboard>/<experiment>/<run_id>/`` (needs the ``tensorboard`` extra where the
+    workers run; ImportError here, before any write, where it is missing).
     """
     runs = list(runs)
     out_dir = Path(out_dir)
@@ -366,6 +379,9 @@ def run_sweep(
         raise ValueError(f"runs_per_process must be a positive integer, got {runs_per_process!r}")
     if runs_per_process < 1:
         raise ValueError(f"runs_per_process must be ≥ 1, got {runs_per_process}")
+    boards = None if tensorboard is None else Path(tensorboard)
+    if boards is not None:
+        require_tensorboard()
     documents = _sweep_documents(out_dir, runs)  # validates before anything is written
     connect = getattr(executor, "connect", None)
     if callable(connect):
@@ -405,7 +421,13 @@ def run_sweep(
             shown.done(i, outcome)
     try:
         tasks = [
-            _Task(i, runs[i].config, out_dir / runs[i].experiment, checkpoint_every)
+            _Task(
+                i,
+                runs[i].config,
+                out_dir / runs[i].experiment,
+                checkpoint_every,
+                None if boards is None else boards / runs[i].experiment,
+            )
             for i in pending
         ]
         if runs_per_process == 1:
