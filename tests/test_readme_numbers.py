@@ -26,11 +26,11 @@ def test_the_readme_marks_its_quick_results_table() -> None:
     assert README_BLOCKS["exp1-quick"].startswith("| algorithm")
 
 
-@pytest.mark.parametrize("key", sorted(k for k in README_BLOCKS if k.startswith("exp1-")))
+@pytest.mark.parametrize("key", sorted(README_BLOCKS))
 def test_readme_table_is_what_report_makes_of_the_committed_results(
     key: str, tmp_path: Path
 ) -> None:
-    folder = ROOT / "results" / key.removeprefix("exp1-")
+    folder = ROOT / "results" / key.rsplit("-", 1)[-1]  # exp1-quick, table2-claims-paper
     assert folder.is_dir(), f"{folder.relative_to(ROOT)}/ must be committed: the README quotes it"
     build_report(folder, tmp_path, figures_too=False)
     generated = readme.blocks_in((tmp_path / "readme_tables.md").read_text(encoding="utf-8"))
@@ -45,11 +45,14 @@ def test_readme_tables_md_holds_the_exp1_table_between_markers(tmp_path: Path) -
     build_report(results, tmp_path / "out", figures_too=False)
     text = (tmp_path / "out" / "readme_tables.md").read_text(encoding="utf-8")
     assert text.startswith("<!-- results:exp1-smoke:begin -->\n")  # sweep.json's profile
-    assert text.endswith("<!-- results:exp1-smoke:end -->\n")
-    (body,) = readme.blocks_in(text).values()
+    found = readme.blocks_in(text)
+    assert list(found) == ["exp1-smoke", "table1-claims-smoke", "table2-claims-smoke"]
+    body = found["exp1-smoke"]
     coords = load_experiment(results / "exp1-coords")
     nocoords = load_experiment(results / "exp1-nocoords")
     assert body == tables.render_markdown(tables.readme_exp1_table(coords, nocoords), title=False)
+    claims = tables.claims_table(nocoords, "table2", "")
+    assert found["table2-claims-smoke"] == tables.render_markdown(claims, title=False)
     rows = [[c.strip() for c in line.strip("|").split("|")] for line in body.splitlines()[2:]]
     assert [r[0] for r in rows] == ["IDQN", "DQN_Sh(CBR)", "D²CBRL-DQN"]
     d2 = coords.conditions[-1]

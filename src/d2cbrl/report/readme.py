@@ -4,7 +4,8 @@ The README shows each generated table between ``<!-- results:KEY:begin -->`` and
 ``<!-- results:KEY:end -->`` lines; ``d2cbrl report`` writes the same blocks into
 ``readme_tables.md``, and a test compares the two byte for byte, so the README's numbers are
 what the command makes of the committed results. KEY is ``exp1-<profile>`` (``exp1-quick``
-for ``results/quick``), from the experiments' ``sweep.json``.
+for ``results/quick``; the profile from the experiments' ``sweep.json``) for the results
+table, and ``table1-claims-<profile>`` / ``table2-claims-<profile>`` for the claims tables.
 """
 
 from __future__ import annotations
@@ -30,9 +31,14 @@ def blocks(experiments: Sequence[ExperimentResults]) -> dict[str, str]:
     if coords is None and nocoords is None:
         return {}
     profiles = {e.profile for e in (coords, nocoords) if e is not None}
-    key = "exp1" if len(profiles) != 1 or None in profiles else f"exp1-{profiles.pop()}"
+    suffix = "" if len(profiles) != 1 or None in profiles else f"-{profiles.pop()}"
     table = tables.readme_exp1_table(coords, nocoords)
-    return {key: tables.render_markdown(table, title=False)}
+    found = {f"exp1{suffix}": tables.render_markdown(table, title=False)}
+    for experiment, name in ((coords, "table1"), (nocoords, "table2")):
+        if experiment is not None:  # the paper's claims about Table I / II, with our CIs
+            claims = tables.claims_table(experiment, name, "")
+            found[f"{name}-claims{suffix}"] = tables.render_markdown(claims, title=False)
+    return found
 
 
 def render(found: dict[str, str]) -> str:
