@@ -1194,7 +1194,11 @@ def adaptation_table(experiment: ExperimentResults, name: str, title: str) -> Ta
 
 
 def _short(agg: metrics.SeedAggregate | None) -> str:
-    return _DASH if agg is None else f"{_num(agg.mean, 1)} ± {_num(agg.std, 1)}"
+    if agg is None:
+        return _DASH
+    if agg.n == 1:  # no spread from one seed
+        return f"{_num(agg.mean, 1)} (1 seed)"
+    return f"{_num(agg.mean, 1)} ± {_num(agg.std, 1)}"
 
 
 def readme_exp1_table(
