@@ -268,7 +268,7 @@ def test_a_missing_algorithm_leaves_its_cells_empty(tmp_path: Path) -> None:
     assert ours.pop("Avg Reward of D²CBRL-DQN (“… to”)") is not None
     assert set(ours.values()) == {None}  # no IDQN: nothing to compare with
     assert [row[3] for row in claims.rows].count("—") == len(claims.rows) - 1
-    assert {row[-1] for row in claims.data} == {"n/a (< 2 seeds)"}
+    assert {row[-1] for row in claims.data} == {"n/a (< 3 seeds)"}
 
 
 @pytest.mark.parametrize(
@@ -283,7 +283,8 @@ def test_a_missing_algorithm_leaves_its_cells_empty(tmp_path: Path) -> None:
         (None, 1.0, 4.0, 3, 0.0, "yes"),  # "adapts faster", no number
         (96.8, 50.0, 150.0, 5, None, "yes (paper's value in CI)"),  # a value claim
         (200.91, 50.0, 150.0, 5, None, "no (paper's value outside CI)"),
-        (60.5, 60.0, 61.0, 1, 0.0, "n/a (< 2 seeds)"),
+        (60.5, 60.0, 61.0, 1, 0.0, "n/a (< 3 seeds)"),
+        (60.5, 40.0, 70.0, 2, 0.0, "n/a (< 3 seeds)"),  # two seeds: the CI is their range
     ],
 )
 def test_claim_verdict(claimed, low, high, n, null, verdict) -> None:
@@ -291,9 +292,9 @@ def test_claim_verdict(claimed, low, high, n, null, verdict) -> None:
 
 
 def test_claims_carry_paired_cis_over_common_seeds(tmp_path: Path) -> None:
-    """Two seeds where D²CBRL-DQN beats IDQN by 10 and 30 points: the paired CI of the gain
-    lies within [10, 30] and excludes 0, so the gain holds; an unpaired seed is left out."""
-    for seed, (idqn, d2) in enumerate(((0.2, 0.3), (0.4, 0.7), (0.5, None))):
+    """Three seeds where D²CBRL-DQN beats IDQN by 10, 30 and 20 points: the paired CI of the
+    gain lies within [10, 30] and excludes 0, so the gain holds; an unpaired seed is left out."""
+    for seed, (idqn, d2) in enumerate(((0.2, 0.3), (0.4, 0.7), (0.3, 0.5), (0.5, None))):
         for algo, success in (("idqn", idqn), ("d2cbrl", d2)):
             if success is not None:
                 run_dir = write_run(tmp_path / "exp1-nocoords", base_config(algo=algo, seed=seed))
@@ -303,7 +304,7 @@ def test_claims_carry_paired_cis_over_common_seeds(tmp_path: Path) -> None:
     claims = tables.claims_table(load_experiment(tmp_path / "exp1-nocoords"), "table2", "t")
     row = next(r for r in claims.data if r[0] == "Success rate gain, D²CBRL-DQN − IDQN")
     ci_low, ci_high, n_seeds, holds = row[5:]
-    assert n_seeds == 2 and 10.0 - 1e-9 <= ci_low <= ci_high <= 30.0 + 1e-9 and ci_low > 0
+    assert n_seeds == 3 and 10.0 - 1e-9 <= ci_low <= ci_high <= 30.0 + 1e-9 and ci_low > 0
     assert holds == "direction only"  # 54.3 pp lies outside [10, 30]
 
 

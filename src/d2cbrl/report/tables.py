@@ -628,6 +628,10 @@ class ClaimRow(NamedTuple):
     holds: str = ""
 
 
+#: Seeds (paired) a claim needs for a verdict: with two, a percentile bootstrap CI is the
+#: seeds' range (three distinct resamples), far too confident for a 95 % statement.
+MIN_SEEDS_FOR_VERDICT = 3
+
 # What "no effect" is for each kind of claim; None: the claim is a value, not a comparison.
 _NULL = {"reduction": 0.0, "difference": 0.0, "ratio": 1.0, "value": None}
 
@@ -641,10 +645,11 @@ def claim_verdict(
     claimed side of ``null`` (the side of ``claimed``; above it when the paper gives no
     number); the verdict then says whether the paper's value itself lies in our CI. A value
     claim (``null`` None) holds when the paper's value lies in our CI. Fewer than two seeds
-    give no CI.
+    give no CI; with fewer than :data:`MIN_SEEDS_FOR_VERDICT` the percentile bootstrap is
+    little more than the range of the seeds, so no verdict is given.
     """
-    if low is None or high is None or n_seeds < 2:
-        return "n/a (< 2 seeds)"
+    if low is None or high is None or n_seeds < MIN_SEEDS_FOR_VERDICT:
+        return f"n/a (< {MIN_SEEDS_FOR_VERDICT} seeds)"
     inside = claimed is not None and low <= claimed <= high
     if null is None:
         return "yes (paper's value in CI)" if inside else "no (paper's value outside CI)"
@@ -753,7 +758,8 @@ def _claims(name: str, title: str, rows: Sequence[ClaimRow], derived_header: str
             "seeds, paired (a resample keeps each seed's runs of both settings together: they "
             "meet the same layouts). Holds?: a comparison holds when its CI lies on the "
             "claimed side of no effect (then: is the paper's value in our CI?); a value claim "
-            "when the paper's value lies in our CI.",
+            f"when the paper's value lies in our CI; a verdict needs ≥ {MIN_SEEDS_FOR_VERDICT} "
+            "paired seeds.",
         ),
     )
 
