@@ -8,6 +8,7 @@ the block of ``/tmp/r/readme_tables.md`` (or use ``d2cbrl.report.readme.replace_
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -26,15 +27,29 @@ def test_the_readme_marks_its_quick_results_table() -> None:
     assert README_BLOCKS["exp1-quick"].startswith("| algorithm")
 
 
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory: pytest.TempPathFactory) -> Callable[[Path], dict[str, str]]:
+    """``generated(folder)``: the blocks of ``readme_tables.md`` of ``d2cbrl report folder``,
+    built once per folder."""
+    built: dict[Path, dict[str, str]] = {}
+
+    def get(folder: Path) -> dict[str, str]:
+        if folder not in built:
+            out = tmp_path_factory.mktemp("report")
+            build_report(folder, out, figures_too=False)
+            built[folder] = readme.blocks_in((out / "readme_tables.md").read_text("utf-8"))
+        return built[folder]
+
+    return get
+
+
 @pytest.mark.parametrize("key", sorted(README_BLOCKS))
 def test_readme_table_is_what_report_makes_of_the_committed_results(
-    key: str, tmp_path: Path
+    key: str, generated: Callable[[Path], dict[str, str]]
 ) -> None:
     folder = ROOT / "results" / key.rsplit("-", 1)[-1]  # exp1-quick, table2-claims-paper
     assert folder.is_dir(), f"{folder.relative_to(ROOT)}/ must be committed: the README quotes it"
-    build_report(folder, tmp_path, figures_too=False)
-    generated = readme.blocks_in((tmp_path / "readme_tables.md").read_text(encoding="utf-8"))
-    assert generated[key] == README_BLOCKS[key], (
+    assert generated(folder)[key] == README_BLOCKS[key], (
         f"README.md's {key} table differs from `d2cbrl report {folder.relative_to(ROOT)}`'s "
         f"readme_tables.md: paste the generated block into the README"
     )
