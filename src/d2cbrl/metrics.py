@@ -640,14 +640,24 @@ def iqm(values: npt.ArrayLike) -> float:
     return trim_mean(values, 0.25)
 
 
+def _iqm_along(resamples: FloatArray, axis: int = -1) -> FloatArray:
+    """:func:`iqm` of every resample at once (the bootstrap's vectorised statistic: one
+    ``scipy.stats.trim_mean`` call instead of one per resample, the same numbers)."""
+    return np.asarray(stats.trim_mean(resamples, 0.25, axis=axis))
+
+
 def bootstrap_ci(
     values: npt.ArrayLike,
-    statistic: Callable[[FloatArray], float],
+    statistic: Callable[..., float | FloatArray],
     rng: np.random.Generator,
     n_resamples: int = 2000,
     confidence: float = 0.95,
+    vectorized: bool = False,
 ) -> tuple[float, float]:
     """Percentile-bootstrap confidence interval of ``statistic`` over ``values``.
+
+    ``vectorized``: ``statistic(resamples, axis=-1)`` computes every resample's value at once
+    (scipy's ``vectorized=True``; same resamples, same numbers, far faster).
 
     ``scipy.stats.bootstrap(method="percentile")``: ``n_resamples`` resamples of len(values)
     with replacement drawn from ``rng``, and the (1 − confidence)/2 and (1 + confidence)/2
@@ -668,7 +678,7 @@ def bootstrap_ci(
         n_resamples=n_resamples,
         confidence_level=confidence,
         method="percentile",
-        vectorized=False,
+        vectorized=vectorized,
         rng=rng,
     )
     return float(result.confidence_interval.low), float(result.confidence_interval.high)
@@ -725,7 +735,9 @@ def aggregate_over_seeds(
     :func:`bootstrap_ci` of the IQM."""
     arr = _as_values(values)
     mean, std = mean_std(arr)
-    low, high = bootstrap_ci(arr, iqm, rng, n_resamples=n_resamples, confidence=confidence)
+    low, high = bootstrap_ci(
+        arr, _iqm_along, rng, n_resamples=n_resamples, confidence=confidence, vectorized=True
+    )
     return SeedAggregate(
         n=int(arr.size), mean=mean, std=std, iqm=iqm(arr), iqm_ci_low=low, iqm_ci_high=high
     )
