@@ -7,6 +7,7 @@ always run with the rest of the suite (CI included); a missing Ray is an error, 
 from __future__ import annotations
 
 import shlex
+import shutil
 import signal
 import socket
 import subprocess
@@ -83,17 +84,24 @@ def test_a_ray_sweep_stopped_by_sigterm_then_rerun_gives_the_serial_results(
         *("exp1-nocoords", "--profile", "smoke", "--executor", "ray"),
         *("--checkpoint-every", "1", "--out", str(out), "--no-progress"),
     ]
-    sweep = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 90
-        while not list(folder.glob("*/checkpoint.pt")):  # a run is half-way
-            assert sweep.poll() is None, sweep.communicate()
-            assert time.monotonic() < deadline, "no checkpoint appeared"
-            time.sleep(0.02)
-        sweep.send_signal(signal.SIGTERM)
-        stdout, stderr = sweep.communicate(timeout=60)
-    finally:
-        sweep.kill()
+    for attempt in range(2):
+        sweep = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            deadline = time.monotonic() + 90
+            while not list(folder.glob("*/checkpoint.pt")):  # a run is half-way
+                assert sweep.poll() is None, sweep.communicate()
+                assert time.monotonic() < deadline, "no checkpoint appeared"
+                time.sleep(0.02)
+            sweep.send_signal(signal.SIGTERM)
+            stdout, stderr = sweep.communicate(timeout=60)
+        finally:
+            sweep.kill()
+        # Ray 2.x can abort its own driver when a force-cancelled task completes at the same
+        # moment ("Check failed: … Tried to complete task that was not pending", which Ray
+        # itself calls a bug in Ray): that race is Ray's, not ours, so the scenario runs again.
+        if sweep.returncode == 143 or "discovered a bug in Ray" not in stderr or attempt:
+            break
+        shutil.rmtree(out)
     assert sweep.returncode == 143, stderr
     assert "interrupted (SIGTERM)" in stdout
     assert "Cancelled" in stdout and "Ray tasks" in stdout
