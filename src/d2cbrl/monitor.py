@@ -19,28 +19,20 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+from d2cbrl.episodes import EPISODE_COLUMNS
+
 __all__ = ["AGENT_COLUMNS", "MISSING_TENSORBOARD", "TEAM_SCALARS", "TensorBoardMonitor"]
 
 MISSING_TENSORBOARD = (
     "--tensorboard needs the tensorboard package: pip install 'd2cbrl[tensorboard]'"
 )
 
-#: The columns of ``episodes.csv`` written per agent, as ``agent{i}/<column>``.
-AGENT_COLUMNS: tuple[str, ...] = (
-    "return",
-    "length",
-    "success",
-    "collisions",
-    "case_collisions",
-    "n_random",
-    "n_case",
-    "n_dqn",
-    "cases_reused",
-    "case_base_size",
-    "messages_sent",
-    "messages_received",
-    "epsilon_case",
-    "epsilon_dqn",
+#: The columns of ``episodes.csv`` written per agent, as ``agent{i}/<column>``: all but the
+#: row's keys and what is the same for every agent of an episode (or fixed by the layout).
+AGENT_COLUMNS: tuple[str, ...] = tuple(
+    c
+    for c in EPISODE_COLUMNS
+    if c not in {"episode", "agent", "team_case_base_size", "layout", "shortest_path"}
 )
 
 
