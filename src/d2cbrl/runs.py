@@ -43,6 +43,9 @@ class TrainResult:
     episodes: EpisodeRows  # one row per agent and episode (episodes.EPISODE_COLUMNS)
     summary: dict[str, Any]  # metrics.summarize(episodes)
     run_dir: Path | None = None
+    # The episode this call began training at: 0 for a fresh run, a checkpoint's episode
+    # for a resumed one, ``config.episodes`` for a run that had finished before (nothing trained).
+    trained_from: int = 0
 
 
 def run_streams(seed: int) -> tuple[int, np.random.SeedSequence]:
@@ -146,7 +149,7 @@ def load_result(run_dir: Path | str) -> TrainResult:
     config = read_config(run_dir)
     rows = episodes.read_episodes_csv(episodes.episodes_file(run_dir))
     summary = read_json(run_dir / "summary.json")
-    return TrainResult(config, config.run_id(), rows, summary, run_dir)
+    return TrainResult(config, config.run_id(), rows, summary, run_dir, config.episodes)
 
 
 def load_learner(run_dir: Path | str) -> tuple[TrainConfig, Learner]:

@@ -427,7 +427,7 @@ def _run_steps(
             episodes.write_episodes_csv(rows, run_dir / "episodes.csv")
             atomic_write_json(run_dir / "summary.json", summary)  # last: marks the run finished
             (run_dir / "checkpoint.pt").unlink(missing_ok=True)
-        return TrainResult(config, run_id, rows, summary, run_dir)
+        return TrainResult(config, run_id, rows, summary, run_dir, start)
 
 
 # -- many runs as one computation ---------------------------------------------------------

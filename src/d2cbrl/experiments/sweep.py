@@ -6,6 +6,7 @@
     <out_dir>/<experiment>/<run_id>/...         config.json, episodes.csv, summary.json, …
     <out_dir>/<experiment>/<run_id>/error.txt   only while the run's last attempt failed
     <out_dir>/<experiment>/<run_id>/.lock       only while a process writes the run
+    <out_dir>/<experiment>/timings.csv          a row per run finished here: its wall/CPU time
 
 With ``tensorboard=DIR`` each run also writes its scalars to ``DIR/<experiment>/<run_id>/``
 (:mod:`d2cbrl.monitor`), one TensorBoard run per run of the sweep.
@@ -23,6 +24,8 @@ wait, and its folder is left alone.
 from __future__ import annotations
 
 import contextlib
+import datetime
+import sys
 import time
 import traceback
 from collections.abc import Sequence
@@ -30,9 +33,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, NamedTuple
 
-from d2cbrl import training
+from d2cbrl import timings, training
 from d2cbrl.config import TrainConfig
-from d2cbrl.experiments.executors import Executor
+from d2cbrl.experiments.executors import Executor, SerialExecutor
 from d2cbrl.experiments.grids import ALL_EXPERIMENTS, RunSpec
 from d2cbrl.experiments.progress import PLAIN_INTERVAL_S, SweepProgress
 from d2cbrl.io import (
@@ -43,6 +46,7 @@ from d2cbrl.io import (
     run_folder_lock,
 )
 from d2cbrl.monitor import require_tensorboard
+from d2cbrl.runs import source_commit
 
 __all__ = ["ERROR_FILE", "SWEEP_FILE", "RunGroup", "RunOutcome", "SweepResult", "run_sweep"]
 
@@ -134,6 +138,8 @@ class _TaskResult(NamedTuple):
     summary: dict[str, Any] | None
     error: str | None
     seconds: float
+    cpu_seconds: float | None = None  # the worker's CPU time for this run (one run per process)
+    trained_from: int | None = None  # the episode training began at (a checkpoint's on resume)
 
 
 def _describe(error: BaseException) -> str:
@@ -158,7 +164,7 @@ def _execute(task: _Task) -> _TaskResult:
 
     threads = torch.get_num_threads()
     run_dir = task.experiment_dir / task.config.run_id()
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     try:
         with run_folder_lock(run_dir):
             try:
@@ -179,7 +185,13 @@ def _execute(task: _Task) -> _TaskResult:
         return _TaskResult(None, _describe(error), time.perf_counter() - start)
     finally:
         torch.set_num_threads(threads)
-    return _TaskResult(result.summary, None, time.perf_counter() - start)
+    return _TaskResult(
+        result.summary,
+        None,
+        time.perf_counter() - start,
+        time.process_time() - cpu_start,
+        result.trained_from,
+    )
 
 
 class _Lane(NamedTuple):
@@ -431,10 +443,15 @@ def run_sweep(
             for i in pending
         ]
         if runs_per_process == 1:
+            workers = (
+                1 if isinstance(executor, SerialExecutor) else getattr(executor, "workers", None)
+            )
             for done in executor.map_unordered(_execute, tasks):
                 i = done.item.position
                 outcome = _outcome(runs[i], out_dir, done.result, done.error)
                 outcomes[i] = outcome
+                if outcome.status == "finished":
+                    _record_timing(runs[i], out_dir, done.result, workers)
                 shown.done(i, outcome)
         else:
             lanes = _lanes(tasks, runs_per_process, getattr(executor, "workers", None))
@@ -450,6 +467,44 @@ def run_sweep(
     finally:
         shown.close()
     return SweepResult(out_dir, tuple(outcomes[i] for i in range(len(runs))))
+
+
+def _record_timing(
+    run: RunSpec, out_dir: Path, result: _TaskResult | None, workers: int | None
+) -> None:
+    """Append the finished run's times to its experiment's ``timings.csv`` (:mod:`d2cbrl.timings`)
+    when this worker trained some of it."""
+    if result is None or result.trained_from is None or result.cpu_seconds is None:
+        return
+    if result.trained_from >= run.config.episodes:
+        return  # it had finished before this worker opened it: nothing was timed
+    try:
+        _append_timing(run, out_dir, result, workers)
+    except (OSError, ValueError) as error:  # the run's own files are written: say so, go on
+        print(
+            f"warning: {run.experiment}/{run.run_id} finished, its time not recorded: {error}",
+            file=sys.stderr,
+        )
+
+
+def _append_timing(run: RunSpec, out_dir: Path, result: _TaskResult, workers: int | None) -> None:
+    assert result.trained_from is not None and result.cpu_seconds is not None
+    timings.append_timing(
+        out_dir / run.experiment,
+        {
+            "run_id": run.run_id,
+            "algo": run.config.algo,
+            "seed": run.seed,
+            "first_episode": result.trained_from,
+            "episodes": run.config.episodes,
+            "wall_s": round(result.seconds, 1),
+            "cpu_s": round(result.cpu_seconds, 1),
+            "workers": workers,
+            "machine": timings.machine_name(),
+            "finished_at": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+            "git_commit": source_commit(),
+        },
+    )
 
 
 def _outcome(

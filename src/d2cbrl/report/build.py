@@ -40,7 +40,7 @@ from typing import NamedTuple
 from matplotlib.figure import Figure
 
 from d2cbrl.io import atomic_write_bytes
-from d2cbrl.report import figures, readme, studies, tables
+from d2cbrl.report import figures, readme, studies, tables, timing
 from d2cbrl.report.conditions import Condition, ExperimentResults, load_results
 from d2cbrl.report.tables import Table
 
@@ -371,6 +371,27 @@ def _found_table(experiments: Sequence[ExperimentResults]) -> list[str]:
     return lines
 
 
+def _write_table(table: tables.Table, out: Path, written: list[Path], heading: str) -> list[str]:
+    """Write ``table`` as Markdown, CSV and LaTeX into ``out`` (adding the paths to
+    ``written``); return its section of ``report.md``."""
+    for suffix, text in (
+        ("md", tables.render_markdown(table)),
+        ("csv", tables.render_csv(table)),
+        ("tex", tables.render_latex(table)),
+    ):
+        path = out / f"{table.name}.{suffix}"
+        atomic_write_bytes(path, text.encode("utf-8"))
+        written.append(path)
+    return [
+        f"{heading} {table.title}",
+        "",
+        tables.render_markdown(table, title=False),
+        f"Files: [{table.name}.md]({table.name}.md) · [CSV]({table.name}.csv) · "
+        f"[LaTeX]({table.name}.tex)",
+        "",
+    ]
+
+
 def _version() -> str:
     try:
         return importlib.metadata.version("d2cbrl")
@@ -430,22 +451,7 @@ def build_report(
             e, f"{slug}_adaptation", f"Adaptation after each shift ({e.name}; beyond the paper)"
         )
         for table in [*spec.tables(e), adaptation]:
-            for suffix, text in (
-                ("md", tables.render_markdown(table)),
-                ("csv", tables.render_csv(table)),
-                ("tex", tables.render_latex(table)),
-            ):
-                path = out / f"{table.name}.{suffix}"
-                atomic_write_bytes(path, text.encode("utf-8"))
-                written.append(path)
-            sections += [
-                f"### {table.title}",
-                "",
-                tables.render_markdown(table, title=False),
-                f"Files: [{table.name}.md]({table.name}.md) · [CSV]({table.name}.csv) · "
-                f"[LaTeX]({table.name}.tex)",
-                "",
-            ]
+            sections += _write_table(table, out, written, "###")
         if figures_too:
             makers = spec.figures(e)
             if not makers:
@@ -469,6 +475,8 @@ def build_report(
                     f"[{name}.png]({name}.png) · [PDF]({name}.pdf)",
                     "",
                 ]
+    if timing.has_timings(experiments):
+        sections += _write_table(timing.timing_table(experiments), out, written, "##")
     found = readme.blocks(experiments)
     if found:
         path = out / "readme_tables.md"

@@ -5,7 +5,8 @@ The README shows each generated table between ``<!-- results:KEY:begin -->`` and
 ``readme_tables.md``, and a test compares the two byte for byte, so the README's numbers are
 what the command makes of the committed results. KEY is ``exp1-<profile>`` (``exp1-quick``
 for ``results/quick``; the profile from the experiments' ``sweep.json``) for the results
-table, and ``table1-claims-<profile>`` / ``table2-claims-<profile>`` for the claims tables.
+table, ``table1-claims-<profile>`` / ``table2-claims-<profile>`` for the claims tables, and
+``timings-<profile>`` for the training times (:mod:`.timing`) where the folder has them.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 
-from d2cbrl.report import tables
+from d2cbrl.report import tables, timing
 from d2cbrl.report.conditions import ExperimentResults
 
 __all__ = ["blocks", "blocks_in", "render", "replace_blocks"]
@@ -25,20 +26,31 @@ _BLOCK = re.compile(
 
 
 def blocks(experiments: Sequence[ExperimentResults]) -> dict[str, str]:
-    """KEY → the Markdown the README shows between that key's markers (empty without exp1)."""
+    """KEY → the Markdown the README shows between that key's markers (exp1's tables, and the
+    timing table where a folder has ``timings.csv``; empty when there is neither)."""
     by_name = {e.name: e for e in experiments if e.conditions}
+    found: dict[str, str] = {}
     coords, nocoords = by_name.get("exp1-coords"), by_name.get("exp1-nocoords")
-    if coords is None and nocoords is None:
-        return {}
-    profiles = {e.profile for e in (coords, nocoords) if e is not None}
-    suffix = "" if len(profiles) != 1 or None in profiles else f"-{profiles.pop()}"
-    table = tables.readme_exp1_table(coords, nocoords)
-    found = {f"exp1{suffix}": tables.render_markdown(table, title=False)}
-    for experiment, name in ((coords, "table1"), (nocoords, "table2")):
-        if experiment is not None:  # the paper's claims about Table I / II, with our CIs
-            claims = tables.claims_table(experiment, name, "")
-            found[f"{name}-claims{suffix}"] = tables.render_markdown(claims, title=False)
+    if coords is not None or nocoords is not None:
+        suffix = _suffix([e for e in (coords, nocoords) if e is not None])
+        table = tables.readme_exp1_table(coords, nocoords)
+        found[f"exp1{suffix}"] = tables.render_markdown(table, title=False)
+        for experiment, name in ((coords, "table1"), (nocoords, "table2")):
+            if experiment is not None:  # the paper's claims about Table I / II, with our CIs
+                claims = tables.claims_table(experiment, name, "")
+                found[f"{name}-claims{suffix}"] = tables.render_markdown(claims, title=False)
+    if timing.has_timings(experiments):
+        timed = timing.timing_table(experiments)
+        found[f"timings{_suffix(list(by_name.values()))}"] = tables.render_markdown(
+            timed, title=False
+        )
     return found
+
+
+def _suffix(experiments: Sequence[ExperimentResults]) -> str:
+    """``-<profile>`` when the experiments share one known profile, else empty."""
+    profiles = {e.profile for e in experiments}
+    return "" if len(profiles) != 1 or None in profiles else f"-{profiles.pop()}"
 
 
 def render(found: dict[str, str]) -> str:

@@ -1,0 +1,135 @@
+"""Training times: the sweep's ``timings.csv`` and the report's timing table."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+import d2cbrl.training as training
+from d2cbrl.experiments.executors import SerialExecutor
+from d2cbrl.experiments.grids import experiment_runs
+from d2cbrl.experiments.sweep import run_sweep
+from d2cbrl.report.conditions import load_results
+from d2cbrl.report.timing import timing_table
+from d2cbrl.timings import TIMING_COLUMNS, TIMINGS_FILE, append_timing, read_timings
+
+SMOKE = "exp1-coords"  # 3 runs of 6 episodes
+
+
+class _Killed(BaseException):
+    """Stands for a SIGKILL: nothing may catch it."""
+
+
+def _row(**changes: Any) -> dict[str, Any]:
+    row: dict[str, Any] = {
+        "run_id": "abc",
+        "algo": "idqn",
+        "seed": 0,
+        "first_episode": 0,
+        "episodes": 6,
+        "wall_s": 3600.0,
+        "cpu_s": 1800.0,
+        "workers": 2,
+        "machine": "CPU X",
+        "finished_at": "2026-12-17T00:00:00Z",
+        "git_commit": "deadbeef",
+    }
+    return {**row, **changes}
+
+
+def _sweep(out: Path, **kwargs: Any) -> Any:
+    return run_sweep(
+        experiment_runs(SMOKE, "smoke"), out, executor=SerialExecutor(), progress=False, **kwargs
+    )
+
+
+def test_rows_round_trip_and_a_file_that_is_not_ours_is_refused_untouched(tmp_path: Path) -> None:
+    append_timing(tmp_path, _row())
+    append_timing(tmp_path, _row(run_id="def", wall_s=1.5, workers=None))
+    frame = read_timings(tmp_path)
+    assert tuple(frame.columns) == TIMING_COLUMNS
+    assert frame["run_id"].tolist() == ["abc", "def"]
+    assert frame["wall_s"].tolist() == [3600.0, 1.5]
+    assert frame["workers"].isna().tolist() == [False, True]
+
+    with pytest.raises(ValueError, match="missing \\['git_commit'\\]"):
+        append_timing(tmp_path, {k: v for k, v in _row().items() if k != "git_commit"})
+    path = tmp_path / TIMINGS_FILE
+    path.write_text("run_id,wall\nabc,1\n")
+    with pytest.raises(ValueError, match=f"{TIMINGS_FILE} is not a timings file"):
+        append_timing(tmp_path, _row())
+    assert path.read_text() == "run_id,wall\nabc,1\n"
+    path.write_text(",".join(TIMING_COLUMNS) + "\nabc,idqn,0,0,6,fast,1,2,m,t,c\n")
+    with pytest.raises(ValueError, match="column wall_s holds a value that is not a number"):
+        read_timings(tmp_path)
+
+
+def test_a_sweep_times_each_run_it_trains_once_and_from_its_resume(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    runs = experiment_runs(SMOKE, "smoke")
+    real = training._episode_steps
+
+    def killed_at_5(env: Any, learner: Any, episode: int, **kwargs: Any) -> Any:
+        if learner.config.algo == "dqn_sh_cbr" and episode == 5:
+            raise _Killed()
+        return real(env, learner, episode, **kwargs)
+
+    monkeypatch.setattr(training, "_episode_steps", killed_at_5)
+    with pytest.raises(_Killed):
+        _sweep(tmp_path, checkpoint_every=2)
+    frame = read_timings(tmp_path / SMOKE)
+    assert frame["run_id"].tolist() == [runs[0].run_id]  # idqn finished; the killed run has none
+    monkeypatch.undo()
+
+    _sweep(tmp_path, checkpoint_every=2)
+    _sweep(tmp_path)  # everything finished: skipped, no new row
+    frame = read_timings(tmp_path / SMOKE)
+    assert frame["run_id"].tolist() == [r.run_id for r in runs]
+    assert frame["algo"].tolist() == ["idqn", "dqn_sh_cbr", "d2cbrl"]
+    assert frame["first_episode"].tolist() == [0, 4, 0]  # dqn_sh_cbr resumed at its checkpoint
+    assert frame["episodes"].tolist() == [6, 6, 6]
+    assert (frame["wall_s"] > 0).all() and (frame["cpu_s"] > 0).all()
+    assert frame["workers"].tolist() == [1, 1, 1]
+    assert frame["machine"].str.len().gt(0).all()
+
+
+def test_the_timing_table_sums_the_finished_runs_last_rows(tmp_path: Path) -> None:
+    _sweep(tmp_path)
+    runs = experiment_runs(SMOKE, "smoke")
+    (tmp_path / SMOKE / TIMINGS_FILE).unlink()
+    append_timing(tmp_path / SMOKE, _row(run_id=runs[0].run_id, wall_s=9999.0))  # superseded
+    append_timing(tmp_path / SMOKE, _row(run_id=runs[0].run_id, wall_s=3600.0, cpu_s=3240.0))
+    append_timing(
+        tmp_path / SMOKE,
+        _row(run_id=runs[1].run_id, first_episode=4, wall_s=1800.0, cpu_s=1620.0, machine="B"),
+    )
+    append_timing(tmp_path / SMOKE, _row(run_id="not-a-finished-run", wall_s=7200.0))
+    table = timing_table(load_results(tmp_path))
+    assert table.rows == (
+        (f"`{SMOKE}`", "3", "2", "8 of 18", "1.50", "1.35", "0.90", "2", "B, CPU X"),
+    )
+    assert table.data[0][:7] == (SMOKE, 3, 2, 8, 18, 5400.0, 4860.0)
+
+
+def test_an_unreadable_timings_file_is_named_and_the_experiment_counted_untimed(
+    tmp_path: Path,
+) -> None:
+    _sweep(tmp_path)
+    (tmp_path / SMOKE / TIMINGS_FILE).write_text("nonsense\n1\n")
+    table = timing_table(load_results(tmp_path))
+    assert table.rows[0][2:6] == ("0", "0 of 18", "—", "—")
+    assert any("is not a timings file" in note for note in table.notes)
+
+
+def test_a_timings_file_that_cannot_be_written_warns_and_the_sweep_goes_on(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / SMOKE).mkdir()
+    (tmp_path / SMOKE / TIMINGS_FILE).write_text("not,ours\n")
+    result = _sweep(tmp_path)
+    assert result.ok and all((o.run_dir / "summary.json").exists() for o in result.outcomes)
+    assert capsys.readouterr().err.count("its time not recorded") == 3
+    assert (tmp_path / SMOKE / TIMINGS_FILE).read_text() == "not,ours\n"
