@@ -82,3 +82,32 @@ def test_replace_blocks_puts_the_generated_table_into_a_readme() -> None:
     assert updated == text.replace("old\n", "| new |\n")
     assert readme.blocks_in(updated) == {"exp1-quick": "| new |\n"}
     assert readme.replace_blocks(text, {"other": "x\n"}) == text
+
+
+COMMITTED_REPORTS = sorted(p.parent.parent.name for p in (ROOT / "results").glob("*/report/report.md"))
+
+
+def test_the_paper_results_have_a_committed_report() -> None:
+    assert "paper" in COMMITTED_REPORTS
+
+
+@pytest.mark.parametrize("profile", COMMITTED_REPORTS)
+def test_a_committed_report_is_what_report_makes_of_the_committed_results(
+    profile: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``d2cbrl report results/P --out results/P/report`` gives the committed tables and
+    ``report.md`` byte for byte (figures: same content, but their bytes depend on matplotlib's
+    version, so only their names are compared)."""
+    monkeypatch.chdir(ROOT)  # report.md names the results folder as given: results/<profile>
+    committed = ROOT / "results" / profile / "report"
+    build_report(Path("results") / profile, tmp_path)
+    names = sorted(p.name for p in committed.iterdir())
+    assert names == sorted(p.name for p in tmp_path.iterdir()), (
+        f"results/{profile}/report holds other files than the report makes: rebuild it"
+    )
+    for name in names:
+        if name.endswith((".md", ".csv", ".tex")):
+            assert (tmp_path / name).read_bytes() == (committed / name).read_bytes(), (
+                f"results/{profile}/report/{name} differs from what `d2cbrl report "
+                f"results/{profile} --out results/{profile}/report` makes: rebuild it"
+            )

@@ -26,6 +26,8 @@ is the experiment's id as a file stem (``exp1_coords``).
 Tables are written as ``.md``, ``.csv`` and ``.tex``, figures as ``.png`` and ``.pdf``, all
 flat in the output folder beside ``report.md``, and every file atomically. With Experiment 1
 in the folder, ``readme_tables.md`` holds the README's results table (:mod:`.readme`).
+Where experiment folders hold a sweep's ``timings.csv``, ``timings`` is the training time of
+each experiment (:mod:`.timing`).
 """
 
 from __future__ import annotations
