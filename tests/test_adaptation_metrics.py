@@ -15,6 +15,7 @@ from d2cbrl.metrics import (
     adaptation_after_shift,
     average_adaptation_after_shift,
     average_post_shift_anatomy,
+    by_episode_after_shift,
     post_shift_anatomy,
     recovery_after_shift,
     shift_means,
@@ -223,3 +224,22 @@ def test_no_post_shift_collision_has_no_share_rather_than_nan() -> None:
     summary = summarize(rows)
     assert summary["post_shift_collisions"] == 0.0
     assert summary["post_shift_case_collision_share"] is None
+
+
+def test_by_episode_after_shift_bins_the_places_in_each_layout_after_a_shift() -> None:
+    bins = ((1, 1), (2, 3), (4, 10), (11, None), (13, None))
+    values = by_episode_after_shift(hand_table(), "case_collisions", bins)
+    # place 1: 1, 0, 0, 0 → 1/4; places 2-3: (0, 1) + (0, 0) + (1, 0) + (0, 0) → 2/8;
+    # places 4-10: none in 28 episodes; places 11-12: (5, 0) + (0, 4) + 0 + 0 → 9/8;
+    # place 13+: no layout is that long. Layout 0 (9 per episode) never counts.
+    assert values[:4].tolist() == [0.25, 0.25, 0.0, 1.125]
+    assert math.isnan(values[4])
+    collisions = by_episode_after_shift(hand_table(), "collisions", ((1, None),))
+    assert collisions.tolist() == [sum(map(sum, COLLISIONS.values())) / 48]
+
+
+def test_by_episode_after_shift_without_a_shift_or_the_column() -> None:
+    rows = [make_row(e, 0, success=1) for e in range(12)]
+    assert np.isnan(by_episode_after_shift(rows, "collisions")).all()
+    with pytest.raises(ValueError, match="no column 'case_collisions'"):
+        by_episode_after_shift(hand_table(v1=True), "case_collisions")

@@ -84,7 +84,9 @@ def test_replace_blocks_puts_the_generated_table_into_a_readme() -> None:
     assert readme.replace_blocks(text, {"other": "x\n"}) == text
 
 
-COMMITTED_REPORTS = sorted(p.parent.parent.name for p in (ROOT / "results").glob("*/report/report.md"))
+COMMITTED_REPORTS = sorted(
+    p.parent.parent.name for p in (ROOT / "results").glob("*/report/report.md")
+)
 
 
 def test_the_paper_results_have_a_committed_report() -> None:

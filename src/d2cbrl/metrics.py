@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, NamedTuple, TypeAlias
 
 import numpy as np
@@ -49,6 +49,7 @@ from d2cbrl.episodes import Episodes, EpisodeTable, check_table
 
 __all__ = [
     "AUC_EPISODES",
+    "POST_SHIFT_BINS",
     "POST_SHIFT_EPISODES",
     "RECOVERY_THRESHOLD",
     "RECOVERY_WINDOW",
@@ -71,6 +72,7 @@ __all__ = [
     "average_reward",
     "average_steps_to_convergence",
     "bootstrap_ci",
+    "by_episode_after_shift",
     "iqm",
     "mean_std",
     "paired_bootstrap_ci",
@@ -507,6 +509,45 @@ def post_shift_anatomy(table: Table) -> PostShift:
         episodes=np.array(episodes, dtype=np.int64),
         **{name: np.array(values, dtype=np.float64) for name, values in columns.items()},
     )
+
+
+#: Episodes after a shift, 1-based and inclusive, in the bins of :func:`by_episode_after_shift`
+#: (the last bin runs to the layout's end).
+POST_SHIFT_BINS: tuple[tuple[int, int | None], ...] = (
+    (1, 1),
+    (2, 3),
+    (4, 6),
+    (7, 11),
+    (12, 21),
+    (22, 51),
+    (52, None),
+)
+
+
+def by_episode_after_shift(
+    table: Table, column: str, bins: Sequence[tuple[int, int | None]] = POST_SHIFT_BINS
+) -> npt.NDArray[np.float64]:
+    """Mean of ``column`` over the episodes of every agent and layout k ≥ 1 whose place in their
+    layout (1 = the first episode after the shift) falls in each bin ``(first, last)``
+    (``last`` None: to the layout's end); one value per bin, NaN for a bin without episodes
+    (and for every bin without a shift). Shows how long a post-shift effect lasts, e.g. the
+    collisions on a stale case's action (``case_collisions``)."""
+    a = check_table(table)
+    if column not in a:
+        raise ValueError(f"the episode table has no column {column!r}")
+    sums = np.zeros(len(bins))
+    counts = np.zeros(len(bins))
+    values = a[column].astype(np.float64)
+    for _, layout, rows in _agent_layout_groups(a):
+        if layout < 1:
+            continue
+        place = np.arange(1, rows.size + 1)
+        for k, (first, last) in enumerate(bins):
+            inside = (place >= first) & (place <= (rows.size if last is None else last))
+            sums[k] += values[rows[inside]].sum()
+            counts[k] += int(inside.sum())
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
 
 
 class PostShiftSummary(NamedTuple):

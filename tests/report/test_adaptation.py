@@ -206,3 +206,25 @@ def test_runs_without_a_shift_get_dashes_and_no_recovery_figure(tmp_path: Path) 
         "No recovery-per-shift figure: no run has a shift"
         in (tmp_path / "out" / "report.md").read_text()
     )
+
+
+def test_the_stale_case_table_of_hand_made_runs(hand_results: Path) -> None:
+    out = hand_results / "out"
+    paths = build_report(hand_results / "hand", out, figures_too=False)
+    assert out / "hand_stale_cases.md" in paths and out / "hand_stale_cases.tex" in paths
+    ((label, seeds, *cells),) = _md_rows(out / "hand_stale_cases.md")
+    assert (label, seeds) == ("D²CBRL-DQN", "2")
+    # Each seed has one (agent 1, layout) pair that fails all 12 episodes, a case collision
+    # each, among 4 pairs: 0.25 per agent-episode at every place 1-12; places 22+ do not exist.
+    assert cells[-2:] == ["—", "—"]
+    rows = _csv_rows(out / "hand_stale_cases.csv")
+    assert [r["episodes_after_shift"] for r in rows] == ["1", "2–3", "4–6", "7–11", "12–21"]
+    assert all(float(r["mean"]) == 0.25 and float(r["std"]) == 0.0 for r in rows)
+    assert all(r["seeds"] == "2" for r in rows)
+
+
+def test_learners_without_cases_get_no_stale_case_table(tmp_path: Path) -> None:
+    for seed in (0, 1):
+        write_hand_run(tmp_path / "plain", hand_config(seed).replace(algo="idqn"), hand_rows(seed))
+    paths = build_report(tmp_path / "plain", tmp_path / "out", figures_too=False)
+    assert not [p for p in paths if "stale_cases" in p.name]

@@ -20,7 +20,9 @@ anything else      ``<name>_table``                            ``<name>_reward``
 The two studies beyond the paper (issue 10, :mod:`.studies`) have no paper artefact.
 Every experiment also gets ``<name>_adaptation``, adaptation after each shift (recovery,
 zero-shot success, AUC20, post-shift collisions and their share from cases), and the figure
-``<name>_recovery`` of recovery per shift per condition — beyond the paper (issue 10); ``<name>``
+``<name>_recovery`` of recovery per shift per condition, and (where a learner has cases)
+``<name>_stale_cases``, collisions on a case's action by episode after each shift — beyond the
+paper (issue 10); ``<name>``
 is the experiment's id as a file stem (``exp1_coords``).
 
 Tables are written as ``.md``, ``.csv`` and ``.tex``, figures as ``.png`` and ``.pdf``, all
@@ -452,7 +454,13 @@ def build_report(
         adaptation = tables.adaptation_table(
             e, f"{slug}_adaptation", f"Adaptation after each shift ({e.name}; beyond the paper)"
         )
-        for table in [*spec.tables(e), adaptation]:
+        stale = tables.stale_case_table(
+            e,
+            f"{slug}_stale_cases",
+            f"Collisions on a case's action by episode after each shift ({e.name}; beyond the "
+            "paper)",
+        )
+        for table in [*spec.tables(e), adaptation, *([stale] if stale.rows else [])]:
             sections += _write_table(table, out, written, "###")
         if figures_too:
             makers = spec.figures(e)

@@ -1194,6 +1194,63 @@ def adaptation_table(experiment: ExperimentResults, name: str, title: str) -> Ta
     )
 
 
+_CASE_LEARNERS = ("dqn_sh_cbr", "d2cbrl")  # the learners with a case memory
+
+
+def _bin_label(first: int, last: int | None) -> str:
+    if last is None:
+        return f"{first}+"
+    return str(first) if first == last else f"{first}–{last}"
+
+
+def stale_case_table(experiment: ExperimentResults, name: str, title: str) -> Table:
+    """How long stale cases last after a shift (beyond the paper): per condition with a case
+    memory, the collisions on a case's action per agent-episode by episode after each shift
+    (:func:`d2cbrl.metrics.by_episode_after_shift` over :data:`~d2cbrl.metrics.POST_SHIFT_BINS`),
+    mean ± sample std over seeds of the per-run value. Runs written before ``case_collisions``
+    existed are left out."""
+    bins = metrics.POST_SHIFT_BINS
+    rows: list[tuple[str, ...]] = []
+    data: list[tuple[Cell, ...]] = []
+    for condition in experiment.conditions:
+        if condition.config.algo not in _CASE_LEARNERS:
+            continue
+        per_run = [
+            metrics.by_episode_after_shift(run.table, "case_collisions", bins)
+            for run in condition.runs
+            if run.table.has("case_collisions")
+        ]
+        if not per_run:
+            continue
+        values = np.array(per_run)  # (seeds, bins)
+        cells = []
+        for k in range(len(bins)):
+            column = values[:, k][np.isfinite(values[:, k])]
+            if column.size == 0:
+                cells.append(_DASH)
+                continue
+            mean, std = metrics.mean_std(column)
+            cells.append(f"{_num(mean, 1)} ± {_num(std, 1)}" if column.size > 1 else _num(mean, 1))
+            data.append((condition.label, _bin_label(*bins[k]), int(column.size), mean, std))
+        rows.append((condition.label, str(len(per_run)), *cells))
+    return Table(
+        name=name,
+        title=title,
+        header=("Condition", "Seeds", *(f"ep. {_bin_label(*b)}" for b in bins)),
+        align="lr" + "r" * len(bins),
+        rows=tuple(rows),
+        data_header=("condition", "episodes_after_shift", "seeds", "mean", "std"),
+        data=tuple(data),
+        notes=(
+            "Collisions on steps whose action came from a case, per agent and episode, by "
+            "episode after each shift (1 = the first episode on the new layout; every layout "
+            "after the first, every agent); per run the mean over those episodes, then mean ± "
+            "sample std over seeds. How long stale cases keep steering agents into new "
+            "obstacles. Not in the paper; learners without cases are not shown.",
+        ),
+    )
+
+
 # ---------------------------------------------------------------------------------------------
 # The README's Experiment-1 table
 # ---------------------------------------------------------------------------------------------
