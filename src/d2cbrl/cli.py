@@ -26,6 +26,18 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _episode_list(text: str) -> tuple[int, ...]:
+    try:
+        values = tuple(int(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated episode numbers, got {text!r}"
+        ) from None
+    if any(v < 0 for v in values):
+        raise argparse.ArgumentTypeError(f"episode numbers start at 0, got {text!r}")
+    return values
+
+
 def _typed(kind: type, text: str) -> Any:
     try:
         return kind(text)
@@ -126,6 +138,14 @@ def _build_parser() -> argparse.ArgumentParser:
     out.add_argument("--gif", type=Path, default=None, help="also render the final policy to GIF")
     out.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     out.add_argument(
+        "--record-episodes",
+        type=_episode_list,
+        default=(),
+        metavar="E,…",
+        help="render these episodes (0-based, comma-separated) as they are trained: a GIF and a "
+        "step-by-step CSV each in <out>/<run_id>/recordings/; the results do not change",
+    )
+    out.add_argument(
         "--tensorboard",
         type=Path,
         default=None,
@@ -161,6 +181,9 @@ def _build_parser() -> argparse.ArgumentParser:
 def _cmd_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         config = config_from_args(args)
+        from d2cbrl.recording import check_record_episodes
+
+        check_record_episodes(args.record_episodes, config.episodes)
     except ValueError as error:
         parser.error(str(error))
     if args.tensorboard is not None:
@@ -181,6 +204,7 @@ def _cmd_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
             progress=not args.no_progress,
             threads=args.threads,
             tensorboard=args.tensorboard,
+            record_episodes=args.record_episodes,
         )
     except ValueError as error:  # bad files (a corrupt checkpoint, another run's folder, …)
         print(f"d2cbrl train: error: {error}", file=sys.stderr)

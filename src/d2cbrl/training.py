@@ -13,10 +13,10 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 from collections import deque
-from collections.abc import Callable, Generator, Sequence
+from collections.abc import Callable, Collection, Generator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 import torch
@@ -26,8 +26,9 @@ from d2cbrl.cbr import make_problem
 from d2cbrl.config import TrainConfig
 from d2cbrl.env import ShiftGrid
 from d2cbrl.io import atomic_write_json, run_folder_lock
-from d2cbrl.learners import Branch, Learner, make_learner
+from d2cbrl.learners import Branch, Choice, Learner, make_learner
 from d2cbrl.monitor import TensorBoardMonitor, require_tensorboard
+from d2cbrl.recording import RECORDINGS_DIR, Step, check_record_episodes, write_recording
 from d2cbrl.rl import BatchedDQN, Transition
 from d2cbrl.rl.device import resolve_device
 from d2cbrl.rl.pool import DQNPool, pool_key
@@ -143,10 +144,12 @@ def _episode_steps(
     explore: bool | None,
     reset_seed: int | None,
     frames: list[np.ndarray] | None,
+    trace: list[Step] | None = None,
 ) -> Generator[Learner, None, EpisodeRows]:
     """:func:`run_episode` as a generator that yields the learner where Algorithm 1 makes its
     update (line 26), so that whoever drives it decides how: alone (:func:`_updating`) or
-    pooled with other runs (:func:`train_many`). Returns the episode's rows."""
+    pooled with other runs (:func:`train_many`). Returns the episode's rows. ``trace`` collects
+    a :class:`~d2cbrl.recording.Step` per agent and step."""
     config = learner.config.env
     explore = learn if explore is None else explore
     if reset_seed is not None:
@@ -206,6 +209,10 @@ def _episode_steps(
             if info["reached_target"]:
                 stats.success[i] = True
                 reached.append(i)
+            if trace is not None:
+                trace.append(
+                    _step_record(step, i, choice, cells_before[i], cells[i], info, reward[i])
+                )
         if learn:
             learner.reuse(problems, choices, cells_before)  # line 24, Eq. 5
             learner.store(
@@ -233,6 +240,29 @@ def _episode_steps(
     if learn:
         learner.end_episode(success)  # lines 29–33: Revise, Retain, decay ε1 and ε2
     return _episode_rows(episode, stats, learner, epsilons, env.layout_index, shortest_path)
+
+
+def _step_record(
+    step: int,
+    agent: int,
+    choice: Choice,
+    cell: np.ndarray,
+    next_cell: np.ndarray,
+    info: dict[str, Any],
+    reward: float,
+) -> Step:
+    source = "random" if choice.branch.is_random else choice.branch.name.lower()
+    return Step(
+        step=step,
+        agent=agent,
+        cell=(int(cell[0]), int(cell[1])),
+        next_cell=(int(next_cell[0]), int(next_cell[1])),
+        action=int(choice.action),
+        source=source,
+        collision=bool(info["collision"]),
+        reward=float(reward),
+        reached_target=bool(info["reached_target"]),
+    )
 
 
 def _episode_rows(
@@ -339,6 +369,7 @@ def train(
     progress: bool = False,
     threads: int | None = None,
     tensorboard: Path | str | None = None,
+    record_episodes: Collection[int] = (),
 ) -> TrainResult:
     """Run Algorithm 1 for ``config.episodes`` episodes; see the module docstring.
 
@@ -347,17 +378,25 @@ def train(
     per-agent and team scalars to ``<tensorboard>/<run_id>/`` (:mod:`d2cbrl.monitor`; needs the
     ``tensorboard`` extra, else ImportError before anything is trained). A run that had
     finished before writes nothing there.
+
+    ``record_episodes``: render each of these episodes as it is trained and write its GIF and
+    step trace to ``<run_dir>/recordings/`` (:mod:`d2cbrl.recording`; needs ``out_dir``; the
+    results are those of the same run unrecorded). Episodes a resume skips, or a finished run,
+    are not recorded.
     """
     if not isinstance(config, TrainConfig):
         raise ValueError(f"config must be a TrainConfig, got {type(config).__name__}")
     _check_options(out_dir, checkpoint_every, resume, threads)
+    record = check_record_episodes(record_episodes, config.episodes)
+    if record and out_dir is None:
+        raise ValueError("record_episodes needs out_dir (recordings live in the run folder)")
     if tensorboard is not None:
         require_tensorboard()
     if threads is not None:
         torch.set_num_threads(threads)
     resolve_device(config.device)  # a device this machine lacks fails before anything is written
     return _updating(
-        _run_steps(config, out_dir, checkpoint_every, resume, progress, None, tensorboard)
+        _run_steps(config, out_dir, checkpoint_every, resume, progress, None, tensorboard, record)
     )
 
 
@@ -369,6 +408,7 @@ def _run_steps(
     progress: bool,
     position: int | None,
     tensorboard: Path | str | None = None,
+    record: frozenset[int] = frozenset(),
 ) -> Generator[Learner, None, TrainResult]:
     """One run of :func:`train` as a generator that yields its learner at every update (the
     driver makes it); returns the run's result. Holds the run folder's lock while it runs, and
@@ -381,7 +421,7 @@ def _run_steps(
             return load_result(run_dir)
 
         env_seed, learner_seeds = run_streams(config.seed)
-        env = make_env(config)
+        env = make_env(config, render_mode="rgb_array" if record else None)
         learner = make_learner(config, learner_seeds)
         rows: EpisodeRows = []
         start = 0
@@ -397,6 +437,9 @@ def _run_steps(
             board = stack.enter_context(TensorBoardMonitor(tensorboard, run_id, start=start))
         bar = _Progress(progress, start, config.episodes, f"{config.algo} {run_id}", position)
         for episode in range(start, config.episodes):
+            recorded = episode in record
+            frames: list[np.ndarray] | None = [] if recorded else None
+            trace: list[Step] | None = [] if recorded else None
             episode_rows = yield from _episode_steps(
                 env,
                 learner,
@@ -404,8 +447,11 @@ def _run_steps(
                 learn=True,
                 explore=None,
                 reset_seed=env_seed if episode == start else None,
-                frames=None,
+                frames=frames,
+                trace=trace,
             )
+            if frames is not None and trace is not None and run_dir is not None:
+                write_recording(run_dir / RECORDINGS_DIR, episode, frames, trace)
             rows += episode_rows
             if run_dir is not None:
                 episodes.append_episode_rows(episode_rows, run_dir / "episodes.csv")

@@ -1,0 +1,105 @@
+"""Recordings of chosen training episodes, as they happened: a GIF and a step-by-step trace.
+
+``train(..., record_episodes={e, …})`` (``d2cbrl train --record-episodes E,…``) renders each
+listed episode while the run trains it and writes, into ``<run_dir>/recordings/``:
+
+- ``episode_<e>.gif`` — the grid after the reset and after every step;
+- ``episode_<e>_steps.csv`` — one row per agent and step (:data:`STEP_COLUMNS`): the cell the
+  agent moved from and to, its action, which leaf of Fig. 2 chose it (``source``: ``case``,
+  ``dqn``, ``random``), whether it collided, its reward, whether it reached the target.
+
+Rendering reads the environment and draws nothing from any random stream, so a recorded run's
+``episodes.csv`` is byte-identical to the same run unrecorded (tested). This is how to look at
+one episode of a run — a typical failure after a shift, say — without changing it.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Collection, Sequence
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from d2cbrl.env.core import Action
+from d2cbrl.env.render import write_gif
+from d2cbrl.io import atomic_write_bytes
+
+__all__ = ["RECORDINGS_DIR", "STEP_COLUMNS", "Step", "check_record_episodes", "write_recording"]
+
+RECORDINGS_DIR = "recordings"
+STEP_COLUMNS = (
+    "episode",
+    "step",
+    "agent",
+    "row",
+    "col",
+    "next_row",
+    "next_col",
+    "action",
+    "source",
+    "collision",
+    "reward",
+    "reached_target",
+)
+
+
+class Step(NamedTuple):
+    """One agent's step of a recorded episode (the trace's row without the episode)."""
+
+    step: int
+    agent: int
+    cell: tuple[int, int]  # before the move
+    next_cell: tuple[int, int]  # after it
+    action: int
+    source: str  # "case", "dqn" or "random"
+    collision: bool
+    reward: float
+    reached_target: bool
+
+
+def check_record_episodes(episodes: Collection[int], n_episodes: int) -> frozenset[int]:
+    """The episodes to record as a set; ValueError naming ``record_episodes`` for one that is
+    not an episode index of the run (an int in [0, n_episodes))."""
+    chosen = set()
+    for episode in episodes:
+        if isinstance(episode, bool) or not isinstance(episode, int | np.integer):
+            raise ValueError(f"record_episodes must hold episode indices, got {episode!r}")
+        if not 0 <= episode < n_episodes:
+            raise ValueError(
+                f"record_episodes: episode {episode} is not in the run (0 … {n_episodes - 1})"
+            )
+        chosen.add(int(episode))
+    return frozenset(chosen)
+
+
+def write_recording(
+    folder: Path, episode: int, frames: Sequence[np.ndarray], steps: Sequence[Step], fps: int = 8
+) -> tuple[Path, Path]:
+    """Write ``episode_<e>.gif`` and ``episode_<e>_steps.csv`` into ``folder``; their paths."""
+    gif = folder / f"episode_{episode}.gif"
+    trace = folder / f"episode_{episode}_steps.csv"
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(STEP_COLUMNS)
+    for s in steps:
+        writer.writerow(
+            (
+                episode,
+                s.step,
+                s.agent,
+                *s.cell,
+                *s.next_cell,
+                Action(s.action).name.lower(),
+                s.source,
+                int(s.collision),
+                repr(float(s.reward)),
+                int(s.reached_target),
+            )
+        )
+    folder.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(trace, buffer.getvalue().encode("utf-8"))
+    write_gif(frames, gif, fps=fps)
+    return gif, trace
