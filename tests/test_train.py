@@ -48,6 +48,9 @@ def test_run_folder_layout_and_columns(tmp_path: Path, tiny_config) -> None:
     assert TrainConfig.from_dict(stored["config"]) == tiny_config
     assert "torch" in stored["versions"]
     assert stored["git_commit"] is None or len(stored["git_commit"].removesuffix("+dirty")) == 40
+    # the CPU facts float results depend on (an AVX-512 machine rounds unlike an AVX2 one)
+    assert stored["machine"]["torch_cpu_capability"] == torch.backends.cpu.get_cpu_capability()
+    assert isinstance(stored["machine"]["cpu"], str) and stored["machine"]["cpu"]
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary == result.summary
     assert summary["n_episodes"] == tiny_config.episodes

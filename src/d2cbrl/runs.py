@@ -22,12 +22,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from d2cbrl import episodes
 from d2cbrl.checkpoint import load_checkpoint, save_checkpoint
 from d2cbrl.config import TrainConfig
 from d2cbrl.io import atomic_write_json, read_json
 from d2cbrl.learners import Learner, make_learner
+from d2cbrl.timings import machine_name
 
 CHECKPOINT_FORMAT = 2  # 2: episode rows with case_collisions and team_case_base_size
 
@@ -88,9 +90,19 @@ def source_commit() -> str | None:
     return f"{commit}+dirty" if dirty else commit
 
 
+def machine() -> dict[str, str]:
+    """The facts of this machine that a run's float results depend on: the CPU model and the
+    instruction set torch's CPU kernels dispatch to (``AVX2``, ``AVX512``, …). The same seed
+    gives byte-identical results on machines that agree here (and in thread count); an
+    AVX-512 machine rounds differently from an AVX2 one, and runs diverge after a few episodes
+    (README, "Reproducibility")."""
+    return {"cpu": machine_name(), "torch_cpu_capability": torch.backends.cpu.get_cpu_capability()}
+
+
 def write_config(run_dir: Path, config: TrainConfig) -> None:
-    """``config.json``: the validated config, its run id, the package versions and the git
-    commit of the source that produced the run."""
+    """``config.json``: the validated config, its run id, the package versions, the git
+    commit of the source that produced the run and the :func:`machine` it ran on (at its last
+    start or resume)."""
     atomic_write_json(
         run_dir / "config.json",
         {
@@ -98,6 +110,7 @@ def write_config(run_dir: Path, config: TrainConfig) -> None:
             "config": config.to_dict(),
             "versions": package_versions(),
             "git_commit": source_commit(),
+            "machine": machine(),
         },
     )
 
