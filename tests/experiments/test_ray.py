@@ -84,7 +84,7 @@ def test_a_ray_sweep_stopped_by_sigterm_then_rerun_gives_the_serial_results(
         *("exp1-nocoords", "--profile", "smoke", "--executor", "ray"),
         *("--checkpoint-every", "1", "--out", str(out), "--no-progress"),
     ]
-    for attempt in range(2):
+    for attempt in range(3):
         sweep = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
             deadline = time.monotonic() + 90
@@ -96,10 +96,14 @@ def test_a_ray_sweep_stopped_by_sigterm_then_rerun_gives_the_serial_results(
             stdout, stderr = sweep.communicate(timeout=60)
         finally:
             sweep.kill()
+        # Two races make the scenario run again (any other outcome is judged below):
         # Ray 2.x can abort its own driver when a force-cancelled task completes at the same
         # moment ("Check failed: … Tried to complete task that was not pending", which Ray
-        # itself calls a bug in Ray): that race is Ray's, not ours, so the scenario runs again.
-        if sweep.returncode == 143 or "discovered a bug in Ray" not in stderr or attempt:
+        # itself calls a bug in Ray); and the half-way run can finish between its checkpoint
+        # appearing and the SIGTERM arriving (smoke runs are short), leaving nothing to resume.
+        ray_bug = sweep.returncode != 143 and "discovered a bug in Ray" in stderr
+        finished_first = sweep.returncode == 143 and "will resume from" not in stdout
+        if not (ray_bug or finished_first) or attempt == 2:
             break
         shutil.rmtree(out)
     assert sweep.returncode == 143, stderr
