@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+import d2cbrl.experiments.sweep as sweep
+import d2cbrl.runs as runs
+import d2cbrl.timings as timings
 import d2cbrl.training as training
 from d2cbrl.experiments.executors import SerialExecutor
 from d2cbrl.experiments.grids import experiment_runs
@@ -133,3 +137,38 @@ def test_a_timings_file_that_cannot_be_written_warns_and_the_sweep_goes_on(
     assert result.ok and all((o.run_dir / "summary.json").exists() for o in result.outcomes)
     assert capsys.readouterr().err.count("its time not recorded") == 3
     assert (tmp_path / SMOKE / TIMINGS_FILE).read_text() == "not,ours\n"
+
+
+def test_the_machine_and_commit_of_a_row_are_the_workers_not_the_drivers(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """On Ray the worker is another machine, and a checkout can move on while a sweep runs: a
+    row names what the worker reported, whatever the driver's own machine and HEAD are."""
+    monkeypatch.setattr(timings, "machine_name", lambda: "Driver CPU")
+    monkeypatch.setattr(sweep, "source_commit", lambda: "driver-commit")
+    run = experiment_runs(SMOKE, "smoke")[0]
+    worker = sweep._TaskResult({}, None, 12.3, 4.56, 0, "Worker CPU", "worker-commit")
+    sweep._record_timing(run, tmp_path, worker, workers=2)
+    frame = read_timings(tmp_path / SMOKE)
+    assert frame[["machine", "git_commit", "wall_s", "cpu_s", "workers"]].values.tolist() == [
+        ["Worker CPU", "worker-commit", 12.3, 4.6, 2]
+    ]
+
+
+def test_the_source_commit_is_read_once_per_process(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A commit made while a sweep runs must not be recorded as the code its workers import."""
+    calls: list[tuple[str, ...]] = []
+
+    def git(args: list[str], **kwargs: Any) -> subprocess.CompletedProcess[str]:
+        calls.append(tuple(args))
+        head = "a" * 40 if len(calls) <= 2 else "b" * 40  # HEAD moves after the first read
+        return subprocess.CompletedProcess(args, 0, head if "rev-parse" in args else "", "")
+
+    monkeypatch.setattr(runs.subprocess, "run", git)
+    runs.source_commit.cache_clear()
+    try:
+        assert runs.source_commit() == "a" * 40
+        assert runs.source_commit() == "a" * 40
+        assert len(calls) == 2  # rev-parse and status, once
+    finally:
+        runs.source_commit.cache_clear()

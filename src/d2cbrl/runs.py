@@ -14,6 +14,7 @@ Checkpoints hold tensors and plain values only (:mod:`d2cbrl.checkpoint`,
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 import platform
 import subprocess
@@ -71,9 +72,14 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
+@functools.cache
 def source_commit() -> str | None:
     """The git commit of the d2cbrl source that is running, with ``+dirty`` if its tracked
-    files differ from that commit; None outside a git checkout (e.g. an installed wheel)."""
+    files differ from that commit; None outside a git checkout (e.g. an installed wheel).
+
+    Read once per process, at its first call (a sweep worker's is when it starts its first run,
+    right after it imported the code): a commit made in the checkout while a long sweep runs
+    is not the code its running processes imported, and must not be recorded as theirs."""
     source = Path(__file__).resolve().parent
 
     def git(*args: str) -> str:

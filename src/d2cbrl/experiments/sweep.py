@@ -140,6 +140,8 @@ class _TaskResult(NamedTuple):
     seconds: float
     cpu_seconds: float | None = None  # the worker's CPU time for this run (one run per process)
     trained_from: int | None = None  # the episode training began at (a checkpoint's on resume)
+    machine: str | None = None  # the worker's CPU model (on Ray, not the driver's)
+    git_commit: str | None = None  # the commit of the code the worker imported
 
 
 def _describe(error: BaseException) -> str:
@@ -191,6 +193,8 @@ def _execute(task: _Task) -> _TaskResult:
         time.perf_counter() - start,
         time.process_time() - cpu_start,
         result.trained_from,
+        timings.machine_name(),
+        source_commit(),
     )
 
 
@@ -473,38 +477,31 @@ def _record_timing(
     run: RunSpec, out_dir: Path, result: _TaskResult | None, workers: int | None
 ) -> None:
     """Append the finished run's times to its experiment's ``timings.csv`` (:mod:`d2cbrl.timings`)
-    when this worker trained some of it."""
+    when this worker trained some of it; the machine and commit are the worker's own."""
     if result is None or result.trained_from is None or result.cpu_seconds is None:
         return
     if result.trained_from >= run.config.episodes:
         return  # it had finished before this worker opened it: nothing was timed
+    row = {
+        "run_id": run.run_id,
+        "algo": run.config.algo,
+        "seed": run.seed,
+        "first_episode": result.trained_from,
+        "episodes": run.config.episodes,
+        "wall_s": round(result.seconds, 1),
+        "cpu_s": round(result.cpu_seconds, 1),
+        "workers": workers,
+        "machine": result.machine,
+        "finished_at": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "git_commit": result.git_commit,
+    }
     try:
-        _append_timing(run, out_dir, result, workers)
+        timings.append_timing(out_dir / run.experiment, row)
     except (OSError, ValueError) as error:  # the run's own files are written: say so, go on
         print(
             f"warning: {run.experiment}/{run.run_id} finished, its time not recorded: {error}",
             file=sys.stderr,
         )
-
-
-def _append_timing(run: RunSpec, out_dir: Path, result: _TaskResult, workers: int | None) -> None:
-    assert result.trained_from is not None and result.cpu_seconds is not None
-    timings.append_timing(
-        out_dir / run.experiment,
-        {
-            "run_id": run.run_id,
-            "algo": run.config.algo,
-            "seed": run.seed,
-            "first_episode": result.trained_from,
-            "episodes": run.config.episodes,
-            "wall_s": round(result.seconds, 1),
-            "cpu_s": round(result.cpu_seconds, 1),
-            "workers": workers,
-            "machine": timings.machine_name(),
-            "finished_at": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-            "git_commit": source_commit(),
-        },
-    )
 
 
 def _outcome(

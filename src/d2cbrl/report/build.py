@@ -485,9 +485,10 @@ def build_report(
                     f"[{name}.png]({name}.png) · [PDF]({name}.pdf)",
                     "",
                 ]
-    if timing.has_timings(experiments):
-        sections += _write_table(timing.timing_table(experiments), out, written, "##")
-    found = readme.blocks(experiments)
+    timed = timing.timing_table(experiments) if timing.has_timings(experiments) else None
+    if timed is not None:
+        sections += _write_table(timed, out, written, "##")
+    found = readme.blocks(experiments, timed)
     if found:
         path = out / "readme_tables.md"
         atomic_write_bytes(path, readme.render(found).encode("utf-8"))

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 
 from d2cbrl.report import tables, timing
 from d2cbrl.report.conditions import ExperimentResults
+from d2cbrl.report.tables import Table
 
 __all__ = ["blocks", "blocks_in", "render", "replace_blocks"]
 
@@ -25,9 +26,10 @@ _BLOCK = re.compile(
 )
 
 
-def blocks(experiments: Sequence[ExperimentResults]) -> dict[str, str]:
+def blocks(experiments: Sequence[ExperimentResults], timed: Table | None = None) -> dict[str, str]:
     """KEY → the Markdown the README shows between that key's markers (exp1's tables, and the
-    timing table where a folder has ``timings.csv``; empty when there is neither)."""
+    timing table where a folder has ``timings.csv``; empty when there is neither). ``timed``:
+    that timing table when the caller has built it already (the report has)."""
     by_name = {e.name: e for e in experiments if e.conditions}
     found: dict[str, str] = {}
     coords, nocoords = by_name.get("exp1-coords"), by_name.get("exp1-nocoords")
@@ -39,8 +41,9 @@ def blocks(experiments: Sequence[ExperimentResults]) -> dict[str, str]:
             if experiment is not None:  # the paper's claims about Table I / II, with our CIs
                 claims = tables.claims_table(experiment, name, "")
                 found[f"{name}-claims{suffix}"] = tables.render_markdown(claims, title=False)
-    if timing.has_timings(experiments):
+    if timed is None and timing.has_timings(experiments):
         timed = timing.timing_table(experiments)
+    if timed is not None:
         found[f"timings{_suffix(list(by_name.values()))}"] = tables.render_markdown(
             timed, title=False
         )
