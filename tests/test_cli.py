@@ -1,6 +1,7 @@
 """The `d2cbrl` command: help, validation of every flag, train and render."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -8,6 +9,7 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
+import d2cbrl
 from d2cbrl.cli import main
 
 TINY = [
@@ -158,3 +160,24 @@ def test_train_resume_with_a_corrupt_checkpoint_says_so_and_keeps_the_rows(
     assert "weights_only` set to `False`" not in err  # never advise unpickling
     assert (run_dir / "episodes.csv").read_bytes() == rows  # the finished rows are untouched
     assert not (run_dir / "summary.json").exists()
+
+
+def test_a_listing_piped_into_a_reader_that_has_stopped_ends_quietly() -> None:
+    """``d2cbrl sweep --list | head -1``: no BrokenPipeError traceback once the reader is gone
+    (here gone before the first write, so the test does not depend on timing)."""
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        done = subprocess.run(
+            [sys.executable, "-m", "d2cbrl.cli", "sweep", "exp1-coords", "--list"],
+            stdout=write,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=120,
+            check=False,
+            env={**os.environ, "PYTHONPATH": str(Path(d2cbrl.__file__).parents[1])},
+        )
+    finally:
+        os.close(write)
+    assert done.returncode == 1
+    assert done.stderr == ""

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -241,7 +242,17 @@ def _cmd_render(args: argparse.Namespace, parser: argparse.ArgumentParser) -> in
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``d2cbrl`` console script."""
+    """Entry point of the ``d2cbrl`` console script. Output piped into a reader that stops
+    early (``d2cbrl sweep --list | head``) ends the command quietly, as other tools do."""
+    try:
+        return _main(argv)
+    except BrokenPipeError:
+        # What Python's documentation advises: no second error when stdout is flushed at exit.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = _build_parser()
     args, extra = parser.parse_known_args(argv)
     if extra:  # named by the subcommand that got them ("d2cbrl report: error: …")
