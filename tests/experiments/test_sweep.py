@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -310,3 +311,54 @@ def test_runs_per_process_must_be_positive(tmp_path: Path) -> None:
         with pytest.raises(ValueError, match="runs_per_process"):
             _sweep(tmp_path, runs_per_process=bad)
     assert not (tmp_path / SMOKE).exists()
+
+
+def _twice(experiment: str = "also") -> list[Any]:
+    """exp1-coords' smoke runs, and the same runs again as those of a second experiment."""
+    runs = experiment_runs(SMOKE, "smoke")
+    return runs + [dataclasses.replace(run, experiment=experiment) for run in runs]
+
+
+def test_a_run_in_two_experiments_is_trained_once_and_copied(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    trained: list[str] = []
+    real = training.train
+
+    def counted(config: TrainConfig, **kwargs: Any) -> Any:
+        trained.append(config.run_id())
+        return real(config, **kwargs)
+
+    monkeypatch.setattr(training, "train", counted)
+    runs = _twice()
+    result = run_sweep(runs, tmp_path, executor=SerialExecutor(), progress=False)
+    assert result.ok and [o.status for o in result.outcomes] == ["finished"] * 6
+    assert sorted(trained) == sorted(r.run_id for r in runs[:3])  # each once
+    for run in runs[:3]:
+        here, there = tmp_path / SMOKE / run.run_id, tmp_path / "also" / run.run_id
+        for name in ("config.json", "episodes.csv", "model.pt", "summary.json"):
+            assert (there / name).read_bytes() == (here / name).read_bytes(), name
+    assert result.outcomes[3].summary == result.outcomes[0].summary
+
+    # A later sweep copies a run that finished in the other experiment, without a worker.
+    lost = tmp_path / "also" / runs[4].run_id
+    for path in lost.iterdir():
+        path.unlink()
+    trained.clear()
+    again = run_sweep(runs, tmp_path, executor=SerialExecutor(), progress=False)
+    assert [o.status for o in again.outcomes] == ["skipped"] * 6 and not trained
+    assert (lost / "summary.json").read_bytes() == (
+        tmp_path / SMOKE / runs[4].run_id / "summary.json"
+    ).read_bytes()
+
+
+def test_a_failing_run_fails_in_every_experiment_that_shares_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    _patch_run_episode(monkeypatch, "dqn_sh_cbr", 3, ValueError("boom at episode 3"))
+    result = run_sweep(_twice(), tmp_path, executor=SerialExecutor(), progress=False)
+    assert [o.status for o in result.outcomes] == ["finished", "failed", "finished"] * 2
+    assert result.outcomes[4].error == (
+        "the same run in exp1-coords failed: ValueError: boom at episode 3"
+    )
+    assert not (result.outcomes[4].run_dir / "summary.json").exists()

@@ -19,6 +19,12 @@ A run that raises does not stop the others: its error goes to ``error.txt`` and 
 :class:`SweepResult`. One process writes a run folder at a time (:func:`d2cbrl.io.run_folder_lock`):
 a run whose folder another process is writing fails with "in use by another process" after a
 wait, and its folder is left alone.
+
+The same run (one run id: one config, so byte-identical results) often belongs to several
+experiments of a sweep (a study's reference run). It is trained once, in the folder of the
+first experiment that lists it, and its files (``config.json``, the episode table,
+``model.pt``, ``summary.json``) are copied into the others' folders when it finishes — or at
+the start of a later sweep, where it finished in one of them before.
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ from typing import Any, Literal, NamedTuple
 
 from d2cbrl import timings, training
 from d2cbrl.config import TrainConfig
+from d2cbrl.episodes import episodes_file
 from d2cbrl.experiments.executors import Executor, SerialExecutor
 from d2cbrl.experiments.grids import ALL_EXPERIMENTS, RunSpec
 from d2cbrl.experiments.progress import PLAIN_INTERVAL_S, SweepProgress
@@ -52,6 +59,9 @@ __all__ = ["ERROR_FILE", "SWEEP_FILE", "RunGroup", "RunOutcome", "SweepResult", 
 
 SWEEP_FILE = "sweep.json"
 ERROR_FILE = "error.txt"
+# A run folder's files (d2cbrl.runs) that a copy of a finished run takes, besides its episodes.
+RUN_CONFIG, RUN_MODEL, RUN_SUMMARY = "config.json", "model.pt", "summary.json"
+CHECKPOINT_FILE = "checkpoint.pt"
 SWEEP_FORMAT = 1
 
 Status = Literal["finished", "skipped", "failed"]
@@ -419,6 +429,7 @@ def run_sweep(
             outcomes[i] = RunOutcome(run, run_dir, "skipped", summary)
         else:
             pending.append(i)
+    pending, followers = _one_per_run_id(runs, out_dir, pending, outcomes)
     seed_order = {seed: k for k, seed in enumerate(dict.fromkeys(run.seed for run in runs))}
     pending.sort(key=lambda i: (seed_order[runs[i].seed], -_cost(runs[i])))
 
@@ -457,6 +468,7 @@ def run_sweep(
                 if outcome.status == "finished":
                     _record_timing(runs[i], out_dir, done.result, workers)
                 shown.done(i, outcome)
+                _settle_followers(runs, out_dir, outcome, followers.get(i, ()), outcomes, shown)
         else:
             lanes = _lanes(tasks, runs_per_process, getattr(executor, "workers", None))
             for lane_done in executor.map_unordered(_execute_lane, lanes):
@@ -468,9 +480,87 @@ def run_sweep(
                     outcome = _outcome(runs[i], out_dir, result, lane_done.error)
                     outcomes[i] = outcome
                     shown.done(i, outcome)
+                    _settle_followers(runs, out_dir, outcome, followers.get(i, ()), outcomes, shown)
     finally:
         shown.close()
     return SweepResult(out_dir, tuple(outcomes[i] for i in range(len(runs))))
+
+
+def _one_per_run_id(
+    runs: Sequence[RunSpec], out_dir: Path, pending: list[int], outcomes: dict[int, RunOutcome]
+) -> tuple[list[int], dict[int, list[int]]]:
+    """The pending runs to train — one per run id — and, per run trained, the pending runs of
+    other experiments with its run id (copied from it when it finishes). A pending run whose
+    run id finished in another experiment's folder is copied from there now (``"skipped"``:
+    it had finished before)."""
+    finished: dict[str, Path] = {}
+    for i, outcome in outcomes.items():
+        if outcome.status == "skipped":
+            finished.setdefault(runs[i].run_id, outcome.run_dir)
+    trained: dict[str, int] = {}
+    followers: dict[int, list[int]] = {}
+    to_train: list[int] = []
+    for i in pending:
+        run = runs[i]
+        run_dir = out_dir / run.experiment / run.run_id
+        source = finished.get(run.run_id)
+        if source is not None:
+            try:
+                outcomes[i] = RunOutcome(run, run_dir, "skipped", _copy_run(source, run_dir))
+                continue
+            except (OSError, ValueError, RunFolderInUse):
+                pass  # train it here instead
+        if run.run_id in trained:
+            followers.setdefault(trained[run.run_id], []).append(i)
+        else:
+            trained[run.run_id] = i
+            to_train.append(i)
+    return to_train, followers
+
+
+def _copy_run(source: Path, run_dir: Path) -> dict[str, Any]:
+    """Copy a finished run's files from ``source`` into ``run_dir`` (the same run id, another
+    experiment), ``summary.json`` last — its presence marks the copy finished; its summary."""
+    names = [RUN_CONFIG, episodes_file(source).name, RUN_MODEL]
+    summary = read_json(source / RUN_SUMMARY)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    with run_folder_lock(run_dir, timeout=0, log=lambda _: None):
+        for name in names:
+            if (source / name).is_file():
+                atomic_write_bytes(run_dir / name, (source / name).read_bytes())
+        atomic_write_bytes(run_dir / RUN_SUMMARY, (source / RUN_SUMMARY).read_bytes())
+        (run_dir / CHECKPOINT_FILE).unlink(missing_ok=True)  # of an earlier, unfinished try
+        (run_dir / ERROR_FILE).unlink(missing_ok=True)
+    return dict(summary)
+
+
+def _settle_followers(
+    runs: Sequence[RunSpec],
+    out_dir: Path,
+    outcome: RunOutcome,
+    waiting: Sequence[int],
+    outcomes: dict[int, RunOutcome],
+    shown: SweepProgress,
+) -> None:
+    """The runs that waited for ``outcome``'s run (the same run id in other experiments): a
+    copy of it when it finished, its failure when it failed."""
+    for j in waiting:
+        run = runs[j]
+        run_dir = out_dir / run.experiment / run.run_id
+        error = outcome.error
+        if outcome.status != "failed":
+            try:
+                summary = _copy_run(outcome.run_dir, run_dir)
+            except (OSError, ValueError, RunFolderInUse) as copy_error:
+                error = f"not copied from {outcome.run_dir}: {_describe(copy_error)}"
+            else:
+                outcomes[j] = RunOutcome(run, run_dir, "finished", summary)
+                shown.done(j, outcomes[j])
+                continue
+        else:
+            error = f"the same run in {outcome.run.experiment} failed: {error}"
+        outcomes[j] = RunOutcome(run, run_dir, "failed", None, error)
+        shown.done(j, outcomes[j])
 
 
 def _record_timing(
