@@ -227,7 +227,7 @@ def test_the_readings_studies_are_experiment_1_with_more_axes() -> None:
 
 # ---------------------------------------------------------------- issue 10's studies
 
-ISSUE10 = {"exp-comm": 11, "exp-memory": 8, "exp-scale": 12, "exp-shifts": 12}  # settings
+ISSUE10 = {"exp-comm": 21, "exp-memory": 8, "exp-scale": 12, "exp-shifts": 12}  # settings
 
 
 def _flat(config: TrainConfig) -> dict[str, object]:
@@ -252,30 +252,36 @@ def test_issue10_studies_are_experiment_1_nocoords_with_their_axes(name: str, pr
         assert not run.config.env.global_coords
     # The paper's default setting of each study is Experiment 1's own run (one id, one folder).
     exp1 = {r.run_id for r in experiment_runs("exp1-nocoords", profile)}
-    assert (
-        len(exp1 & {r.run_id for r in runs})
-        == {"exp-memory": 2, "exp-comm": 2}.get(name, 3) * base.seeds
-    )
+    assert len(exp1 & {r.run_id for r in runs}) == {"exp-memory": 2}.get(name, 3) * base.seeds
 
 
 @pytest.mark.parametrize("profile", PROFILES)
 def test_exp_comm_sweeps_one_fault_at_a_time_from_the_perfect_channel(profile: str) -> None:
     runs = {r.label["channel"]: r.config for r in experiment_runs("exp-comm", profile, seeds=[0])}
-    perfect = _flat(runs.pop("perfect"))
-    assert _flat(runs.pop("no sharing")) == {**perfect, "sharing": False}
-    assert _flat(runs.pop("dqn_sh_cbr")) == {**perfect, "algo": "dqn_sh_cbr"}
-    faults: dict[str, list[object]] = {}
-    for label, config in runs.items():
-        differ = {k: v for k, v in _flat(config).items() if perfect[k] != v}
-        assert len(differ) == 1, label  # exactly one fault
-        ((field, value),) = differ.items()
-        assert label.startswith(field.removeprefix("channel."))
-        faults.setdefault(field, []).append(value)
-    assert faults["channel.drop_prob"] == [0.25, 0.5, 0.75, 1.0]
-    assert faults["channel.delay"] == [5, 20]
-    grid = perfect["env.grid_size"]
-    assert faults["channel.range_limit"] == [float(round(grid / 3))]  # a third of the side
-    assert faults["channel.case_budget"] == [round(grid / 3)]
+    perfect = {
+        "": _flat(runs.pop("perfect")),
+        "shared_replay ": _flat(runs.pop("shared_replay perfect")),
+    }
+    assert perfect["shared_replay "] == {**perfect[""], "algo": "shared_replay"}
+    assert _flat(runs.pop("no sharing")) == {**perfect[""], "sharing": False}
+    assert _flat(runs.pop("dqn_sh_cbr")) == {**perfect[""], "algo": "dqn_sh_cbr"}
+    assert _flat(runs.pop("idqn")) == {**perfect[""], "algo": "idqn"}
+    grid = perfect[""]["env.grid_size"]
+    for learner, reference in perfect.items():
+        faults: dict[str, list[object]] = {}
+        for label, config in runs.items():
+            if not label.startswith(learner) or (not learner and label.startswith("shared")):
+                continue
+            differ = {k: v for k, v in _flat(config).items() if reference[k] != v}
+            assert len(differ) == 1, label  # exactly one fault
+            ((field, value),) = differ.items()
+            assert label.removeprefix(learner).startswith(field.removeprefix("channel."))
+            faults.setdefault(field, []).append(value)
+        assert faults["channel.drop_prob"] == [0.25, 0.5, 0.75, 1.0]
+        assert faults["channel.delay"] == [5, 20]
+        assert faults["channel.range_limit"] == [float(round(grid / 3))]  # a third of the side
+        assert faults["channel.case_budget"] == [round(grid / 3)]
+    assert len(runs) == 16
 
 
 def test_exp_memory_exp_scale_exp_shifts_axes() -> None:

@@ -22,6 +22,12 @@ def studies_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     comm = [base_config(algo="d2cbrl", seed=s, **f) for f in [{}, *FAULTS] for s in SEEDS]
     comm += [base_config(algo="d2cbrl", sharing=False, seed=s) for s in SEEDS]
     comm += [base_config(algo="dqn_sh_cbr", seed=s) for s in SEEDS]
+    comm += [
+        base_config(algo="shared_replay", seed=s, **f)
+        for f in [{}, FAULTS[0], FAULTS[2]]
+        for s in SEEDS
+    ]
+    comm += [base_config(algo="idqn", seed=s) for s in SEEDS]
     for i, config in enumerate(comm):
         write_run(root / "exp-comm", config, quality=0.3 + 0.05 * (i // 2), team=True)
     write_sweep(root / "exp-comm", "exp-comm", comm)
@@ -40,15 +46,22 @@ def studies_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_comm_fault_reads_the_fault_from_the_config(studies_dir: Path) -> None:
     e = load_experiment(studies_dir / "exp-comm")
     found = sorted(
-        (f for f in (comm_fault(c) for c in e.conditions) if f is not None),
+        ((c.key.algo, *f) for c in e.conditions if (f := comm_fault(c)) is not None),
         key=str,
     )
     assert found == sorted(
-        [("perfect", None), ("drop_prob", 1.0), ("range_limit", 4.0), ("case_budget", 3)],
+        [("d2cbrl", "perfect", None), ("d2cbrl", "drop_prob", 1.0),
+         ("d2cbrl", "range_limit", 4.0), ("d2cbrl", "case_budget", 3),
+         ("shared_replay", "perfect", None), ("shared_replay", "drop_prob", 1.0),
+         ("shared_replay", "case_budget", 3)],
         key=str,
     )  # fmt: skip
     refs = [c for c in e.conditions if comm_fault(c) is None]
-    assert {(c.key.algo, c.key.sharing) for c in refs} == {("d2cbrl", False), ("dqn_sh_cbr", True)}
+    assert {(c.key.algo, c.key.sharing) for c in refs} == {
+        ("d2cbrl", False),
+        ("dqn_sh_cbr", True),
+        ("idqn", True),
+    }
 
 
 def test_fault_figure_plots_each_fault_against_the_references(studies_dir: Path) -> None:
@@ -64,16 +77,25 @@ def test_fault_figure_plots_each_fault_against_the_references(studies_dir: Path)
     no_sharing = next(c for c in e.conditions if not c.key.sharing)
     expected = aggregate(no_sharing, METRICS["success_rate"])
     assert expected is not None
-    assert len(references) == 2
+    assert len(references) == 3  # no sharing, IDQN, DQN_Sh(CBR)
     assert any(np.allclose(r.get_ydata(), expected.mean) for r in references)
-    # drop probability 1.0 is plotted at its own level (synthetic: differs from perfect)
-    d2 = next(line for line in drop.get_lines() if line.get_marker() == "o")
-    assert len(d2.get_xdata()) == 2
+    # one line per sharing learner, each through its own levels
+    learners = [line for line in drop.get_lines() if line.get_marker() == "o"]
+    assert [len(line.get_xdata()) for line in learners] == [2, 2]  # D²CBRL-DQN, shared replay
+    by_range = [line for line in axes[2].get_lines() if line.get_marker() == "o"]
+    assert [list(line.get_xdata()) for line in by_range] == [[0, 1], [1]]  # shared: ∞ only
+    shared = next(c for c in e.conditions if comm_fault(c) == ("perfect", None)
+                  and c.key.algo == "shared_replay")  # fmt: skip
+    assert np.allclose(by_range[1].get_ydata(), np.mean([
+        METRICS["success_rate"].per_run(run) for run in shared.runs
+    ]))  # fmt: skip
 
 
 def test_sent_bytes_bound_and_stored_bytes_on_a_run(studies_dir: Path) -> None:
     e = load_experiment(studies_dir / "exp-comm")
-    budget = next(c for c in e.conditions if comm_fault(c) == ("case_budget", 3))
+    budget = next(
+        c for c in e.conditions if comm_fault(c) == ("case_budget", 3) and c.key.algo == "d2cbrl"
+    )
     run = budget.runs[0]
     table = run.table
     case_kib = (4 * 9 * 9 + 40) / 1024  # the default 9×9 view, no coordinates
@@ -82,6 +104,14 @@ def test_sent_bytes_bound_and_stored_bytes_on_a_run(studies_dir: Path) -> None:
     assert expected > 0
     stored = METRICS["stored_kib"].per_run(run)
     assert stored == pytest.approx(run.value("stored_cases") * case_kib)
+    # shared replay sends transitions: two views and five 8-byte fields each
+    transitions = next(
+        c for c in e.conditions if comm_fault(c) == ("case_budget", 3) and c.key.algo != "d2cbrl"
+    ).runs[0]
+    table = transitions.table
+    transition_kib = (2 * 4 * 9 * 9 + 40) / 1024
+    expected = (table["messages_sent"] * np.minimum(table["length"], 3)).sum() * transition_kib
+    assert METRICS["sent_kib_bound"].per_run(transitions) == pytest.approx(expected / 20)
 
 
 def test_memory_table_and_figure(studies_dir: Path) -> None:

@@ -41,10 +41,10 @@ Beyond the paper (issue 10), :data:`STUDIES`: ``readings-*`` (issue 8), and
 ==================  =====================================================  ===================
 study               grid (paper profile; all without coordinates)          report section
 ==================  =====================================================  ===================
-``exp-comm``        D²CBRL-DQN under each channel fault alone (drop,        success, reward,
-                    delay, range, budget: one-factor sweeps from the        recovery vs fault
-                    perfect channel) + no sharing and DQN_Sh(CBR);
-                    500 ep × 5 seeds = 55 runs
+``exp-comm``        D²CBRL-DQN and shared replay under each channel fault   success, reward,
+                    alone (drop, delay, range, budget: one-factor sweeps    recovery vs fault
+                    from the perfect channel) + no sharing, IDQN and
+                    DQN_Sh(CBR); 500 ep × 5 seeds = 100 runs
 ``exp-memory``      {dqn_sh_cbr, d2cbrl} × max_cases ∈ {∞, 100, 50, 20};     cases, bytes vs
                     500 ep × 5 seeds = 40 runs                              success, reward
 ``exp-scale``       the three learners × N ∈ {2, 3, 4, 5}; 60 runs           generic
@@ -502,21 +502,35 @@ _NOCOORDS = PAPER_EXPERIMENTS["exp1-nocoords"].profiles
 
 
 def _comm_variants(radius: float, budget: int) -> tuple[Variant, ...]:
-    """Each fault of the channel alone, from the perfect channel, and the two references.
-    ``radius`` and ``budget`` are a third of the profile's grid side (cells, cases)."""
-    return (
+    """Each fault of the channel alone, from the perfect channel, for D²CBRL-DQN (cases) and
+    shared replay (transitions; the budget then counts transitions), and the references: each
+    learner without sharing (D²CBRL-DQN's own case bases; IDQN) and DQN_Sh(CBR). ``radius``
+    and ``budget`` are a third of the profile's grid side (cells, cases)."""
+    faults: tuple[tuple[str, dict[str, Any]], ...] = (
+        ("drop_prob=0.25", {"channel.drop_prob": 0.25}),
+        ("drop_prob=0.5", {"channel.drop_prob": 0.5}),
+        ("drop_prob=0.75", {"channel.drop_prob": 0.75}),
+        ("drop_prob=1.0", {"channel.drop_prob": 1.0}),
+        ("delay=5", {"channel.delay": 5}),
+        ("delay=20", {"channel.delay": 20}),
+        (f"range_limit={radius:g}", {"channel.range_limit": radius}),
+        (f"case_budget={budget}", {"channel.case_budget": budget}),
+    )
+    cases = (
         Variant("no sharing", {"algo": "d2cbrl", "sharing": False}),
         Variant("dqn_sh_cbr", {"algo": "dqn_sh_cbr"}),
         Variant("perfect", {"algo": "d2cbrl"}),  # drop 0, delay 0, unlimited range and budget
-        Variant("drop_prob=0.25", {"algo": "d2cbrl", "channel.drop_prob": 0.25}),
-        Variant("drop_prob=0.5", {"algo": "d2cbrl", "channel.drop_prob": 0.5}),
-        Variant("drop_prob=0.75", {"algo": "d2cbrl", "channel.drop_prob": 0.75}),
-        Variant("drop_prob=1.0", {"algo": "d2cbrl", "channel.drop_prob": 1.0}),
-        Variant("delay=5", {"algo": "d2cbrl", "channel.delay": 5}),
-        Variant("delay=20", {"algo": "d2cbrl", "channel.delay": 20}),
-        Variant(f"range_limit={radius:g}", {"algo": "d2cbrl", "channel.range_limit": radius}),
-        Variant(f"case_budget={budget}", {"algo": "d2cbrl", "channel.case_budget": budget}),
+        *(Variant(name, {"algo": "d2cbrl", **fault}) for name, fault in faults),
     )
+    transitions = (
+        Variant("idqn", {"algo": "idqn"}),  # shared replay without sharing
+        Variant("shared_replay perfect", {"algo": "shared_replay"}),
+        *(
+            Variant(f"shared_replay {name}", {"algo": "shared_replay", **fault})
+            for name, fault in faults
+        ),
+    )
+    return cases + transitions
 
 
 def _with_axis_values(
@@ -531,9 +545,9 @@ def _with_axis_values(
 
 STUDIES["exp-comm"] = Experiment(
     name="exp-comm",
-    description="D²CBRL-DQN over an unreliable radio: each fault of the channel alone (drop "
-    "probability, delay, range limit, case budget), beside no sharing and DQN_Sh(CBR); "
-    "no coordinates",
+    description="D²CBRL-DQN and shared replay over an unreliable radio: each fault of the "
+    "channel alone (drop probability, delay, range limit, case budget — in transitions for "
+    "shared replay), beside no sharing, IDQN and DQN_Sh(CBR); no coordinates",
     artefacts=(),
     axes=(Variants("channel", _comm_variants(10.0, 10)),),  # paper: G = 30
     profiles=_with_axis_values(

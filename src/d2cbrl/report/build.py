@@ -230,7 +230,9 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
             (
                 "exp_comm_faults",
                 "exp-comm: success, reward and recovery after shift against each channel fault",
-                lambda: studies.fault_figure(e, "exp-comm — D²CBRL-DQN under each channel fault"),
+                lambda: studies.fault_figure(
+                    e, "exp-comm — D²CBRL-DQN and shared replay under each channel fault"
+                ),
             )
         ],
     ),

@@ -1,9 +1,10 @@
 """Report sections of issue 10's studies (beyond the paper): ``exp-comm`` and ``exp-memory``.
 
-``exp-comm``: D²CBRL-DQN under each channel fault alone. :func:`comm_fault` reads a
-condition's fault from its config (never from a sweep label, so hand-made folders report
-too); :func:`fault_figure` plots success, reward and recovery against each fault's level,
-with D²CBRL-DQN without sharing and DQN_Sh(CBR) as horizontal reference lines, and
+``exp-comm``: D²CBRL-DQN (cases) and shared replay (transitions) under each channel fault
+alone. :func:`comm_fault` reads a condition's fault from its config (never from a sweep label,
+so hand-made folders report too); :func:`fault_figure` plots success, reward and recovery
+against each fault's level, one line per sharing learner, with the learners without sharing
+(D²CBRL-DQN's own case bases, IDQN) and DQN_Sh(CBR) as horizontal reference lines, and
 :func:`comm_table` adds the bytes broadcast per episode (an upper bound, see
 ``sent_kib_bound`` in :mod:`.tables`).
 
@@ -60,12 +61,16 @@ def _over_seeds(condition: Condition, metric_id: str) -> _Point | None:
     return _Point(float(np.mean(values)), std)
 
 
+#: The learners whose sharing the channel's faults degrade, one line each in the figure.
+FAULTED = ("d2cbrl", "shared_replay")
+
+
 def comm_fault(condition: Condition) -> tuple[str, Any] | None:
-    """``(fault, level)`` of a D²CBRL-DQN condition with sharing whose channel differs from
-    the perfect one in at most one fault (``("perfect", None)`` when in none); None for
-    anything else (references, or several faults at once)."""
+    """``(fault, level)`` of a D²CBRL-DQN or shared-replay condition with sharing whose
+    channel differs from the perfect one in at most one fault (``("perfect", None)`` when in
+    none); None for anything else (references, or several faults at once)."""
     config = condition.config
-    if config.algo != "d2cbrl" or not config.sharing:
+    if config.algo not in FAULTED or not config.sharing:
         return None
     perfect = ChannelConfig()
     differ = [f for f in FAULTS if getattr(config.channel, f) != getattr(perfect, f)]
@@ -77,10 +82,12 @@ def comm_fault(condition: Condition) -> tuple[str, Any] | None:
 
 
 def _references(experiment: ExperimentResults) -> list[Condition]:
-    """No sharing, then DQN_Sh(CBR): the reference lines."""
+    """D²CBRL-DQN without sharing, IDQN (shared replay without it), then DQN_Sh(CBR): the
+    reference lines."""
     no_sharing = [c for c in experiment.conditions if c.key.algo == "d2cbrl" and not c.key.sharing]
+    independent = [c for c in experiment.conditions if c.key.algo == "idqn"]
     central = [c for c in experiment.conditions if c.key.algo == "dqn_sh_cbr"]
-    return no_sharing + central
+    return no_sharing + independent + central
 
 
 def _level_text(fault: str, level: Any) -> str:
@@ -89,12 +96,13 @@ def _level_text(fault: str, level: Any) -> str:
     return f"{level:g}"
 
 
-def _sweep(experiment: ExperimentResults, fault: str) -> list[tuple[str, Condition]]:
-    """(level text, condition) along one fault: the perfect channel first, then by level."""
+def _sweep(experiment: ExperimentResults, fault: str, algo: str) -> list[tuple[str, Condition]]:
+    """(level text, condition) of ``algo`` along one fault: the perfect channel first, then
+    by level."""
     points = []
     for condition in experiment.conditions:
         found = comm_fault(condition)
-        if found is not None and found[0] in ("perfect", fault):
+        if found is not None and condition.key.algo == algo and found[0] in ("perfect", fault):
             points.append((found[1], condition))
     points.sort(key=lambda p: (p[0] is not None, p[0] if p[0] is not None else 0))
     if fault in ("range_limit", "case_budget"):  # unlimited is the loosest: last
@@ -102,26 +110,40 @@ def _sweep(experiment: ExperimentResults, fault: str) -> list[tuple[str, Conditi
     return [(_level_text(fault, level), c) for level, c in points]
 
 
+def _levels(experiment: ExperimentResults, fault: str) -> list[str]:
+    """The level texts along one fault over every faulted learner, in the sweep's order."""
+    levels: list[str] = []
+    for algo in FAULTED:
+        for text, _ in _sweep(experiment, fault, algo):
+            if text not in levels:
+                levels.append(text)
+    return levels
+
+
 def fault_figure(experiment: ExperimentResults, title: str) -> Figure:
     """Success, reward and recovery after shift (rows) against each fault's level (columns):
-    D²CBRL-DQN's mean ± 1 std over seeds, the references as horizontal lines."""
+    each sharing learner's mean ± 1 std over seeds, the references as horizontal lines. The
+    x axis holds the levels of every learner (a learner without a run at a level skips it)."""
     rows = (*_PANELS, _RECOVERY)
     fig = Figure(figsize=(12, 8), layout="constrained")
     axes = fig.subplots(len(rows), len(FAULTS), squeeze=False, sharey="row")
     references = _references(experiment)
     for column, (fault, xlabel) in enumerate(FAULTS.items()):
-        points = _sweep(experiment, fault)
+        lines = {algo: dict(_sweep(experiment, fault, algo)) for algo in FAULTED}
+        levels = _levels(experiment, fault)
         for row, (metric_id, ylabel) in enumerate(rows):
             ax = axes[row][column]
-            aggs = [_over_seeds(c, metric_id) for _, c in points]
-            shown = [(i, a) for i, a in enumerate(aggs) if a is not None]
-            if shown:
-                x = np.array([i for i, _ in shown])
-                mean = np.array([a.mean for _, a in shown])
-                std = np.array([a.std for _, a in shown])
-                colour = figures.ALGO_COLOURS[("d2cbrl", True)]
-                ax.errorbar(x, mean, yerr=std, color=colour, marker="o", ms=4, capsize=3,
-                            label=algo_label("d2cbrl"))  # fmt: skip
+            for algo, points in lines.items():
+                aggs = [(i, _over_seeds(points[t], metric_id)) for i, t in enumerate(levels)
+                        if t in points]  # fmt: skip
+                shown = [(i, a) for i, a in aggs if a is not None]
+                if shown:
+                    x = np.array([i for i, _ in shown])
+                    mean = np.array([a.mean for _, a in shown])
+                    std = np.array([a.std for _, a in shown])
+                    colour = figures.ALGO_COLOURS[(algo, True)]
+                    ax.errorbar(x, mean, yerr=std, color=colour, marker="o", ms=4, capsize=3,
+                                label=algo_label(algo))  # fmt: skip
             for reference in references:
                 agg = _over_seeds(reference, metric_id)
                 if agg is not None:
@@ -129,7 +151,7 @@ def fault_figure(experiment: ExperimentResults, title: str) -> Figure:
                         (reference.key.algo, reference.key.sharing), "#555555"
                     )
                     ax.axhline(agg.mean, color=colour, ls="--", lw=1.2, label=reference.label)
-            ax.set_xticks(range(len(points)), [text for text, _ in points])
+            ax.set_xticks(range(len(levels)), levels)
             if row == len(rows) - 1:
                 ax.set_xlabel(xlabel)
             if column == 0:
@@ -144,14 +166,16 @@ def comm_table(experiment: ExperimentResults, name: str) -> Table:
     """Success, reward, recovery and bytes sent per condition of ``exp-comm``."""
     return tables._long_table(  # the report's one long-table layout
         name,
-        f"`{experiment.name}`: D²CBRL-DQN under each channel fault (beyond the paper)",
+        f"`{experiment.name}`: D²CBRL-DQN and shared replay under each channel fault (beyond "
+        "the paper)",
         experiment.conditions,
         ("success_rate", "average_reward", "recovery_after_shift", "sent_kib_bound"),
         notes=(
             "Sent KiB / episode (≤): an upper bound from the episode table — each broadcast "
-            "counted at min(the sender's episode length, the case budget) cases, a case being "
-            "its problem (4·F·F bytes, + 16 with coordinates) plus five 8-byte fields; exact "
-            "when the trajectory has no loop.",
+            "counted at min(the sender's episode length, the case budget) items. A case is its "
+            "problem (4·F·F bytes, + 16 with coordinates) plus five 8-byte fields; exact when "
+            "the trajectory has no loop. Shared replay sends transitions: two views (and "
+            "positions) plus five 8-byte fields each, exact.",
         ),
     )
 

@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 
 from d2cbrl import metrics
-from d2cbrl.cbr import case_bytes
+from d2cbrl.cbr import case_bytes, problem_bytes
 from d2cbrl.report import paper
 from d2cbrl.report.conditions import ALGO_LABELS, Condition, ExperimentResults, Run, algo_label
 
@@ -136,14 +136,28 @@ def _stored_kib(key: str) -> Callable[[Run], float | None]:
     return value
 
 
+#: Bytes of a broadcast transition besides its two views: action, reward, terminated,
+#: from_case and steps_to_go, at 8 bytes each (the convention of a case's fields).
+TRANSITION_FIELD_BYTES = 5 * 8
+
+
+def _transition_kib(run: Run) -> float:
+    """KiB of one transition shared replay broadcasts: the view before and after the step
+    (with their positions under global coordinates) plus :data:`TRANSITION_FIELD_BYTES`."""
+    env = run.config.env
+    return (2 * problem_bytes(env.view_size, env.global_coords) + TRANSITION_FIELD_BYTES) / 1024
+
+
 def _sent_kib_bound(run: Run) -> float | None:
     """Upper bound of the KiB the team broadcasts per episode (issue 10), from the episode
     table: each broadcast carries the sender's loop-erased trajectory, at most its episode
-    length in cases (and at most the channel's case budget)."""
+    length in cases (and at most the channel's case budget); shared replay's carries the
+    sender's episode as transitions, exactly that many."""
     table, budget = run.table, run.config.channel.case_budget
-    cases = table["length"] if budget is None else np.minimum(table["length"], budget)
+    items = table["length"] if budget is None else np.minimum(table["length"], budget)
     n_episodes = len(np.unique(table["episode"]))
-    return float((table["messages_sent"] * cases).sum()) * _case_kib(run) / n_episodes
+    size = _transition_kib(run) if run.config.algo == "shared_replay" else _case_kib(run)
+    return float((table["messages_sent"] * items).sum()) * size / n_episodes
 
 
 #: The metrics of the tables, by id. Success rate is in percent, as the paper prints it.
