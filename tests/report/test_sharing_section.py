@@ -71,3 +71,31 @@ def test_report_writes_the_sharing_section(tmp_path: Path) -> None:
         assert f"exp_sharing_{stem}.png" in written
     report = (tmp_path / "out" / "report.md").read_text()
     assert "Which sharing helps" in report and "Probability of improvement" in report
+
+
+def test_the_readme_blocks_of_a_study_are_its_conditions_and_the_reports_poi(
+    tmp_path: Path,
+) -> None:
+    """One row per condition (mean ± std over seeds), and the very P(better) table of the
+    report, made once."""
+    import numpy as np
+
+    from d2cbrl.report import readme
+    from d2cbrl.report.tables import render_markdown
+
+    _exp_sharing(tmp_path / "results")
+    build_report(tmp_path / "results", tmp_path / "out", figures_too=False)
+    found = readme.blocks_in((tmp_path / "out" / "readme_tables.md").read_text("utf-8"))
+    assert list(found) == ["exp-sharing-smoke", "exp-sharing-poi-smoke"]
+    experiment = load_experiment(tmp_path / "results" / "exp-sharing")
+    rows = [
+        [c.strip() for c in line.strip("|").split("|")]
+        for line in found["exp-sharing-smoke"].splitlines()[2:]
+    ]
+    assert [r[0] for r in rows] == [c.label for c in experiment.conditions]
+    first = experiment.conditions[0]
+    success = [100 * run.summary["success_rate"] for run in first.runs]
+    assert rows[0][1] == "2"  # seeds
+    assert rows[0][2] == f"{np.mean(success):.1f} ± {np.std(success, ddof=1):.1f}"
+    poi = improvement_table(experiment, "exp_sharing_poi", "")
+    assert found["exp-sharing-poi-smoke"] == render_markdown(poi, title=False)

@@ -132,3 +132,14 @@ def test_build_report_writes_the_study_sections(studies_dir: Path, tmp_path: Pat
     report = (tmp_path / "report.md").read_text()
     assert "## Unreliable radios (issue 10) (`exp-comm`)" in report
     assert "## Bounded memories (issue 10) (`exp-memory`)" in report
+
+
+def test_the_readme_block_of_exp_comm_adds_the_bytes_sent(studies_dir: Path) -> None:
+    from d2cbrl.report import readme
+
+    e = load_experiment(studies_dir / "exp-comm")
+    found = readme.blocks([e])
+    assert list(found) == ["exp-comm-smoke"]
+    lines = found["exp-comm-smoke"].splitlines()
+    assert "Sent KiB / episode (≤)" in lines[0] and "Success Rate (%)" in lines[0]
+    assert len(lines) == 2 + len(e.conditions)

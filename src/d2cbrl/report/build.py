@@ -426,6 +426,7 @@ def build_report(
         raise ValueError(f"output folder {out} exists and is not a folder")
     written: list[Path] = []
     used: set[str] = set()
+    made: dict[str, Table] = {}  # every table written, by name (the README's blocks reuse them)
     sections: list[str] = []
     for e in experiments:
         if log is not None:
@@ -464,6 +465,7 @@ def build_report(
         )
         for table in [*spec.tables(e), adaptation, *([stale] if stale.rows else [])]:
             sections += _write_table(table, out, written, "###")
+            made[table.name] = table
         if figures_too:
             makers = spec.figures(e)
             if not makers:
@@ -487,10 +489,10 @@ def build_report(
                     f"[{name}.png]({name}.png) · [PDF]({name}.pdf)",
                     "",
                 ]
-    timed = timing.timing_table(experiments) if timing.has_timings(experiments) else None
-    if timed is not None:
-        sections += _write_table(timed, out, written, "##")
-    found = readme.blocks(experiments, timed)
+    if timing.has_timings(experiments):
+        made["timings"] = timing.timing_table(experiments)
+        sections += _write_table(made["timings"], out, written, "##")
+    found = readme.blocks(experiments, made)
     if found:
         path = out / "readme_tables.md"
         atomic_write_bytes(path, readme.render(found).encode("utf-8"))

@@ -5,14 +5,16 @@ The README shows each generated table between ``<!-- results:KEY:begin -->`` and
 ``readme_tables.md``, and a test compares the two byte for byte, so the README's numbers are
 what the command makes of the committed results. KEY is ``exp1-<profile>`` (``exp1-quick``
 for ``results/quick``; the profile from the experiments' ``sweep.json``) for the results
-table, ``table1-claims-<profile>`` / ``table2-claims-<profile>`` for the claims tables, and
+table, ``table1-claims-<profile>`` / ``table2-claims-<profile>`` for the claims tables,
+``<study>-<profile>`` for each study beyond the paper (:data:`STUDIES`; one row per condition)
+and ``exp-sharing-poi-<profile>`` for its probabilities of improvement, and
 ``timings-<profile>`` for the training times (:mod:`.timing`) where the folder has them.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 from d2cbrl.report import tables, timing
 from d2cbrl.report.conditions import ExperimentResults
@@ -20,16 +22,23 @@ from d2cbrl.report.tables import Table
 
 __all__ = ["blocks", "blocks_in", "render", "replace_blocks"]
 
+#: The studies beyond the paper that the README shows, in its order.
+STUDIES = ("exp-sharing", "exp-comm", "exp-memory", "exp-scale", "exp-shifts")
+
 _BLOCK = re.compile(
     r"^<!-- results:(?P<key>[\w.-]+):begin -->\n(?P<body>.*?)^<!-- results:(?P=key):end -->$",
     re.MULTILINE | re.DOTALL,
 )
 
 
-def blocks(experiments: Sequence[ExperimentResults], timed: Table | None = None) -> dict[str, str]:
-    """KEY → the Markdown the README shows between that key's markers (exp1's tables, and the
-    timing table where a folder has ``timings.csv``; empty when there is neither). ``timed``:
-    that timing table when the caller has built it already (the report has)."""
+def blocks(
+    experiments: Sequence[ExperimentResults], built: Mapping[str, Table] | None = None
+) -> dict[str, str]:
+    """KEY → the Markdown the README shows between that key's markers (exp1's tables, the
+    studies' tables, and the timing table where a folder has ``timings.csv``; empty when there
+    is none of them). ``built``: tables the caller has made already, by table name (the report
+    makes ``timings`` and ``exp_sharing_poi``), so that none is computed twice."""
+    built = {} if built is None else built
     by_name = {e.name: e for e in experiments if e.conditions}
     found: dict[str, str] = {}
     coords, nocoords = by_name.get("exp1-coords"), by_name.get("exp1-nocoords")
@@ -41,6 +50,17 @@ def blocks(experiments: Sequence[ExperimentResults], timed: Table | None = None)
             if experiment is not None:  # the paper's claims about Table I / II, with our CIs
                 claims = tables.claims_table(experiment, name, "")
                 found[f"{name}-claims{suffix}"] = tables.render_markdown(claims, title=False)
+    for name in STUDIES:  # the studies beyond the paper (issue 10)
+        study = by_name.get(name)
+        if study is not None:
+            key = f"{name}{_suffix([study])}"
+            found[key] = tables.render_markdown(tables.readme_study_table(study), title=False)
+            if name == "exp-sharing":
+                poi = built.get("exp_sharing_poi") or tables.improvement_table(
+                    study, "exp_sharing_poi", ""
+                )
+                found[f"{name}-poi{_suffix([study])}"] = tables.render_markdown(poi, title=False)
+    timed = built.get("timings")
     if timed is None and timing.has_timings(experiments):
         timed = timing.timing_table(experiments)
     if timed is not None:

@@ -1316,3 +1316,39 @@ def readme_exp1_table(
         data_header=(),
         data=(),
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# The README's tables of the studies beyond the paper
+# ---------------------------------------------------------------------------------------------
+
+#: The columns of every study's README table, then each study's own (issue 10).
+STUDY_README_METRICS: tuple[str, ...] = (
+    "success_rate",
+    "average_reward",
+    "recovery_after_shift",
+    "success_auc20_after_shift",
+)
+STUDY_README_EXTRA: dict[str, tuple[str, ...]] = {
+    "exp-comm": ("sent_kib_bound",),
+    "exp-memory": ("stored_kib", "stored_kib_team"),
+}
+
+
+def readme_study_table(experiment: ExperimentResults) -> Table:
+    """A study as the README shows it: one row per condition, its seeds, and mean ± sample std
+    over seeds of :data:`STUDY_README_METRICS` (and the study's own columns)."""
+    metric_ids = STUDY_README_METRICS + STUDY_README_EXTRA.get(experiment.name, ())
+    rows = []
+    for condition in experiment.conditions:
+        aggs = [aggregate(condition, METRICS[m]) for m in metric_ids]
+        rows.append((condition.label, _seed_count(aggs), *(_short(a) for a in aggs)))
+    return Table(
+        name=f"readme_{experiment.name}",
+        title=f"{experiment.name} (README)",
+        header=("condition", "seeds", *(METRICS[m].label for m in metric_ids)),
+        align="lr" + "r" * len(metric_ids),
+        rows=tuple(rows),
+        data_header=(),
+        data=(),
+    )
