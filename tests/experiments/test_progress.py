@@ -114,3 +114,25 @@ def test_no_progress_prints_nothing(tmp_path: Path, capsys: pytest.CaptureFixtur
         experiment_runs(SMOKE, "smoke")[:1], tmp_path, executor=SerialExecutor(), progress=False
     )
     assert capsys.readouterr() == ("", "")
+
+
+def test_a_run_copied_from_another_experiment_counts_as_a_run_not_as_episodes(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """The rate and ETA are those of training: a copy adds a run, and no episodes."""
+    import dataclasses
+
+    runs = experiment_runs(SMOKE, "smoke")[:1]
+    twice = [*runs, dataclasses.replace(runs[0], experiment="also")]
+    result = run_sweep(
+        twice, tmp_path, executor=SerialExecutor(), progress=True, progress_interval=0.05
+    )
+    assert result.ok and result.outcomes[1].copied_from == tmp_path / SMOKE / runs[0].run_id
+    captured = capsys.readouterr()
+    assert "/6 episodes" in captured.err and "/12 episodes" not in captured.err
+    assert "2/2 runs finished" in captured.err
+    line = next(li for li in captured.out.splitlines() if li.startswith("copied"))
+    assert line == (
+        f"copied    also/{runs[0].run_id}  algo=idqn seed=0  "
+        f"from {tmp_path / SMOKE / runs[0].run_id} (the same run)"
+    )

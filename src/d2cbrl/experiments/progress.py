@@ -17,7 +17,7 @@ import os
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
@@ -88,6 +88,8 @@ def run_line(outcome: RunOutcome) -> str:
     if outcome.summary is None:
         return f"failed    {where}  {outcome.error}"
     summary = outcome.summary
+    if outcome.copied_from is not None:
+        return f"copied    {where}  from {outcome.copied_from} (the same run)"
     return (
         f"finished  {where}  success {_metric(summary, 'success_rate')}  "
         f"reward {_metric(summary, 'average_reward')}  "
@@ -99,6 +101,8 @@ class SweepProgress:
     """The progress of one sweep, shown while it runs (or nothing, when disabled).
 
     ``finished`` holds the positions of the runs that had finished before (they count fully);
+    ``copies`` those that will be copied from the same run of another experiment, not trained
+    (they count as runs, not as episodes, so that the rate and ETA are those of training);
     :meth:`done` reports each run that ends now. A thread polls the run folders meanwhile.
     """
 
@@ -108,6 +112,7 @@ class SweepProgress:
         run_dirs: Sequence[Path],
         finished: set[int],
         *,
+        copies: Collection[int] = (),
         label: str,
         enabled: bool = True,
         interval: float = PLAIN_INTERVAL_S,
@@ -120,12 +125,15 @@ class SweepProgress:
         self.poll = poll
         self.stream = stream if stream is not None else sys.stderr
         self.n_runs = len(runs)
-        self.total = sum(run.config.episodes for run in runs)
-        self._episodes = [run.config.episodes for run in runs]
+        self._copies = set(copies) - finished
+        self._episodes = [
+            0 if i in self._copies else run.config.episodes for i, run in enumerate(runs)
+        ]
+        self.total = sum(self._episodes)
         self._counters = {
             i: EpisodeCounter(run_dirs[i] / "episodes.csv", runs[i].config.env.n_agents)
             for i in range(len(runs))
-            if i not in finished
+            if i not in finished and i not in self._copies
         }
         self._finished_episodes = sum(self._episodes[i] for i in finished)
         self._counts = {"finished": len(finished), "failed": 0}

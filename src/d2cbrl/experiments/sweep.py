@@ -73,7 +73,8 @@ class RunOutcome:
 
     ``status``: ``"finished"`` (trained, or resumed, now), ``"skipped"`` (had finished
     before) or ``"failed"`` (``error`` holds ``"Type: message"``; the traceback is in
-    ``run_dir / "error.txt"``).
+    ``run_dir / "error.txt"``). ``copied_from``: the folder of the same run in another
+    experiment that this one's files were copied from (not trained here), else None.
     """
 
     run: RunSpec
@@ -82,6 +83,7 @@ class RunOutcome:
     summary: dict[str, Any] | None
     error: str | None = None
     seconds: float = 0.0
+    copied_from: Path | None = None
 
 
 class RunGroup(NamedTuple):
@@ -438,6 +440,7 @@ def run_sweep(
         runs,
         [out_dir / run.experiment / run.run_id for run in runs],
         {i for i, outcome in outcomes.items() if outcome.status == "skipped"},
+        copies={j for waiting in followers.values() for j in waiting},
         label=label,
         enabled=progress,
         interval=progress_interval,
@@ -506,7 +509,8 @@ def _one_per_run_id(
         source = finished.get(run.run_id)
         if source is not None:
             try:
-                outcomes[i] = RunOutcome(run, run_dir, "skipped", _copy_run(source, run_dir))
+                summary = _copy_run(source, run_dir)
+                outcomes[i] = RunOutcome(run, run_dir, "skipped", summary, copied_from=source)
                 continue
             except (OSError, ValueError, RunFolderInUse):
                 pass  # train it here instead
@@ -554,7 +558,9 @@ def _settle_followers(
             except (OSError, ValueError, RunFolderInUse) as copy_error:
                 error = f"not copied from {outcome.run_dir}: {_describe(copy_error)}"
             else:
-                outcomes[j] = RunOutcome(run, run_dir, "finished", summary)
+                outcomes[j] = RunOutcome(
+                    run, run_dir, "finished", summary, copied_from=outcome.run_dir
+                )
                 shown.done(j, outcomes[j])
                 continue
         else:
