@@ -23,3 +23,18 @@ def test_drop_probability_one_behaves_exactly_as_no_sharing(coords: bool) -> Non
     assert strip[0] != strip[2]  # sharing does change the run: the test can fail
     assert sum(row["messages_sent"] for row in dropped) > 0
     assert all(row["messages_received"] == 0 for row in dropped)
+
+
+def test_shared_replay_with_every_message_lost_is_idqn() -> None:
+    """Shared replay over a channel that drops everything adds no transition to any replay:
+    the run is IDQN's, row for row, but for the message counters."""
+    changes = {"episodes": 8}
+    dropped = train(tiny("shared_replay", **changes, **{"channel.drop_prob": 1.0}), threads=1)
+    alone = train(tiny("idqn", **changes), threads=1)
+    shared = train(tiny("shared_replay", **changes), threads=1)
+    strip = [[{k: v for k, v in row.items() if k not in MESSAGE_COUNTERS} for row in run.episodes]
+             for run in (dropped, alone, shared)]  # fmt: skip
+    assert strip[0] == strip[1]
+    assert strip[0] != strip[2]  # the transitions that do arrive change the run
+    assert sum(row["messages_sent"] for row in dropped.episodes) > 0
+    assert all(row["messages_received"] == 0 for row in dropped.episodes)
