@@ -70,6 +70,35 @@ def test_conditions_that_differ_elsewhere_are_told_apart(tmp_path: Path) -> None
     ]
 
 
+def test_a_one_factor_sweep_is_labelled_by_each_conditions_own_change(tmp_path: Path) -> None:
+    """Where most conditions share a value (the sweep's base setting), a label names only the
+    fields in which its condition leaves the base; a field without such a majority is named in
+    every label."""
+    changes = [
+        {},
+        {"channel.delay": 5},
+        {"channel.drop_prob": 0.25},
+        {"channel.drop_prob": 0.5},
+        {"channel.range_limit": 4.0},
+    ]
+    for change in changes:
+        write_run(tmp_path / "comm", base_config(algo="d2cbrl", seed=0, **change))
+    for k in (None, 20):
+        write_run(tmp_path / "memory", base_config(algo="d2cbrl", seed=0, **{"cbr.max_cases": k}))
+    comm, memory = load_results(tmp_path)
+    assert sorted(c.label for c in comm.conditions) == [
+        "D²CBRL-DQN",  # the base: delay 0 in 4 of 5 conditions, drop 0 in 3, no range limit in 4
+        "D²CBRL-DQN, channel.delay=5",
+        "D²CBRL-DQN, channel.drop_prob=0.25",
+        "D²CBRL-DQN, channel.drop_prob=0.5",
+        "D²CBRL-DQN, channel.range_limit=4.0",
+    ]
+    assert sorted(c.label for c in memory.conditions) == [  # 1 of 2 is no majority
+        "D²CBRL-DQN, cbr.max_cases=20",
+        "D²CBRL-DQN, cbr.max_cases=None",
+    ]
+
+
 def test_missing_or_empty_results_folder_is_a_value_error(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="does not exist"):
         load_results(tmp_path / "nowhere")

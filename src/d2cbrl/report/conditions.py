@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections import Counter
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -168,9 +169,27 @@ def _labels(keys: list[ConditionKey], uids: list[str]) -> list[str]:
             continue
         leaves = [flatten(json.loads(uids[i])) for i in same]
         differing = sorted(f for f in leaves[0] if len({json.dumps(d[f]) for d in leaves}) > 1)
-        for i, leaf in zip(same, leaves, strict=True):
-            labels[i] = ", ".join([label, *(f"{f}={leaf[f]}" for f in differing)])
+        usual = _majority_values(leaves, differing)
+        named = [", ".join([label, *(f"{f}={leaf[f]}" for f in differing
+                                     if usual.get(f) != json.dumps(leaf[f]))])
+                 for leaf in leaves]  # fmt: skip
+        if len(set(named)) < len(named):  # not unique without the usual values: name them all
+            named = [", ".join([label, *(f"{f}={leaf[f]}" for f in differing)]) for leaf in leaves]
+        for i, text in zip(same, named, strict=True):
+            labels[i] = text
     return labels
+
+
+def _majority_values(leaves: list[dict[str, object]], fields: list[str]) -> dict[str, str]:
+    """Field → the value (as JSON) that more than half of ``leaves`` hold, where one does: a
+    one-factor sweep's base setting, which the labels then leave out (``D²CBRL-DQN,
+    channel.delay=5`` rather than every channel field of every condition)."""
+    found = {}
+    for f in fields:
+        value, count = Counter(json.dumps(leaf[f]) for leaf in leaves).most_common(1)[0]
+        if 2 * count > len(leaves):
+            found[f] = value
+    return found
 
 
 def _group(runs: Iterable[Run]) -> tuple[Condition, ...]:
