@@ -68,7 +68,7 @@ def test_fault_figure_plots_each_fault_against_the_references(studies_dir: Path)
     e = load_experiment(studies_dir / "exp-comm")
     fig = fault_figure(e, "faults")
     axes = fig.axes
-    assert len(axes) == 3 * 4  # success, reward, recovery × drop, delay, range, budget
+    assert len(axes) == 4 * 4  # success, reward, recovery, KiB sent × drop, delay, range, budget
     drop = axes[0]  # success against the drop probability: 0, 1
     assert [t.get_text() for t in drop.get_xticklabels()] == ["0", "1"]
     assert [t.get_text() for t in axes[1].get_xticklabels()] == ["0"]  # no delay run here
@@ -143,3 +143,16 @@ def test_the_readme_block_of_exp_comm_adds_the_bytes_sent(studies_dir: Path) -> 
     lines = found["exp-comm-smoke"].splitlines()
     assert "Sent KiB / episode (≤)" in lines[0] and "Success Rate (%)" in lines[0]
     assert len(lines) == 2 + len(e.conditions)
+
+
+def test_the_fault_figure_shows_the_kib_sent_along_each_fault(studies_dir: Path) -> None:
+    e = load_experiment(studies_dir / "exp-comm")
+    budget_column = fault_figure(e, "faults").axes[3 * 4 + 3]  # last row, case budget
+    d2 = next(line for line in budget_column.get_lines() if line.get_marker() == "o")
+    by_fault = {comm_fault(c): c for c in e.conditions if c.key.algo == "d2cbrl"}
+    sent = [
+        np.mean([METRICS["sent_kib_bound"].per_run(run) for run in by_fault[fault].runs])
+        for fault in (("case_budget", 3), ("perfect", None))  # budget 3 first, unlimited last
+    ]
+    assert np.allclose(d2.get_ydata(), sent)
+    assert sent[0] < sent[1]  # a budget of 3 cases sends less

@@ -229,7 +229,8 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         figures=lambda e: [
             (
                 "exp_comm_faults",
-                "exp-comm: success, reward and recovery after shift against each channel fault",
+                "exp-comm: success, reward, recovery after shift and KiB sent against each "
+                "channel fault",
                 lambda: studies.fault_figure(
                     e, "exp-comm — D²CBRL-DQN and shared replay under each channel fault"
                 ),

@@ -44,6 +44,7 @@ FAULTS: dict[str, str] = {
 }
 _PANELS = (("success_rate", "Success rate (%)"), ("average_reward", "Average reward"))
 _RECOVERY = ("recovery_after_shift", "Recovery (episodes)")
+_SENT = ("sent_kib_bound", "Sent KiB / episode (≤)")
 
 
 class _Point(NamedTuple):
@@ -121,11 +122,12 @@ def _levels(experiment: ExperimentResults, fault: str) -> list[str]:
 
 
 def fault_figure(experiment: ExperimentResults, title: str) -> Figure:
-    """Success, reward and recovery after shift (rows) against each fault's level (columns):
+    """Success, reward, recovery after shift and KiB sent per episode (rows) against each
+    fault's level (columns):
     each sharing learner's mean ± 1 std over seeds, the references as horizontal lines. The
     x axis holds the levels of every learner (a learner without a run at a level skips it)."""
-    rows = (*_PANELS, _RECOVERY)
-    fig = Figure(figsize=(12, 8), layout="constrained")
+    rows = (*_PANELS, _RECOVERY, _SENT)
+    fig = Figure(figsize=(12, 10.5), layout="constrained")
     axes = fig.subplots(len(rows), len(FAULTS), squeeze=False, sharey="row")
     references = _references(experiment)
     for column, (fault, xlabel) in enumerate(FAULTS.items()):
