@@ -8,6 +8,7 @@ the block of ``/tmp/r/readme_tables.md`` (or use ``d2cbrl.report.readme.replace_
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -28,28 +29,36 @@ def test_the_readme_marks_its_quick_results_table() -> None:
 
 
 @pytest.fixture(scope="module")
-def generated(tmp_path_factory: pytest.TempPathFactory) -> Callable[[Path], dict[str, str]]:
-    """``generated(folder)``: the blocks of ``readme_tables.md`` of ``d2cbrl report folder``,
-    built once per folder."""
-    built: dict[Path, dict[str, str]] = {}
+def built(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], Path]:
+    """``built(profile)``: the folder of ``d2cbrl report results/<profile>`` run from the
+    repository's root (so that ``report.md`` names ``results/<profile>`` as a committed report
+    does), built once per profile for every test of this module."""
+    done: dict[str, Path] = {}
 
-    def get(folder: Path) -> dict[str, str]:
-        if folder not in built:
-            out = tmp_path_factory.mktemp("report")
-            build_report(folder, out, figures_too=False)
-            built[folder] = readme.blocks_in((out / "readme_tables.md").read_text("utf-8"))
-        return built[folder]
+    def get(profile: str) -> Path:
+        if profile not in done:
+            out = tmp_path_factory.mktemp(f"report-{profile}")
+            here = os.getcwd()
+            os.chdir(ROOT)
+            try:
+                build_report(Path("results") / profile, out)
+            finally:
+                os.chdir(here)
+            done[profile] = out
+        return done[profile]
 
     return get
 
 
 @pytest.mark.parametrize("key", sorted(README_BLOCKS))
 def test_readme_table_is_what_report_makes_of_the_committed_results(
-    key: str, generated: Callable[[Path], dict[str, str]]
+    key: str, built: Callable[[str], Path]
 ) -> None:
-    folder = ROOT / "results" / key.rsplit("-", 1)[-1]  # exp1-quick, table2-claims-paper
+    profile = key.rsplit("-", 1)[-1]  # exp1-quick, table2-claims-paper
+    folder = ROOT / "results" / profile
     assert folder.is_dir(), f"{folder.relative_to(ROOT)}/ must be committed: the README quotes it"
-    assert generated(folder)[key] == README_BLOCKS[key], (
+    generated = readme.blocks_in((built(profile) / "readme_tables.md").read_text("utf-8"))
+    assert generated[key] == README_BLOCKS[key], (
         f"README.md's {key} table differs from `d2cbrl report {folder.relative_to(ROOT)}`'s "
         f"readme_tables.md: paste the generated block into the README"
     )
@@ -95,21 +104,20 @@ def test_the_paper_results_have_a_committed_report() -> None:
 
 @pytest.mark.parametrize("profile", COMMITTED_REPORTS)
 def test_a_committed_report_is_what_report_makes_of_the_committed_results(
-    profile: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    profile: str, built: Callable[[str], Path]
 ) -> None:
     """``d2cbrl report results/P --out results/P/report`` gives the committed tables and
     ``report.md`` byte for byte (figures: same content, but their bytes depend on matplotlib's
     version, so only their names are compared)."""
-    monkeypatch.chdir(ROOT)  # report.md names the results folder as given: results/<profile>
     committed = ROOT / "results" / profile / "report"
-    build_report(Path("results") / profile, tmp_path)
+    made = built(profile)
     names = sorted(p.name for p in committed.iterdir())
-    assert names == sorted(p.name for p in tmp_path.iterdir()), (
+    assert names == sorted(p.name for p in made.iterdir()), (
         f"results/{profile}/report holds other files than the report makes: rebuild it"
     )
     for name in names:
         if name.endswith((".md", ".csv", ".tex")):
-            assert (tmp_path / name).read_bytes() == (committed / name).read_bytes(), (
+            assert (made / name).read_bytes() == (committed / name).read_bytes(), (
                 f"results/{profile}/report/{name} differs from what `d2cbrl report "
                 f"results/{profile} --out results/{profile}/report` makes: rebuild it"
             )
