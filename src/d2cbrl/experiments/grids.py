@@ -283,10 +283,28 @@ _SMOKE_NETWORK = {
     "dqn.target_update_every": 20,
 }
 
+# Experiments 1–2 quick: G = 15 (half the paper's 30) with 5 obstacles (20 × ¼, the paper's
+# density), 30 episodes per layout, a 150-step horizon. Smoke: G = 8, 2 episodes per layout.
+_QUICK_EXP12 = {
+    "episodes": 150,
+    "env.shift_every": 30,
+    "env.grid_size": 15,
+    "env.n_obstacles": 5,
+    "env.max_steps": 150,
+    "exploration.decay": 0.95 ** (100 / 30),
+}
+_SMOKE_EXP12 = {
+    "episodes": 10,
+    "env.shift_every": 2,
+    "env.grid_size": 8,
+    "env.n_obstacles": 4,
+    "env.max_steps": 30,
+    "exploration.decay": 0.95 ** (100 / 2),
+    **_SMOKE_NETWORK,
+}
+
 _ALGOS = Axis("algo", "algo", ("idqn", "dqn_sh_cbr", "d2cbrl"))
 
-# Experiments 1–2 quick: G = 15 (half the paper's 30) with 5 obstacles (20 × ¼, the paper's
-# density), 30 episodes per layout, a 150-step horizon.
 PAPER_EXPERIMENTS: dict[str, Experiment] = {
     "exp1-coords": Experiment(
         name="exp1-coords",
@@ -299,12 +317,8 @@ PAPER_EXPERIMENTS: dict[str, Experiment] = {
             "quick": Scale(
                 2,
                 {
+                    **_QUICK_EXP12,
                     "episodes": 90,
-                    "env.shift_every": 30,
-                    "env.grid_size": 15,
-                    "env.n_obstacles": 5,
-                    "env.max_steps": 150,
-                    "exploration.decay": 0.95 ** (100 / 30),
                     "env.n_agents": 2,
                     "env.global_coords": True,
                 },
@@ -312,13 +326,8 @@ PAPER_EXPERIMENTS: dict[str, Experiment] = {
             "smoke": Scale(
                 1,
                 {
+                    **_SMOKE_EXP12,
                     "episodes": 6,
-                    "env.shift_every": 2,
-                    "env.grid_size": 8,
-                    "env.n_obstacles": 4,
-                    "env.max_steps": 30,
-                    "exploration.decay": 0.95 ** (100 / 2),
-                    **_SMOKE_NETWORK,
                     "env.n_agents": 2,
                     "env.global_coords": True,
                 },
@@ -336,12 +345,7 @@ PAPER_EXPERIMENTS: dict[str, Experiment] = {
             "quick": Scale(
                 2,
                 {
-                    "episodes": 150,
-                    "env.shift_every": 30,
-                    "env.grid_size": 15,
-                    "env.n_obstacles": 5,
-                    "env.max_steps": 150,
-                    "exploration.decay": 0.95 ** (100 / 30),
+                    **_QUICK_EXP12,
                     "env.n_agents": 2,
                     "env.global_coords": False,
                 },
@@ -349,13 +353,7 @@ PAPER_EXPERIMENTS: dict[str, Experiment] = {
             "smoke": Scale(
                 1,
                 {
-                    "episodes": 10,
-                    "env.shift_every": 2,
-                    "env.grid_size": 8,
-                    "env.n_obstacles": 4,
-                    "env.max_steps": 30,
-                    "exploration.decay": 0.95 ** (100 / 2),
-                    **_SMOKE_NETWORK,
+                    **_SMOKE_EXP12,
                     "env.n_agents": 2,
                     "env.global_coords": False,
                 },
@@ -376,12 +374,7 @@ PAPER_EXPERIMENTS: dict[str, Experiment] = {
             "quick": Scale(
                 2,
                 {
-                    "episodes": 150,
-                    "env.shift_every": 30,
-                    "env.grid_size": 15,
-                    "env.n_obstacles": 5,
-                    "env.max_steps": 150,
-                    "exploration.decay": 0.95 ** (100 / 30),
+                    **_QUICK_EXP12,
                     "env.n_agents": 2,
                     "env.global_coords": False,
                 },
@@ -389,13 +382,7 @@ PAPER_EXPERIMENTS: dict[str, Experiment] = {
             "smoke": Scale(
                 1,
                 {
-                    "episodes": 10,
-                    "env.shift_every": 2,
-                    "env.grid_size": 8,
-                    "env.n_obstacles": 4,
-                    "env.max_steps": 30,
-                    "exploration.decay": 0.95 ** (100 / 2),
-                    **_SMOKE_NETWORK,
+                    **_SMOKE_EXP12,
                     "env.n_agents": 2,
                     "env.global_coords": False,
                 },
@@ -618,24 +605,13 @@ STUDIES["exp-sharing"] = Experiment(
         "quick": Scale(
             2,
             {
-                "episodes": 150,
-                "env.shift_every": 30,
-                "env.grid_size": 15,
-                "env.n_obstacles": 5,
-                "env.max_steps": 150,
-                "exploration.decay": 0.95 ** (100 / 30),
+                **_QUICK_EXP12,
             },
         ),
         "smoke": Scale(
             1,
             {
-                "episodes": 10,
-                "env.shift_every": 2,
-                "env.grid_size": 8,
-                "env.n_obstacles": 4,
-                "env.max_steps": 30,
-                "exploration.decay": 0.95 ** (100 / 2),
-                **_SMOKE_NETWORK,
+                **_SMOKE_EXP12,
             },
         ),
     },
