@@ -566,3 +566,33 @@ def test_probability_of_improvement_on_hand_made_numbers() -> None:
     assert again == (low, high)
     with pytest.raises(ValueError, match="y"):
         probability_of_improvement([1], [])
+
+
+def test_average_probability_of_improvement_is_the_mean_over_tasks_with_a_stratified_ci() -> None:
+    from d2cbrl.metrics import (
+        average_probability_of_improvement,
+        average_probability_of_improvement_ci,
+        probability_of_improvement_ci,
+    )
+
+    # Task 1: X above Y on every pair (1.0); task 2: 1.5 of 4 pairs (0.375) → mean 0.6875.
+    tasks = [([5, 6], [1, 2]), ([1, 3], [2, 3])]
+    assert average_probability_of_improvement(tasks) == 0.6875
+    assert average_probability_of_improvement([([1, 2], [5, 6]), ([5, 6], [1, 2])]) == 0.5
+    # One task: exactly the one-task CI (same draws from the same generator).
+    one = average_probability_of_improvement_ci(
+        [([1, 3], [2, 3])], np.random.default_rng(7), n_resamples=300
+    )
+    assert one == probability_of_improvement_ci([1, 3], [2, 3], np.random.default_rng(7), 300)
+    # Task 1 is 1.0 in every resample, task 2 in [0, 1]: the mean lies in [0.5, 1].
+    low, high = average_probability_of_improvement_ci(tasks, np.random.default_rng(0))
+    assert 0.5 <= low <= 0.6875 <= high <= 1.0
+    assert low < high
+    # Stratified: a resample never mixes tasks, so two tasks with X always above Y give 1.
+    assert average_probability_of_improvement_ci(
+        [([5, 6], [1, 2]), ([9], [8, 7])], np.random.default_rng(0)
+    ) == (1.0, 1.0)
+    with pytest.raises(ValueError, match="tasks"):
+        average_probability_of_improvement([])
+    with pytest.raises(ValueError, match="tasks"):
+        average_probability_of_improvement_ci([], np.random.default_rng(0))

@@ -68,6 +68,8 @@ __all__ = [
     "average_adaptation_after_shift",
     "average_episode_length",
     "average_post_shift_anatomy",
+    "average_probability_of_improvement",
+    "average_probability_of_improvement_ci",
     "average_recovery_after_shift",
     "average_reward",
     "average_steps_to_convergence",
@@ -804,15 +806,44 @@ def probability_of_improvement_ci(
     """Percentile-bootstrap CI of :func:`probability_of_improvement`: each resample draws
     ``len(x)`` runs of X and ``len(y)`` runs of Y with replacement, independently (rliable's
     stratified bootstrap, one task), from ``rng``; then the (1 ∓ confidence)/2 quantiles."""
-    a, b = _as_values(x, "x"), _as_values(y, "y")
+    return average_probability_of_improvement_ci([(x, y)], rng, n_resamples, confidence)
+
+
+def average_probability_of_improvement(
+    tasks: Sequence[tuple[npt.ArrayLike, npt.ArrayLike]],
+) -> float:
+    """rliable's average probability of improvement over tasks: the mean over ``tasks`` — one
+    ``(x, y)`` pair of per-seed values each, e.g. one per setting — of
+    :func:`probability_of_improvement` ``(x, y)``."""
+    if not tasks:
+        raise ValueError("tasks must hold at least one (x, y) pair")
+    return float(np.mean([probability_of_improvement(x, y) for x, y in tasks]))
+
+
+def average_probability_of_improvement_ci(
+    tasks: Sequence[tuple[npt.ArrayLike, npt.ArrayLike]],
+    rng: np.random.Generator,
+    n_resamples: int = 2000,
+    confidence: float = 0.95,
+) -> tuple[float, float]:
+    """Percentile-bootstrap CI of :func:`average_probability_of_improvement`, stratified as
+    rliable's: each resample draws, task by task in order, ``len(x)`` runs of X then ``len(y)``
+    runs of Y with replacement from ``rng``, and averages the tasks' P(X > Y); then the
+    (1 ∓ confidence)/2 quantiles. With one task it is :func:`probability_of_improvement_ci`."""
+    if not tasks:
+        raise ValueError("tasks must hold at least one (x, y) pair")
     if not isinstance(rng, np.random.Generator):
         raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
     _check_window(n_resamples, "n_resamples")
     if not 0.0 < _check_real(confidence, "confidence") < 1.0:
         raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
-    xs = a[rng.integers(0, a.size, size=(n_resamples, a.size))]  # (R, n_x)
-    ys = b[rng.integers(0, b.size, size=(n_resamples, b.size))]  # (R, n_y)
-    pairs = (xs[:, :, None] > ys[:, None, :]) + 0.5 * (xs[:, :, None] == ys[:, None, :])
-    estimates = pairs.mean(axis=(1, 2))  # (R,)
+    estimates = np.zeros(n_resamples)
+    for x, y in tasks:
+        a, b = _as_values(x, "x"), _as_values(y, "y")
+        xs = a[rng.integers(0, a.size, size=(n_resamples, a.size))]  # (R, n_x)
+        ys = b[rng.integers(0, b.size, size=(n_resamples, b.size))]  # (R, n_y)
+        pairs = (xs[:, :, None] > ys[:, None, :]) + 0.5 * (xs[:, :, None] == ys[:, None, :])
+        estimates += pairs.mean(axis=(1, 2))  # (R,)
+    estimates /= len(tasks)
     low, high = np.quantile(estimates, [(1 - confidence) / 2, (1 + confidence) / 2])
     return float(low), float(high)

@@ -47,7 +47,9 @@ def test_every_algorithm_has_a_label_and_a_colour() -> None:
 def test_improvement_table_compares_d2cbrl_with_each_learner_per_setting(tmp_path: Path) -> None:
     experiment = load_experiment(_exp_sharing(tmp_path))
     table = improvement_table(experiment, "poi", "P")
-    assert len(table.rows) == 2 * 5  # two settings × five other learners
+    assert len(table.rows) == 3 * 5  # (two settings + both) × five other learners
+    assert {row[0] for row in table.rows} == {"coords, N=2", "no coords, N=2", "all 2 settings"}
+    assert table.group_starts == (0, 5, 10)
     versus = {row[1] for row in table.rows}
     assert versus == {
         "IDQN",
@@ -60,6 +62,16 @@ def test_improvement_table_compares_d2cbrl_with_each_learner_per_setting(tmp_pat
     # The synthetic D²CBRL-DQN learns best: it beats IDQN on every pair of seeds.
     assert by[("no coords, N=2", "IDQN, no coords", "success_rate")] == pytest.approx(1.0)
     assert all(0.0 <= d[5] <= d[4] <= d[6] <= 1.0 for d in table.data)
+    # Over both settings: the mean of the two settings' P(better), with "2 × (2 vs 2)" seeds.
+    for versus in ("DQN_Sh(CBR)", "IDQN"):
+        for metric in ("success_rate", "average_reward"):
+            per_setting = [
+                by[(setting, f"{versus}, {setting.split(',')[0]}", metric)]
+                for setting in ("coords, N=2", "no coords, N=2")
+            ]
+            average = by[("all 2 settings", versus, metric)]
+            assert average == pytest.approx(sum(per_setting) / 2)
+    assert {row[2] for row in table.rows if row[0] == "all 2 settings"} == {"2 × (2 vs 2)"}
 
 
 def test_report_writes_the_sharing_section(tmp_path: Path) -> None:

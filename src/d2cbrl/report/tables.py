@@ -1086,16 +1086,23 @@ IMPROVEMENT_METRICS: tuple[str, ...] = ("success_rate", "average_reward")
 
 
 def _improvement_cell(
-    metric: Metric, better: Condition, other: Condition
+    metric: Metric, pairs: Sequence[tuple[Condition, Condition]]
 ) -> tuple[str, float | None, float | None, float | None]:
-    """P(better > other) on ``metric`` over seeds, as text and as (estimate, CI low, high)."""
-    x = [v for run in better.runs if (v := metric.per_run(run)) is not None]
-    y = [v for run in other.runs if (v := metric.per_run(run)) is not None]
-    if not x or not y:
-        return _DASH, None, None, None
-    estimate = metrics.probability_of_improvement(x, y)
-    rng = bootstrap_rng(metric.id, f"{better.uid}\n{other.uid}")
-    low, high = metrics.probability_of_improvement_ci(x, y, rng, n_resamples=BOOTSTRAP_RESAMPLES)
+    """P(better > other) on ``metric`` over seeds, averaged over the (better, other) pairs of
+    ``pairs`` (one per setting; rliable's average over tasks), as text and as (estimate,
+    CI low, high)."""
+    tasks = []
+    for better, other in pairs:
+        x = [v for run in better.runs if (v := metric.per_run(run)) is not None]
+        y = [v for run in other.runs if (v := metric.per_run(run)) is not None]
+        if not x or not y:
+            return _DASH, None, None, None
+        tasks.append((x, y))
+    estimate = metrics.average_probability_of_improvement(tasks)
+    rng = bootstrap_rng(metric.id, "\n\n".join(f"{a.uid}\n{b.uid}" for a, b in pairs))
+    low, high = metrics.average_probability_of_improvement_ci(
+        tasks, rng, n_resamples=BOOTSTRAP_RESAMPLES
+    )
     return f"{estimate:.2f} [{low:.2f}, {high:.2f}]", estimate, low, high
 
 
@@ -1109,7 +1116,9 @@ def improvement_table(
 ) -> Table:
     """The probability of improvement of ``algo`` (with sharing) over each other condition
     with the same ``within`` key fields (rliable's P(X > Y) over seeds, with a 95 %
-    percentile-bootstrap CI), on :data:`IMPROVEMENT_METRICS`."""
+    percentile-bootstrap CI), on :data:`IMPROVEMENT_METRICS`; where there are several
+    settings, also over all of them per other learner (rliable's average probability of
+    improvement over tasks, the bootstrap stratified by setting)."""
     groups: dict[tuple[object, ...], list[Condition]] = {}
     for condition in experiment.conditions:
         groups.setdefault(tuple(getattr(condition.key, f) for f in within), []).append(condition)
@@ -1118,21 +1127,39 @@ def improvement_table(
     rows: list[tuple[str, ...]] = []
     data: list[tuple[Cell, ...]] = []
     starts: list[int] = []
+    # versus label → the (ours, theirs) pair of every setting, for the average over settings
+    across: dict[str, list[tuple[Condition, Condition]]] = {}
+    settings = 0
     for key, conditions in groups.items():
         mine = [c for c in conditions if c.key.algo == algo and c.key.sharing]
         if len(mine) != 1:
             continue
+        settings += 1
         setting = ", ".join(_setting_text(f, v) for f, v in zip(within, key, strict=True))
         starts.append(len(rows))
         for other in conditions:
             if other is mine[0]:
                 continue
-            cells = [_improvement_cell(METRICS[m], mine[0], other) for m in IMPROVEMENT_METRICS]
+            versus = algo_label(other.key.algo, other.key.sharing)
+            across.setdefault(versus, []).append((mine[0], other))
+            cells = [_improvement_cell(METRICS[m], [(mine[0], other)]) for m in IMPROVEMENT_METRICS]
             seeds = f"{len(mine[0].runs)} vs {len(other.runs)}"
-            rows.append((setting, algo_label(other.key.algo, other.key.sharing), seeds,
-                         *(c[0] for c in cells)))  # fmt: skip
+            rows.append((setting, versus, seeds, *(c[0] for c in cells)))
             for metric_id, (_, estimate, low, high) in zip(IMPROVEMENT_METRICS, cells, strict=True):
                 data.append((setting, algo, other.label, metric_id, estimate, low, high))
+    if settings > 1:
+        setting = f"all {settings} settings"
+        starts.append(len(rows))
+        for versus, pairs in across.items():
+            if len(pairs) != settings:
+                continue  # not in every setting: no average over all of them
+            cells = [_improvement_cell(METRICS[m], pairs) for m in IMPROVEMENT_METRICS]
+            counts = [f"{len(a.runs)} vs {len(b.runs)}" for a, b in pairs]
+            same = len(set(counts)) == 1
+            seeds = f"{len(counts)} × ({counts[0]})" if same else " + ".join(counts)
+            rows.append((setting, versus, seeds, *(c[0] for c in cells)))
+            for metric_id, (_, estimate, low, high) in zip(IMPROVEMENT_METRICS, cells, strict=True):
+                data.append((setting, algo, versus, metric_id, estimate, low, high))
     return Table(
         name=name,
         title=title,
@@ -1145,7 +1172,9 @@ def improvement_table(
             f"P(better) = P(X > Y): the share of (seed of {algo_label(algo)}, seed of the "
             "other) pairs where ours is higher, ties counting ½ (rliable); 0.5 = no "
             f"difference. 95 % percentile-bootstrap CI ({BOOTSTRAP_RESAMPLES} resamples of "
-            "each condition's seeds, independently).",
+            "each condition's seeds, independently). 'All settings': the mean of the "
+            "settings' P(better) (rliable's average over tasks), each resample drawing every "
+            "setting's seeds anew.",
         ),
         group_starts=tuple(starts),
     )
