@@ -227,7 +227,7 @@ def test_the_readings_studies_are_experiment_1_with_more_axes() -> None:
 
 # ---------------------------------------------------------------- issue 10's studies
 
-ISSUE10 = {"exp-comm": 21, "exp-memory": 8, "exp-scale": 12, "exp-shifts": 12}  # settings
+ISSUE10 = {"exp-comm": 21, "exp-memory": 12, "exp-scale": 12, "exp-shifts": 12}  # settings
 
 
 def _flat(config: TrainConfig) -> dict[str, object]:
@@ -286,11 +286,28 @@ def test_exp_comm_sweeps_one_fault_at_a_time_from_the_perfect_channel(profile: s
 
 def test_exp_memory_exp_scale_exp_shifts_axes() -> None:
     memory = experiment_runs("exp-memory", "paper", seeds=[0])
-    assert [(r.config.algo, r.config.cbr.max_cases) for r in memory] == [
-        (algo, k) for algo in ("dqn_sh_cbr", "d2cbrl") for k in (None, 100, 50, 20)
+    assert [(r.config.algo, r.config.cbr.max_cases, r.config.cbr.delta_zero) for r in memory] == [
+        (algo, k, d)
+        for algo in ("dqn_sh_cbr", "d2cbrl")
+        for k, d in ((None, 0.1), (100, 0.1), (50, 0.1), (20, 0.1), (None, 0.0), (None, 0.3))
+    ]
+    assert [r.label["memory"] for r in memory[:6]] == [
+        "K=∞",
+        "K=100",
+        "K=50",
+        "K=20",
+        "δ⁰=0",
+        "δ⁰=0.3",
     ]
     smoke = {r.config.cbr.max_cases for r in experiment_runs("exp-memory", "smoke")}
     assert smoke == {None, 20, 10, 5}
+    # Beside the caps, Experiment 2's decay rule: its very runs (one id, one folder), per profile.
+    for profile in PROFILES:
+        decay = {
+            r.run_id for r in experiment_runs("exp-memory", profile) if "δ⁰" in r.label["memory"]
+        }
+        seeds = range(PAPER_EXPERIMENTS["exp1-nocoords"].scale(profile).seeds)
+        assert decay == {r.run_id for r in experiment_runs("exp2", profile, seeds=list(seeds))}
     scale = experiment_runs("exp-scale", "quick", seeds=[0])
     assert {(r.config.algo, r.config.env.n_agents) for r in scale} == {
         (a, n) for a in ("idqn", "dqn_sh_cbr", "d2cbrl") for n in (2, 3, 4, 5)

@@ -64,9 +64,13 @@ def test_an_unreachable_cluster_fails_in_bounded_time_before_any_write(
     assert "d2cbrl sweep: error: --executor ray: " in done.stderr and address in done.stderr
     if where == "refused":
         assert "Connection refused" in done.stderr
+    elif "within 4 s (--ray-timeout)" in done.stderr:
+        assert seconds >= 4  # killed at the deadline
     else:
-        assert "within 4 s (--ray-timeout)" in done.stderr
-        assert seconds >= 4
+        # Some Ray releases give up on a silent port by themselves, before the deadline, with
+        # an error of their own (Ray 2.61 on this project's CI machines: "AuthenticationError:
+        # Token authentication is enabled on this client…"): reported as it is, also in time.
+        assert f"could not connect to the Ray cluster at {address}: " in done.stderr
     assert seconds < 4 + 20  # the timeout, plus starting Python and importing torch
     assert not out.exists()  # no sweep.json, no run folder
 

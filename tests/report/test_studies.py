@@ -32,9 +32,9 @@ def studies_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
         write_run(root / "exp-comm", config, quality=0.3 + 0.05 * (i // 2), team=True)
     write_sweep(root / "exp-comm", "exp-comm", comm)
     memory = [
-        base_config(algo=a, seed=s, **{"cbr.max_cases": k})
+        base_config(algo=a, seed=s, **{"cbr.max_cases": k, "cbr.delta_zero": d})
         for a in ("dqn_sh_cbr", "d2cbrl")
-        for k in (None, 20)
+        for k, d in ((None, 0.1), (20, 0.1), (None, 0.3))
         for s in SEEDS
     ]
     for config in memory:
@@ -121,8 +121,16 @@ def test_memory_table_and_figure(studies_dir: Path) -> None:
     fig = memory_figure(e, "memory")
     lines = [line for line in fig.axes[0].get_lines() if line.get_marker() == "o"]
     assert len(lines) == 2 and all(len(line.get_xdata()) == 2 for line in lines)  # K = ∞, 20
+    # Beside the caps, a dashed line per learner through the decay rules (δ⁰ = 0.1, 0.3,
+    # unbounded): the unbounded default run is a point of both lines.
+    decay = [line for line in fig.axes[0].get_lines() if line.get_marker() == "s"]
+    assert len(decay) == 2 and all(line.get_linestyle() == "--" for line in decay)
+    for caps, rule in zip(lines, decay, strict=True):
+        assert len(rule.get_xdata()) == 2 and rule.get_xdata()[0] == caps.get_xdata()[0]
     texts = sorted(t.get_text() for t in fig.axes[0].texts)
-    assert texts == sorted(["K=∞", "K=20"] * 2)
+    assert texts == sorted(["K=∞", "K=20", "δ⁰=0.1", "δ⁰=0.3"] * 2)
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert legend == ["DQN_Sh(CBR)", "D²CBRL-DQN", "DQN_Sh(CBR), decay δ⁰", "D²CBRL-DQN, decay δ⁰"]
 
 
 def test_build_report_writes_the_study_sections(studies_dir: Path, tmp_path: Path) -> None:

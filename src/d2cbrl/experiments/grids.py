@@ -45,8 +45,8 @@ study               grid (paper profile; all without coordinates)          repor
                     alone (drop, delay, range, budget: one-factor sweeps    recovery vs fault
                     from the perfect channel) + no sharing, IDQN and
                     DQN_Sh(CBR); 500 ep × 5 seeds = 100 runs
-``exp-memory``      {dqn_sh_cbr, d2cbrl} × max_cases ∈ {∞, 100, 50, 20};     cases, bytes vs
-                    500 ep × 5 seeds = 40 runs                              success, reward
+``exp-memory``      {dqn_sh_cbr, d2cbrl} × (max_cases ∈ {∞, 100, 50, 20}     cases, bytes vs
+                    + δ⁰ ∈ {0, 0.3} unbounded); 500 ep × 5 seeds = 60 runs  success, reward
 ``exp-scale``       the three learners × N ∈ {2, 3, 4, 5}; 60 runs           generic
 ``exp-shifts``      the three learners × the four shift schedules; 60 runs  generic
 ==================  =====================================================  ===================
@@ -545,17 +545,32 @@ STUDIES["exp-comm"] = Experiment(
         },
     ),
 )
+
+
+def _memory_variants(caps: tuple[int, ...]) -> tuple[Variant, ...]:
+    """Unbounded memory, each cap K (lowest trust evicted first), then Experiment 2's other way
+    to bound a memory beside them: the decay rule δ⁰ ∈ {0, 0.3} (unbounded; the default 0.1 is
+    the first variant)."""
+    return (
+        Variant("K=∞", {}),
+        *(Variant(f"K={k}", {"cbr.max_cases": k}) for k in caps),
+        Variant("δ⁰=0", {"cbr.delta_zero": 0.0}),
+        Variant("δ⁰=0.3", {"cbr.delta_zero": 0.3}),
+    )
+
+
 STUDIES["exp-memory"] = Experiment(
     name="exp-memory",
     description="bounded memories: DQN_Sh(CBR) and D²CBRL-DQN with at most K cases per case "
-    "base, K ∈ {unbounded, 100, 50, 20}; no coordinates",
+    "base, K ∈ {unbounded, 100, 50, 20}, beside Experiment 2's decay rule δ⁰ ∈ {0, 0.3}; no "
+    "coordinates",
     artefacts=(),
     axes=(
         Axis("algo", "algo", ("dqn_sh_cbr", "d2cbrl")),
-        Axis("max_cases", "cbr.max_cases", (None, 100, 50, 20)),
+        Variants("memory", _memory_variants((100, 50, 20))),
     ),
     # The smoke runs' bases hold tens of cases: smaller caps, so that eviction runs there.
-    profiles=_with_axis_values(_NOCOORDS, {"smoke": {"max_cases": (None, 20, 10, 5)}}),
+    profiles=_with_axis_values(_NOCOORDS, {"smoke": {"memory": _memory_variants((20, 10, 5))}}),
 )
 STUDIES["exp-scale"] = Experiment(
     name="exp-scale",
@@ -602,18 +617,8 @@ STUDIES["exp-sharing"] = Experiment(
     ),
     profiles={
         "paper": Scale(5, {"episodes": 500}),
-        "quick": Scale(
-            2,
-            {
-                **_QUICK_EXP12,
-            },
-        ),
-        "smoke": Scale(
-            1,
-            {
-                **_SMOKE_EXP12,
-            },
-        ),
+        "quick": Scale(2, _QUICK_EXP12),
+        "smoke": Scale(1, _SMOKE_EXP12),
     },
 )
 

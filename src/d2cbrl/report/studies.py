@@ -15,13 +15,13 @@ caps K; :func:`memory_table` gives cases and bytes beside success and reward.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from d2cbrl.config import ChannelConfig
+from d2cbrl.config import CBRConfig, ChannelConfig
 from d2cbrl.report import figures, tables
 from d2cbrl.report.conditions import Condition, ExperimentResults, algo_label
 from d2cbrl.report.tables import METRICS, Table
@@ -182,45 +182,80 @@ def comm_table(experiment: ExperimentResults, name: str) -> Table:
     )
 
 
-def _memory_lines(experiment: ExperimentResults) -> dict[str, list[Condition]]:
-    """Case-based conditions by learner label, each sorted from the largest memory down."""
-    lines: dict[str, list[Condition]] = {}
+class _MemoryLine(NamedTuple):
+    """A line of the memory figure: one learner's conditions along one way to bound memory."""
+
+    label: str
+    dashed: bool
+    conditions: list[Condition]
+    point_label: Callable[[Condition], str]  # the point's text ("K=20", "δ⁰=0.3")
+
+
+def _cap_text(condition: Condition) -> str:
+    k = condition.config.cbr.max_cases
+    return "K=∞" if k is None else f"K={k}"
+
+
+def _decay_text(condition: Condition) -> str:
+    return f"δ⁰={condition.config.cbr.delta_zero:g}"
+
+
+def _memory_lines(experiment: ExperimentResults) -> list[_MemoryLine]:
+    """Per case-based learner: its caps K at the default δ⁰ (largest memory first), then, where
+    the study has them, its decay rules δ⁰ with unbounded memory (Experiment 2's way to bound a
+    memory; smallest δ⁰ first) — the unbounded default run is a point of both."""
+    default = CBRConfig().delta_zero
+    caps: dict[str, list[Condition]] = {}
+    decay: dict[str, list[Condition]] = {}
     for condition in experiment.conditions:
-        if condition.key.algo in ("dqn_sh_cbr", "d2cbrl"):
-            name = algo_label(condition.key.algo, condition.key.sharing)
-            lines.setdefault(name, []).append(condition)
-    for group in lines.values():
+        if condition.key.algo not in ("dqn_sh_cbr", "d2cbrl"):
+            continue
+        name = algo_label(condition.key.algo, condition.key.sharing)
+        if condition.config.cbr.delta_zero == default:
+            caps.setdefault(name, []).append(condition)
+        if condition.config.cbr.max_cases is None:
+            decay.setdefault(name, []).append(condition)
+    lines = []
+    for name, group in caps.items():
         group.sort(key=lambda c: -(c.config.cbr.max_cases or np.inf))
+        lines.append(_MemoryLine(name, False, group, _cap_text))
+    for name, group in decay.items():
+        if len(group) > 1:  # more than the unbounded default run
+            group.sort(key=lambda c: c.config.cbr.delta_zero)
+            lines.append(_MemoryLine(f"{name}, decay δ⁰", True, group, _decay_text))
     return lines
 
 
 def memory_figure(experiment: ExperimentResults, title: str) -> Figure:
     """Success and reward (panels) against the memory each agent holds (mean KiB over the
-    run), one line per learner through its caps K, each point labelled with K."""
+    run): per learner a solid line through its caps K, each point labelled with K, and a
+    dashed one through its decay rules δ⁰ where the study has them."""
     fig = Figure(figsize=(10, 4.4), layout="constrained")
     axes = fig.subplots(1, len(_PANELS), squeeze=False)[0]
     for ax, (metric_id, ylabel) in zip(axes, _PANELS, strict=True):
-        for name, group in _memory_lines(experiment).items():
+        for line in _memory_lines(experiment):
             points = []
-            for condition in group:
+            for condition in line.conditions:
                 memory = _over_seeds(condition, "stored_kib")
                 value = _over_seeds(condition, metric_id)
                 if memory is not None and value is not None:
                     points.append((memory.mean, value.mean, value.std, condition))
             if not points:
                 continue
-            colour = figures.ALGO_COLOURS.get((group[0].key.algo, group[0].key.sharing), "#555555")
+            first = line.conditions[0].key
+            colour = figures.ALGO_COLOURS.get((first.algo, first.sharing), "#555555")
             x, y, err = (np.array([p[i] for p in points]) for i in range(3))
-            ax.errorbar(x, y, yerr=err, color=colour, marker="o", ms=4, capsize=3, label=name)
+            style = {"marker": "s", "linestyle": "--"} if line.dashed else {"marker": "o"}
+            ax.errorbar(x, y, yerr=err, color=colour, ms=4, capsize=3, label=line.label, **style)
+            offset = (3, -9) if line.dashed else (3, 3)
             for xi, yi, _, condition in points:
-                k = condition.config.cbr.max_cases
-                ax.annotate("K=∞" if k is None else f"K={k}", (xi, yi), fontsize=7,
-                            xytext=(3, 3), textcoords="offset points")  # fmt: skip
+                ax.annotate(line.point_label(condition), (xi, yi), fontsize=7, xytext=offset,
+                            textcoords="offset points")  # fmt: skip
         ax.set_xlabel("Stored per agent (KiB, mean over episodes)")
         ax.set_ylabel(ylabel)
     handles, labels = axes[0].get_legend_handles_labels()
     if labels:
-        fig.legend(handles, labels, loc="outside lower center", ncols=len(labels))
+        fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 4))
     fig.suptitle(title, fontsize=12, fontweight="bold")
     return fig
 
