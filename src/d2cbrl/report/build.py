@@ -14,10 +14,12 @@ experiment         tables                                      figures
 ``exp-sharing``    ``exp_sharing_coords`` / ``_nocoords``      ``exp_sharing_<coords>_n<N>_reward``
                    (Tables I/II style), ``exp_sharing_poi``    and ``_success`` per setting
                    (P(D²CBRL-DQN > each))
+``exp-scale``,     ``<name>_table``, ``<name>_poi`` (per N /   ``<name>_reward``, ``_steps``
+``exp-shifts``     per shift schedule, and over all)           (≤ 8 conditions)
 anything else      ``<name>_table``                            ``<name>_reward``, ``_steps``
 =================  ==========================================  ================================
 
-The two studies beyond the paper (issue 10, :mod:`.studies`) have no paper artefact.
+The studies beyond the paper (issue 10, :mod:`.studies`) have no paper artefact.
 Every experiment also gets ``<name>_adaptation``, adaptation after each shift (recovery,
 zero-shot success, AUC20, post-shift collisions and their share from cases), and the figure
 ``<name>_recovery`` of recovery per shift per condition, and (where a learner has cases)
@@ -169,13 +171,7 @@ def _sharing_tables(e: ExperimentResults) -> list[Table]:
                     conditions,
                 )
             )
-    out.append(
-        tables.improvement_table(
-            e,
-            "exp_sharing_poi",
-            "Probability of improvement of D²CBRL-DQN over each learner, per setting",
-        )
-    )
+    out.append(tables.study_improvement_table(e))
     return out
 
 
@@ -204,6 +200,17 @@ def _sharing_figures(e: ExperimentResults) -> list[FigureMaker]:
                 )
             )
     return makers
+
+
+def _with_improvement(title: str) -> ExperimentSpec:
+    """A study's generic section (its summary table; curves where few conditions) plus its
+    probability-of-improvement table."""
+    return ExperimentSpec(
+        title=title,
+        reproduces="",
+        tables=lambda e: [*_generic(_slug(e.name)).tables(e), tables.study_improvement_table(e)],
+        figures=lambda e: _generic(_slug(e.name)).figures(e),
+    )
 
 
 #: The paper's experiments by id (DESIGN §4), and the studies beyond it with their own section.
@@ -255,6 +262,8 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         tables=_sharing_tables,
         figures=_sharing_figures,
     ),
+    "exp-scale": _with_improvement("Team size (issue 10)"),
+    "exp-shifts": _with_improvement("Kinds of shift (issue 10)"),
 }
 
 

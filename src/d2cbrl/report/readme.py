@@ -37,7 +37,7 @@ def blocks(
     """KEY → the Markdown the README shows between that key's markers (exp1's tables, the
     studies' tables, and the timing table where a folder has ``timings.csv``; empty when there
     is none of them). ``built``: tables the caller has made already, by table name (the report
-    makes ``timings`` and ``exp_sharing_poi``), so that none is computed twice."""
+    makes ``timings`` and the studies' ``<exp>_poi``), so that none is computed twice."""
     built = {} if built is None else built
     by_name = {e.name: e for e in experiments if e.conditions}
     found: dict[str, str] = {}
@@ -55,10 +55,10 @@ def blocks(
         if study is not None:
             key = f"{name}{_suffix([study])}"
             found[key] = tables.render_markdown(tables.readme_study_table(study), title=False)
-            if name == "exp-sharing":
-                poi = built.get("exp_sharing_poi") or tables.improvement_table(
-                    study, "exp_sharing_poi", ""
-                )
+            if name in tables.IMPROVEMENT_STUDIES:
+                poi = built.get(f"{name.replace('-', '_')}_poi")
+                if poi is None:
+                    poi = tables.study_improvement_table(study)
                 found[f"{name}-poi{_suffix([study])}"] = tables.render_markdown(poi, title=False)
     timed = built.get("timings")
     if timed is None and timing.has_timings(experiments):

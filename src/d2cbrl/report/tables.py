@@ -40,12 +40,20 @@ import pandas as pd
 from d2cbrl import metrics
 from d2cbrl.cbr import case_bytes, problem_bytes
 from d2cbrl.report import paper
-from d2cbrl.report.conditions import ALGO_LABELS, Condition, ExperimentResults, Run, algo_label
+from d2cbrl.report.conditions import (
+    ALGO_LABELS,
+    Condition,
+    ConditionKey,
+    ExperimentResults,
+    Run,
+    algo_label,
+)
 
 __all__ = [
     "ADAPTATION_METRICS",
     "BOOTSTRAP_RESAMPLES",
     "CSV_COLUMNS",
+    "IMPROVEMENT_STUDIES",
     "METRICS",
     "ClaimRow",
     "Metric",
@@ -65,6 +73,7 @@ __all__ = [
     "render_csv",
     "render_latex",
     "render_markdown",
+    "study_improvement_table",
     "summary_table",
 ]
 
@@ -1072,13 +1081,45 @@ def conditions_table(
 _SETTING_TEXT: dict[str, Callable[[object], str]] = {
     "global_coords": lambda v: "coords" if v else "no coords",
     "n_agents": lambda v: f"N={v}",
+    "env.shift_schedule": lambda v: str(v).replace("_", " "),
 }
 
 
 def _setting_text(field: str, value: object) -> str:
-    """``no coords``, ``N=4``; other key fields as ``field=value``."""
+    """``no coords``, ``N=4``, ``target only``; other fields as ``field=value``."""
     text = _SETTING_TEXT.get(field)
     return f"{field}={value}" if text is None else text(value)
+
+
+def _setting_value(condition: Condition, field: str) -> object:
+    """A condition's value of ``field``: a :class:`ConditionKey` field by name, else a dotted
+    config field (``env.shift_schedule``)."""
+    if field in ConditionKey._fields:
+        return getattr(condition.key, field)
+    value: object = condition.config
+    for part in field.split("."):
+        value = getattr(value, part)
+    return value
+
+
+#: The studies with a probability-of-improvement table, and the fields that make a setting:
+#: D²CBRL-DQN is compared with each learner of the same setting, then over all settings.
+IMPROVEMENT_STUDIES: dict[str, tuple[str, ...]] = {
+    "exp-sharing": ("global_coords", "n_agents"),
+    "exp-scale": ("n_agents",),
+    "exp-shifts": ("env.shift_schedule",),
+}
+
+
+def study_improvement_table(experiment: ExperimentResults) -> Table:
+    """:func:`improvement_table` of a study of :data:`IMPROVEMENT_STUDIES`, named
+    ``<exp_name>_poi``, per the study's settings."""
+    return improvement_table(
+        experiment,
+        f"{experiment.name.replace('-', '_')}_poi",
+        "Probability of improvement of D²CBRL-DQN over each learner, per setting",
+        within=IMPROVEMENT_STUDIES[experiment.name],
+    )
 
 
 #: The metrics of :func:`improvement_table` (higher is better for both).
@@ -1121,7 +1162,7 @@ def improvement_table(
     improvement over tasks, the bootstrap stratified by setting)."""
     groups: dict[tuple[object, ...], list[Condition]] = {}
     for condition in experiment.conditions:
-        groups.setdefault(tuple(getattr(condition.key, f) for f in within), []).append(condition)
+        groups.setdefault(tuple(_setting_value(condition, f) for f in within), []).append(condition)
     header = ["Setting", f"{algo_label(algo)} vs.", "Seeds"]
     header += [f"P(better): {METRICS[m].label}" for m in IMPROVEMENT_METRICS]
     rows: list[tuple[str, ...]] = []

@@ -1,0 +1,57 @@
+"""P(D²CBRL-DQN better) in the team-size and shift-kind studies: per setting — a team size,
+a shift schedule (a config field, not a condition-key field) — and over all settings."""
+
+from pathlib import Path
+
+import pytest
+
+from d2cbrl.report import build_report, readme
+from d2cbrl.report.conditions import load_experiment
+from d2cbrl.report.tables import render_markdown, study_improvement_table
+from report.synthetic_results import SEEDS, base_config, write_run, write_sweep
+
+ALGOS = {"idqn": 0.2, "dqn_sh_cbr": 0.5, "d2cbrl": 0.7}
+SCHEDULES = ("target_only", "obstacles_only")
+
+
+def _study(root: Path, name: str, field: str, values: tuple[object, ...]) -> Path:
+    folder = root / name
+    configs = []
+    for algo, quality in ALGOS.items():
+        for i, value in enumerate(values):
+            for seed in SEEDS:
+                config = base_config(algo=algo, seed=seed, **{field: value})
+                # D²CBRL-DQN worse than IDQN in the second setting only
+                q = 0.1 if (algo == "d2cbrl" and i == 1) else quality
+                write_run(folder, config, quality=q)
+                configs.append(config)
+    write_sweep(folder, name, configs)
+    return folder
+
+
+def test_exp_shifts_compares_per_shift_schedule_then_over_all(tmp_path: Path) -> None:
+    experiment = load_experiment(_study(tmp_path, "exp-shifts", "env.shift_schedule", SCHEDULES))
+    table = study_improvement_table(experiment)
+    assert table.name == "exp_shifts_poi"
+    settings = [row[0] for row in table.rows]
+    assert settings == ["obstacles only"] * 2 + ["target only"] * 2 + ["all 2 settings"] * 2
+    assert [row[1] for row in table.rows] == ["IDQN", "DQN_Sh(CBR)"] * 3
+    by = {(d[0], d[2], d[3]): d[4] for d in table.data}
+    target = by[("target only", "IDQN, env.shift_schedule=target_only", "success_rate")]
+    obstacles = by[("obstacles only", "IDQN, env.shift_schedule=obstacles_only", "success_rate")]
+    assert target > 0.5 > obstacles  # better where it learns well, worse where it does not
+    assert by[("all 2 settings", "IDQN", "success_rate")] == pytest.approx((target + obstacles) / 2)
+
+
+def test_exp_scale_poi_is_in_the_report_and_the_readme_blocks(tmp_path: Path) -> None:
+    _study(tmp_path / "results", "exp-scale", "env.n_agents", (2, 3))
+    written = {p.name for p in build_report(tmp_path / "results", tmp_path / "out")}
+    assert {"exp_scale_table.md", "exp_scale_poi.md", "exp_scale_poi.csv"} <= written
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "## Team size (issue 10) (`exp-scale`)" in report
+    found = readme.blocks_in((tmp_path / "out" / "readme_tables.md").read_text("utf-8"))
+    assert list(found) == ["exp-scale-smoke", "exp-scale-poi-smoke"]
+    experiment = load_experiment(tmp_path / "results" / "exp-scale")
+    poi = study_improvement_table(experiment)
+    assert found["exp-scale-poi-smoke"] == render_markdown(poi, title=False)
+    assert {row[0] for row in poi.rows} == {"N=2", "N=3", "all 2 settings"}
