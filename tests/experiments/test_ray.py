@@ -91,7 +91,7 @@ def test_a_ray_sweep_stopped_by_sigterm_then_rerun_gives_the_serial_results(
     for attempt in range(3):
         sweep = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
-            deadline = time.monotonic() + 90
+            deadline = time.monotonic() + 180  # Ray's start on a busy 2-core machine: > 90 s seen
             while not list(folder.glob("*/checkpoint.pt")):  # a run is half-way
                 assert sweep.poll() is None, sweep.communicate()
                 assert time.monotonic() < deadline, "no checkpoint appeared"
