@@ -55,3 +55,34 @@ def test_exp_scale_poi_is_in_the_report_and_the_readme_blocks(tmp_path: Path) ->
     poi = study_improvement_table(experiment)
     assert found["exp-scale-poi-smoke"] == render_markdown(poi, title=False)
     assert {row[0] for row in poi.rows} == {"N=2", "N=3", "all 2 settings"}
+
+
+def test_exp_shifts_curves_have_a_panel_per_schedule_and_a_line_per_learner(
+    tmp_path: Path,
+) -> None:
+    from d2cbrl.report.figures import panels_figure
+    from d2cbrl.report.tables import setting_of
+
+    experiment = load_experiment(_study(tmp_path, "exp-shifts", "env.shift_schedule", SCHEDULES))
+    panels: dict[str, list] = {}
+    for c in experiment.conditions:
+        panels.setdefault(setting_of(c, ("env.shift_schedule",)), []).append(c)
+    fig = panels_figure(panels, "success", title="t", ylabel="Success rate")
+    shown = [ax for ax in fig.axes if ax.get_visible()]
+    assert [ax.get_title() for ax in shown] == ["obstacles only", "target only"]
+    for ax in shown:  # three learners, each in its own colour, the same in both panels
+        curves = [line for line in ax.get_lines() if line.get_linestyle() != "--"]
+        assert len(curves) == 3
+    colours = [[line.get_color() for line in ax.get_lines()][:3] for ax in shown]
+    assert colours[0] == colours[1] and len(set(colours[0])) == 3
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert legend[:3] == ["IDQN", "DQN_Sh(CBR)", "D²CBRL-DQN"]
+    # The ± 1 std bands of a success rate stay within [0, 1].
+    bands = [p.vertices[:, 1] for ax in shown for c in ax.collections for p in c.get_paths()]
+    assert bands and all(0.0 <= y.min() and y.max() <= 1.0 for y in bands)
+
+
+def test_exp_scale_report_draws_its_panels(tmp_path: Path) -> None:
+    _study(tmp_path / "results", "exp-scale", "env.n_agents", (2, 3, 4))
+    written = {p.name for p in build_report(tmp_path / "results", tmp_path / "out")}
+    assert {"exp_scale_success.png", "exp_scale_reward.png", "exp_scale_success.pdf"} <= written

@@ -14,8 +14,8 @@ experiment         tables                                      figures
 ``exp-sharing``    ``exp_sharing_coords`` / ``_nocoords``      ``exp_sharing_<coords>_n<N>_reward``
                    (Tables I/II style), ``exp_sharing_poi``    and ``_success`` per setting
                    (P(D²CBRL-DQN > each))
-``exp-scale``,     ``<name>_table``, ``<name>_poi`` (per N /   ``<name>_reward``, ``_steps``
-``exp-shifts``     per shift schedule, and over all)           (≤ 8 conditions)
+``exp-scale``,     ``<name>_table``, ``<name>_poi`` (per N /   ``<name>_success``, ``_reward``:
+``exp-shifts``     per shift schedule, and over all)           a panel per N / shift schedule
 anything else      ``<name>_table``                            ``<name>_reward``, ``_steps``
 =================  ==========================================  ================================
 
@@ -202,14 +202,40 @@ def _sharing_figures(e: ExperimentResults) -> list[FigureMaker]:
     return makers
 
 
+def _setting_panels(e: ExperimentResults) -> list[FigureMaker]:
+    """Success and reward curves of a study of ``IMPROVEMENT_STUDIES``, a panel per setting."""
+    fields = tables.IMPROVEMENT_STUDIES[e.name]
+    panels: dict[str, list[Condition]] = {}
+    for c in e.conditions:
+        panels.setdefault(tables.setting_of(c, fields), []).append(c)
+    slug = _slug(e.name)
+    return [
+        (
+            f"{slug}_{stem}",
+            f"{e.name}: {what} per episode, a panel per setting",
+            functools.partial(
+                figures.panels_figure,
+                panels,
+                column,
+                title=f"{e.name} — {what} per episode",
+                ylabel=ylabel,
+            ),
+        )
+        for stem, column, what, ylabel in (
+            ("success", "success", "success rate", "Success rate"),
+            ("reward", "return", "average reward", "Average reward"),
+        )
+    ]
+
+
 def _with_improvement(title: str) -> ExperimentSpec:
-    """A study's generic section (its summary table; curves where few conditions) plus its
-    probability-of-improvement table."""
+    """A study's summary table and probability-of-improvement table, and its curves a panel
+    per setting."""
     return ExperimentSpec(
         title=title,
         reproduces="",
         tables=lambda e: [*_generic(_slug(e.name)).tables(e), tables.study_improvement_table(e)],
-        figures=lambda e: _generic(_slug(e.name)).figures(e),
+        figures=_setting_panels,
     )
 
 

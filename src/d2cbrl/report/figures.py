@@ -19,7 +19,7 @@ from __future__ import annotations
 import io
 import math
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -237,9 +237,16 @@ def _legend_below(fig: Figure, handles: list[Any], labels: list[str], per_row: i
 
 
 def _draw_curves(
-    ax: Axes, conditions: Sequence[Condition], column: str, window: int, labelled: bool
+    ax: Axes,
+    conditions: Sequence[Condition],
+    column: str,
+    window: int,
+    labelled: bool,
+    label_of: Callable[[Condition], str] | None = None,
 ) -> int:
-    """One curve per condition (those with ``column``) and the shift lines; the last episode."""
+    """One curve per condition (those with ``column``) and the shift lines; the last episode.
+    ``label_of``: each curve's legend label (default: the condition's, with its seed count
+    where the conditions' counts differ)."""
     last = 0
     seed_counts = {len(c.runs) for c in conditions}
     for condition, style in zip(conditions, _line_styles(conditions), strict=True):
@@ -247,7 +254,7 @@ def _draw_curves(
         if curve is None:
             continue
         colour = _colour(condition)
-        label = _legend_label(condition, seed_counts)
+        label = _legend_label(condition, seed_counts) if label_of is None else label_of(condition)
         ax.plot(
             curve.episodes,
             curve.mean,
@@ -259,12 +266,15 @@ def _draw_curves(
         )
         if np.any(curve.n > 1):
             lower = curve.mean - curve.std
+            upper = curve.mean + curve.std
             if column in NON_NEGATIVE_COLUMNS:  # a band below 0 steps or cases is meaningless
                 lower = np.maximum(lower, 0.0)
+            if column == "success":  # nor a success rate above 1
+                upper = np.minimum(upper, 1.0)
             ax.fill_between(
                 curve.episodes,
                 lower,
-                curve.mean + curve.std,
+                upper,
                 color=colour,
                 alpha=0.16,
                 lw=0,
@@ -334,6 +344,36 @@ def curves_figure(
     _legend(fig, ax, conditions)
     if note:
         _note(ax, note)
+    return fig
+
+
+def panels_figure(
+    panels: Mapping[str, Sequence[Condition]],
+    column: str,
+    *,
+    title: str,
+    ylabel: str,
+) -> Figure:
+    """Per-episode curves of ``column``, a panel per setting (two panels a row, a shared y
+    axis), a curve per learner in each — the same colour for a learner in every panel, one
+    legend. The moving average's window is that of the shortest layout of all panels."""
+    every = [c for conditions in panels.values() for c in conditions]
+    window = smoothing_window(min(c.config.env.shift_every for c in every))
+    ncols = min(len(panels), 2)
+    nrows = math.ceil(len(panels) / ncols)
+    fig = Figure(figsize=(5.2 * ncols, 3.2 * nrows + 1.0), layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False, sharey=True).ravel()
+    for i, (ax, (setting, conditions)) in enumerate(zip(axes, panels.items(), strict=False)):
+        _draw_curves(ax, conditions, column, window, labelled=i == 0,
+                     label_of=lambda c: algo_label(c.key.algo, c.key.sharing))  # fmt: skip
+        ax.set_title(setting, fontsize=10)
+        if i % ncols == 0:
+            ax.set_ylabel(ylabel)
+    for ax in axes[len(panels) :]:
+        ax.set_visible(False)
+    fig.suptitle(f"{title}\n{_subtitle(every, window)}", fontsize=11, fontweight="bold")
+    handles, labels = axes[0].get_legend_handles_labels()
+    _legend_below(fig, handles, labels, per_row=4)
     return fig
 
 

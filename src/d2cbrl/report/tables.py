@@ -73,6 +73,7 @@ __all__ = [
     "render_csv",
     "render_latex",
     "render_markdown",
+    "setting_of",
     "study_improvement_table",
     "summary_table",
 ]
@@ -1100,6 +1101,11 @@ def _setting_value(condition: Condition, field: str) -> object:
     for part in field.split("."):
         value = getattr(value, part)
     return value
+
+
+def setting_of(condition: Condition, fields: Sequence[str]) -> str:
+    """The setting a condition belongs to, as text (``no coords, N=2``; ``target only``)."""
+    return ", ".join(_setting_text(f, _setting_value(condition, f)) for f in fields)
 
 
 #: The studies with a probability-of-improvement table, and the fields that make a setting:
