@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from d2cbrl.config import CBRConfig, ChannelConfig
 from d2cbrl.report import figures, tables
@@ -251,6 +252,12 @@ def memory_figure(experiment: ExperimentResults, title: str) -> Figure:
             for xi, yi, _, condition in points:
                 ax.annotate(line.point_label(condition), (xi, yi), fontsize=7, xytext=offset,
                             textcoords="offset points")  # fmt: skip
+        xs = [x for line in ax.get_lines() for x in line.get_xdata() if x > 0]
+        if xs and max(xs) > 5 * min(xs):  # the caps' few KiB beside no decay's tens: log x
+            ax.set_xscale("log")
+            ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel("Stored per agent (KiB, mean over episodes)")
         ax.set_ylabel(ylabel)
     handles, labels = axes[0].get_legend_handles_labels()
