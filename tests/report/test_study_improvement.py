@@ -86,3 +86,30 @@ def test_exp_scale_report_draws_its_panels(tmp_path: Path) -> None:
     _study(tmp_path / "results", "exp-scale", "env.n_agents", (2, 3, 4))
     written = {p.name for p in build_report(tmp_path / "results", tmp_path / "out")}
     assert {"exp_scale_success.png", "exp_scale_reward.png", "exp_scale_success.pdf"} <= written
+    assert "exp_scale_recovery.png" in written  # recovery per shift, a panel per N too
+
+
+def test_recovery_panels_have_a_line_per_learner_in_each_setting(tmp_path: Path) -> None:
+    from d2cbrl.report.figures import recovery_panels_figure
+    from d2cbrl.report.tables import setting_of
+
+    experiment = load_experiment(_study(tmp_path, "exp-scale", "env.n_agents", (2, 3, 4)))
+    panels: dict[str, list] = {}
+    for c in experiment.conditions:
+        panels.setdefault(setting_of(c, ("n_agents",)), []).append(c)
+    fig = recovery_panels_figure(panels, "recovery")
+    shown = [ax for ax in fig.axes if ax.get_visible()]
+    assert [ax.get_title() for ax in shown] == ["N=2", "N=3", "N=4"]
+    assert len(fig.axes) == 4 and not fig.axes[3].get_visible()  # 2 × 2, the last one empty
+    for ax in shown:
+        assert len([line for line in ax.get_lines() if line.get_marker() == "o"]) == 3
+    legend = sorted(t.get_text() for t in fig.legends[0].get_texts())  # once, not per panel
+    assert legend == sorted(
+        [
+            "IDQN",
+            "DQN_Sh(CBR)",
+            "D²CBRL-DQN",
+            "never recovered (layout length)",
+            "earliest (window)",
+        ]
+    )

@@ -202,12 +202,18 @@ def _sharing_figures(e: ExperimentResults) -> list[FigureMaker]:
     return makers
 
 
-def _setting_panels(e: ExperimentResults) -> list[FigureMaker]:
-    """Success and reward curves of a study of ``IMPROVEMENT_STUDIES``, a panel per setting."""
+def _panels(e: ExperimentResults) -> dict[str, list[Condition]]:
+    """A study of ``IMPROVEMENT_STUDIES``: its conditions per setting, in the report's order."""
     fields = tables.IMPROVEMENT_STUDIES[e.name]
     panels: dict[str, list[Condition]] = {}
     for c in e.conditions:
         panels.setdefault(tables.setting_of(c, fields), []).append(c)
+    return panels
+
+
+def _setting_panels(e: ExperimentResults) -> list[FigureMaker]:
+    """Success and reward curves of a study of ``IMPROVEMENT_STUDIES``, a panel per setting."""
+    panels = _panels(e)
     slug = _slug(e.name)
     return [
         (
@@ -333,19 +339,20 @@ def _generic(slug: str) -> ExperimentSpec:
 
 
 def _recovery_figure(e: ExperimentResults, slug: str) -> tuple[list[FigureMaker], str]:
-    """The recovery-per-shift figure of an experiment, or why there is none."""
-    if len(e.conditions) > MAX_CURVES:
-        return [], f"{len(e.conditions)} conditions are more than {MAX_CURVES} lines can show"
+    """The recovery-per-shift figure of an experiment (a panel per setting for the studies of
+    ``IMPROVEMENT_STUDIES``), or why there is none."""
     if all(int(run.table["layout"].max()) == 0 for c in e.conditions for run in c.runs):
         return [], "no run has a shift"
     caption = f"Recovery after each shift ({e.name}; beyond the paper)"
-    return [
-        (
-            f"{slug}_recovery",
-            caption,
-            lambda: figures.recovery_figure(e.conditions, f"{e.name} — Recovery after each shift"),
-        )
-    ], ""
+    title = f"{e.name} — Recovery after each shift"
+    if e.name in tables.IMPROVEMENT_STUDIES:
+        panels = _panels(e)
+        return [
+            (f"{slug}_recovery", caption, lambda: figures.recovery_panels_figure(panels, title))
+        ], ""
+    if len(e.conditions) > MAX_CURVES:
+        return [], f"{len(e.conditions)} conditions are more than {MAX_CURVES} lines can show"
+    return [(f"{slug}_recovery", caption, lambda: figures.recovery_figure(e.conditions, title))], ""
 
 
 def _setting(e: ExperimentResults) -> str:

@@ -617,13 +617,14 @@ def recovery_per_shift(condition: Condition) -> ShiftCurve | None:
     )
 
 
-def recovery_figure(conditions: Sequence[Condition], title: str) -> Figure:
-    """Recovery after each shift, one line per condition (mean ± 1 std over seeds as a band),
-    with the earliest possible value (the window) and the censoring ceiling (the layout's
-    length) as reference lines."""
-    fig = Figure(figsize=(7.5, 4.6), layout="constrained")
-    ax = fig.add_subplot()
-    window, threshold = metrics.RECOVERY_WINDOW, metrics.RECOVERY_THRESHOLD
+def _draw_recovery(
+    ax: Axes,
+    conditions: Sequence[Condition],
+    labelled: bool,
+    label_of: Callable[[Condition], str] | None = None,
+) -> None:
+    """Recovery per shift, a line per condition (± 1 std band), and the reference lines."""
+    window = metrics.RECOVERY_WINDOW
     seed_counts = {len(c.runs) for c in conditions}
     last = 1
     for condition, style in zip(conditions, _line_styles(conditions), strict=True):
@@ -631,9 +632,9 @@ def recovery_figure(conditions: Sequence[Condition], title: str) -> Figure:
         if curve is None:
             continue
         colour = _colour(condition)
-        label = _legend_label(condition, seed_counts)
+        label = _legend_label(condition, seed_counts) if label_of is None else label_of(condition)
         ax.plot(curve.shift, curve.mean, color=colour, ls=style, lw=1.6, marker="o", ms=4)
-        ax.lines[-1].set(label=label, zorder=3)
+        ax.lines[-1].set(label=label if labelled else None, zorder=3)
         if np.any(curve.n > 1):
             # no recovery is faster than the window or slower than the layout's length
             ceiling = condition.config.env.shift_every
@@ -652,23 +653,57 @@ def recovery_figure(conditions: Sequence[Condition], title: str) -> Figure:
         ax.axhline(
             length,
             **_REFERENCE_LINE,
-            label="never recovered (layout length)" if i == 0 else None,
+            label="never recovered (layout length)" if i == 0 and labelled else None,
         )
-    ax.axhline(window, color=_SHIFT_COLOUR, ls=":", lw=0.9, zorder=1, label="earliest (window)")
+    ax.axhline(window, color=_SHIFT_COLOUR, ls=":", lw=0.9, zorder=1,
+               label="earliest (window)" if labelled else None)  # fmt: skip
     ax.set_xlim(0.5, last + 0.5)
     ax.set_xticks(range(1, last + 1))
     ax.set_ylim(0, max(ceilings) * 1.05)
     ax.set_xlabel("Shift (layout index)")
-    ax.set_ylabel("Recovery (episodes)")
+
+
+def _recovery_subtitle(conditions: Sequence[Condition]) -> str:
+    seed_counts = {len(c.runs) for c in conditions}
     seeds = _seeds_text(seed_counts.pop()) if len(seed_counts) == 1 else "seeds"
-    _titles(
-        fig,
-        ax,
-        title,
-        f"Episodes until the success rate over {window} episodes reaches {threshold:g}; "
-        f"mean over agents and {seeds}, shaded ± 1 std",
+    return (
+        f"Episodes until the success rate over {metrics.RECOVERY_WINDOW} episodes reaches "
+        f"{metrics.RECOVERY_THRESHOLD:g}; mean over agents and {seeds}, shaded ± 1 std"
     )
+
+
+def recovery_figure(conditions: Sequence[Condition], title: str) -> Figure:
+    """Recovery after each shift, one line per condition (mean ± 1 std over seeds as a band),
+    with the earliest possible value (the window) and the censoring ceiling (the layout's
+    length) as reference lines."""
+    fig = Figure(figsize=(7.5, 4.6), layout="constrained")
+    ax = fig.add_subplot()
+    _draw_recovery(ax, conditions, labelled=True)
+    ax.set_ylabel("Recovery (episodes)")
+    _titles(fig, ax, title, _recovery_subtitle(conditions))
     _legend(fig, ax, conditions)
+    return fig
+
+
+def recovery_panels_figure(panels: Mapping[str, Sequence[Condition]], title: str) -> Figure:
+    """:func:`recovery_figure` with a panel per setting (two a row, a shared y axis) and a line
+    per learner in each, one legend."""
+    every = [c for conditions in panels.values() for c in conditions]
+    ncols = min(len(panels), 2)
+    nrows = math.ceil(len(panels) / ncols)
+    fig = Figure(figsize=(5.2 * ncols, 3.0 * nrows + 1.0), layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False, sharey=True).ravel()
+    for i, (ax, (setting, conditions)) in enumerate(zip(axes, panels.items(), strict=False)):
+        _draw_recovery(ax, conditions, labelled=i == 0,
+                       label_of=lambda c: algo_label(c.key.algo, c.key.sharing))  # fmt: skip
+        ax.set_title(setting, fontsize=10)
+        if i % ncols == 0:
+            ax.set_ylabel("Recovery (episodes)")
+    for ax in axes[len(panels) :]:
+        ax.set_visible(False)
+    fig.suptitle(f"{title}\n{_recovery_subtitle(every)}", fontsize=11, fontweight="bold")
+    handles, labels = axes[0].get_legend_handles_labels()
+    _legend_below(fig, handles, labels, per_row=4)
     return fig
 
 
