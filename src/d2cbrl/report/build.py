@@ -240,7 +240,10 @@ def _with_improvement(title: str) -> ExperimentSpec:
     return ExperimentSpec(
         title=title,
         reproduces="",
-        tables=lambda e: [*_generic(_slug(e.name)).tables(e), tables.study_improvement_table(e)],
+        tables=lambda e: [
+            tables.summary_table(e, f"{_slug(e.name)}_table"),
+            tables.study_improvement_table(e),
+        ],
         figures=_setting_panels,
     )
 

@@ -347,6 +347,32 @@ def curves_figure(
     return fig
 
 
+def _panel_grid(
+    panels: Mapping[str, Sequence[Condition]],
+    draw: Callable[[Axes, Sequence[Condition], bool, Callable[[Condition], str]], object],
+    ylabel: str,
+    title: str,
+    panel_height: float,
+) -> Figure:
+    """A panel per setting (two a row, a shared y axis), each drawn by ``draw(ax, conditions,
+    labelled, label_of)`` with learner names as labels; one legend, from the first panel."""
+    ncols = min(len(panels), 2)
+    nrows = math.ceil(len(panels) / ncols)
+    fig = Figure(figsize=(5.2 * ncols, panel_height * nrows + 1.0), layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False, sharey=True).ravel()
+    for i, (ax, (setting, conditions)) in enumerate(zip(axes, panels.items(), strict=False)):
+        draw(ax, conditions, i == 0, lambda c: algo_label(c.key.algo, c.key.sharing))
+        ax.set_title(setting, fontsize=10)
+        if i % ncols == 0:
+            ax.set_ylabel(ylabel)
+    for ax in axes[len(panels) :]:
+        ax.set_visible(False)
+    fig.suptitle(title, fontsize=11, fontweight="bold")
+    handles, labels = axes[0].get_legend_handles_labels()
+    _legend_below(fig, handles, labels, per_row=4)
+    return fig
+
+
 def panels_figure(
     panels: Mapping[str, Sequence[Condition]],
     column: str,
@@ -359,22 +385,15 @@ def panels_figure(
     legend. The moving average's window is that of the shortest layout of all panels."""
     every = [c for conditions in panels.values() for c in conditions]
     window = smoothing_window(min(c.config.env.shift_every for c in every))
-    ncols = min(len(panels), 2)
-    nrows = math.ceil(len(panels) / ncols)
-    fig = Figure(figsize=(5.2 * ncols, 3.2 * nrows + 1.0), layout="constrained")
-    axes = fig.subplots(nrows, ncols, squeeze=False, sharey=True).ravel()
-    for i, (ax, (setting, conditions)) in enumerate(zip(axes, panels.items(), strict=False)):
-        _draw_curves(ax, conditions, column, window, labelled=i == 0,
-                     label_of=lambda c: algo_label(c.key.algo, c.key.sharing))  # fmt: skip
-        ax.set_title(setting, fontsize=10)
-        if i % ncols == 0:
-            ax.set_ylabel(ylabel)
-    for ax in axes[len(panels) :]:
-        ax.set_visible(False)
-    fig.suptitle(f"{title}\n{_subtitle(every, window)}", fontsize=11, fontweight="bold")
-    handles, labels = axes[0].get_legend_handles_labels()
-    _legend_below(fig, handles, labels, per_row=4)
-    return fig
+    return _panel_grid(
+        panels,
+        lambda ax, conditions, labelled, label_of: _draw_curves(
+            ax, conditions, column, window, labelled, label_of
+        ),
+        ylabel,
+        f"{title}\n{_subtitle(every, window)}",
+        panel_height=3.2,
+    )
 
 
 def fig5a_figure(conditions: Sequence[Condition], title: str) -> Figure:
@@ -689,22 +708,13 @@ def recovery_panels_figure(panels: Mapping[str, Sequence[Condition]], title: str
     """:func:`recovery_figure` with a panel per setting (two a row, a shared y axis) and a line
     per learner in each, one legend."""
     every = [c for conditions in panels.values() for c in conditions]
-    ncols = min(len(panels), 2)
-    nrows = math.ceil(len(panels) / ncols)
-    fig = Figure(figsize=(5.2 * ncols, 3.0 * nrows + 1.0), layout="constrained")
-    axes = fig.subplots(nrows, ncols, squeeze=False, sharey=True).ravel()
-    for i, (ax, (setting, conditions)) in enumerate(zip(axes, panels.items(), strict=False)):
-        _draw_recovery(ax, conditions, labelled=i == 0,
-                       label_of=lambda c: algo_label(c.key.algo, c.key.sharing))  # fmt: skip
-        ax.set_title(setting, fontsize=10)
-        if i % ncols == 0:
-            ax.set_ylabel("Recovery (episodes)")
-    for ax in axes[len(panels) :]:
-        ax.set_visible(False)
-    fig.suptitle(f"{title}\n{_recovery_subtitle(every)}", fontsize=11, fontweight="bold")
-    handles, labels = axes[0].get_legend_handles_labels()
-    _legend_below(fig, handles, labels, per_row=4)
-    return fig
+    return _panel_grid(
+        panels,
+        _draw_recovery,
+        "Recovery (episodes)",
+        f"{title}\n{_recovery_subtitle(every)}",
+        panel_height=3.0,
+    )
 
 
 # ---------------------------------------------------------------------------------------------

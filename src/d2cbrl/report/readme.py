@@ -56,7 +56,7 @@ def blocks(
             key = f"{name}{_suffix([study])}"
             found[key] = tables.render_markdown(tables.readme_study_table(study), title=False)
             if name in tables.IMPROVEMENT_STUDIES:
-                poi = built.get(f"{name.replace('-', '_')}_poi")
+                poi = built.get(tables.study_improvement_name(name))
                 if poi is None:
                     poi = tables.study_improvement_table(study)
                 found[f"{name}-poi{_suffix([study])}"] = tables.render_markdown(poi, title=False)

@@ -74,6 +74,7 @@ __all__ = [
     "render_latex",
     "render_markdown",
     "setting_of",
+    "study_improvement_name",
     "study_improvement_table",
     "summary_table",
 ]
@@ -1117,12 +1118,17 @@ IMPROVEMENT_STUDIES: dict[str, tuple[str, ...]] = {
 }
 
 
+def study_improvement_name(experiment: str) -> str:
+    """The table name of :func:`study_improvement_table` for ``experiment`` (``exp_scale_poi``)."""
+    return f"{experiment.replace('-', '_')}_poi"
+
+
 def study_improvement_table(experiment: ExperimentResults) -> Table:
-    """:func:`improvement_table` of a study of :data:`IMPROVEMENT_STUDIES`, named
-    ``<exp_name>_poi``, per the study's settings."""
+    """:func:`improvement_table` of a study of :data:`IMPROVEMENT_STUDIES`, named by
+    :func:`study_improvement_name`, per the study's settings."""
     return improvement_table(
         experiment,
-        f"{experiment.name.replace('-', '_')}_poi",
+        study_improvement_name(experiment.name),
         "Probability of improvement of D²CBRL-DQN over each learner, per setting",
         within=IMPROVEMENT_STUDIES[experiment.name],
     )
