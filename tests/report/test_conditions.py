@@ -119,3 +119,25 @@ def test_a_finished_run_without_its_episode_table_is_unreadable(
     exp = load_experiment(copy)
     assert exp.n_finished == 15
     assert exp.unreadable == ((first.name, f"{first / 'episodes.csv'} does not exist"),)
+
+
+def test_conditions_that_share_a_key_are_ordered_by_value_with_no_cap_last(
+    tmp_path: Path,
+) -> None:
+    """As text their configs order ``max_cases`` 100, 20, 50, null and ``delay`` 0, 20, 5;
+    the report orders numbers by value and an unset cap after every number."""
+    folder = tmp_path / "exp-memory"
+    for max_cases in (100, None, 20, 50):
+        write_run(folder, base_config(algo="d2cbrl", seed=0, **{"cbr.max_cases": max_cases}))
+    for delay in (20, 0, 5):
+        write_run(folder, base_config(algo="idqn", seed=0, **{"channel.delay": delay}))
+    exp = load_experiment(folder)
+    assert [c.label for c in exp.conditions] == [
+        "IDQN, channel.delay=0",
+        "IDQN, channel.delay=5",
+        "IDQN, channel.delay=20",
+        "D²CBRL-DQN, cbr.max_cases=20",
+        "D²CBRL-DQN, cbr.max_cases=50",
+        "D²CBRL-DQN, cbr.max_cases=100",
+        "D²CBRL-DQN, cbr.max_cases=None",
+    ]

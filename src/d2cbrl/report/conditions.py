@@ -192,11 +192,28 @@ def _majority_values(leaves: list[dict[str, object]], fields: list[str]) -> dict
     return found
 
 
+def _value_order(uid: str) -> tuple[tuple[int, Any], ...]:
+    """Order of conditions that share a key: field by field (in name order), numbers by value
+    and unset (``null``: no cap, no limit) after every number — ``max_cases`` 20, 50, 100,
+    unlimited; ``delay`` 0, 5, 20 — not as the text of their JSON (100, 20, 50, null)."""
+    order: list[tuple[int, Any]] = []
+    for _, value in sorted(flatten(json.loads(uid)).items()):
+        if isinstance(value, bool | int | float):
+            order.append((0, float(value)))
+        elif value is None:
+            order.append((1, 0.0))
+        else:
+            order.append((2, json.dumps(value, sort_keys=True)))
+    return tuple(order)
+
+
 def _group(runs: Iterable[Run]) -> tuple[Condition, ...]:
     by_uid: dict[str, list[Run]] = {}
     for run in runs:
         by_uid.setdefault(_condition_uid(run.config), []).append(run)
-    uids = sorted(by_uid, key=lambda u: (ConditionKey.of(by_uid[u][0].config).sort_key(), u))
+    uids = sorted(
+        by_uid, key=lambda u: (ConditionKey.of(by_uid[u][0].config).sort_key(), _value_order(u), u)
+    )
     keys = [ConditionKey.of(by_uid[u][0].config) for u in uids]
     labels = _labels(keys, uids)
     return tuple(
