@@ -70,7 +70,19 @@ def test_readme_tables_md_holds_the_exp1_table_between_markers(tmp_path: Path) -
     text = (tmp_path / "out" / "readme_tables.md").read_text(encoding="utf-8")
     assert text.startswith("<!-- results:exp1-smoke:begin -->\n")  # sweep.json's profile
     found = readme.blocks_in(text)
-    assert list(found) == ["exp1-smoke", "table1-claims-smoke", "table2-claims-smoke"]
+    assert list(found) == [
+        "exp1-smoke",
+        "table1-claims-smoke",
+        "table2-claims-smoke",
+        "fig5-smoke",
+        "fig5-claims-smoke",
+    ]
+    exp2 = load_experiment(results / "exp2")
+    assert found["fig5-smoke"] == tables.render_markdown(tables.fig5_table(exp2), title=False)
+    assert found["fig5-claims-smoke"] == tables.render_markdown(
+        tables.fig5_claims(exp2), title=False
+    )
+    assert "| Stored Cases (team)" in found["fig5-smoke"]
     body = found["exp1-smoke"]
     coords = load_experiment(results / "exp1-coords")
     nocoords = load_experiment(results / "exp1-nocoords")

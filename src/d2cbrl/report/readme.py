@@ -6,6 +6,7 @@ The README shows each generated table between ``<!-- results:KEY:begin -->`` and
 what the command makes of the committed results. KEY is ``exp1-<profile>`` (``exp1-quick``
 for ``results/quick``; the profile from the experiments' ``sweep.json``) for the results
 table, ``table1-claims-<profile>`` / ``table2-claims-<profile>`` for the claims tables,
+``fig5-<profile>`` / ``fig5-claims-<profile>`` for Experiment 2's table and claims (Fig. 5),
 ``<study>-<profile>`` for each study beyond the paper (:data:`STUDIES`; one row per condition)
 and ``exp-sharing-poi-<profile>`` for its probabilities of improvement, and
 ``timings-<profile>`` for the training times (:mod:`.timing`) where the folder has them.
@@ -34,10 +35,11 @@ _BLOCK = re.compile(
 def blocks(
     experiments: Sequence[ExperimentResults], built: Mapping[str, Table] | None = None
 ) -> dict[str, str]:
-    """KEY → the Markdown the README shows between that key's markers (exp1's tables, the
-    studies' tables, and the timing table where a folder has ``timings.csv``; empty when there
-    is none of them). ``built``: tables the caller has made already, by table name (the report
-    makes ``timings`` and the studies' ``<exp>_poi``), so that none is computed twice."""
+    """KEY → the Markdown the README shows between that key's markers (exp1's and exp2's
+    tables, the studies' tables, and the timing table where a folder has ``timings.csv``;
+    empty when there is none of them). ``built``: tables the caller has made already, by table
+    name (the report makes ``timings``, ``fig5_*`` and the studies' ``<exp>_poi``), so that
+    none is computed twice."""
     built = {} if built is None else built
     by_name = {e.name: e for e in experiments if e.conditions}
     found: dict[str, str] = {}
@@ -50,6 +52,15 @@ def blocks(
             if experiment is not None:  # the paper's claims about Table I / II, with our CIs
                 claims = tables.claims_table(experiment, name, "")
                 found[f"{name}-claims{suffix}"] = tables.render_markdown(claims, title=False)
+    exp2 = by_name.get("exp2")
+    if exp2 is not None:  # Fig. 5 as numbers, and the paper's claims about the decay rule
+        suffix = _suffix([exp2])
+        for key, name, make in (
+            (f"fig5{suffix}", "fig5_table", tables.fig5_table),
+            (f"fig5-claims{suffix}", "fig5_claims", tables.fig5_claims),
+        ):
+            table = built.get(name)
+            found[key] = tables.render_markdown(make(exp2) if table is None else table, title=False)
     for name in STUDIES:  # the studies beyond the paper (issue 10)
         study = by_name.get(name)
         if study is not None:
