@@ -27,7 +27,9 @@ Over seeds: :func:`mean_std` (the paper's "±"), :func:`iqm` and :func:`bootstra
 (rliable's interquartile mean, ``scipy.stats.trim_mean``, with a percentile-bootstrap
 confidence interval, ``scipy.stats.bootstrap``); between two conditions,
 :func:`probability_of_improvement` P(X > Y) with :func:`probability_of_improvement_ci`
-(rliable's, Agarwal et al. 2021).
+(rliable's, Agarwal et al. 2021). Across settings (Fig. 6's (N, G) cells): :func:`sign_test`
+(are the gains more often positive?) and :func:`rank_trend` (do they grow with N or G?
+Spearman's ρ).
 
 Every metric takes a table as rows, as columns or as validated :class:`~d2cbrl.episodes.Episodes`;
 it is validated once (:func:`~d2cbrl.episodes.check_table`), and :func:`summarize` hands the
@@ -63,6 +65,8 @@ __all__ = [
     "RecoverySummary",
     "SeedAggregate",
     "ShiftMeans",
+    "SignTest",
+    "Trend",
     "adaptation_after_shift",
     "aggregate_over_seeds",
     "average_adaptation_after_shift",
@@ -83,8 +87,10 @@ __all__ = [
     "post_shift_anatomy",
     "probability_of_improvement",
     "probability_of_improvement_ci",
+    "rank_trend",
     "recovery_after_shift",
     "shift_means",
+    "sign_test",
     "steps_to_convergence",
     "stored_cases",
     "stored_cases_team",
@@ -847,3 +853,54 @@ def average_probability_of_improvement_ci(
     estimates /= len(tasks)
     low, high = np.quantile(estimates, [(1 - confidence) / 2, (1 + confidence) / 2])
     return float(low), float(high)
+
+
+class SignTest(NamedTuple):
+    """:func:`sign_test`'s result."""
+
+    positive: int  # differences > 0
+    compared: int  # differences ≠ 0
+    p_greater: float  # one-sided p: "positive more often than negative"
+    p_less: float  # one-sided p: "negative more often than positive"
+
+
+def sign_test(differences: npt.ArrayLike) -> SignTest:
+    """The exact sign test of paired differences (one per setting, e.g. sharing − no sharing
+    per (N, G) cell): zeros are dropped, and the count of positive ones among the rest is
+    tested against Binomial(compared, 1/2) (``scipy.stats.binomtest``), one-sided each way.
+    No nonzero difference: both p-values are 1."""
+    arr = _as_values(differences, "differences")
+    positive, compared = int(np.sum(arr > 0)), int(np.sum(arr != 0))
+    if compared == 0:
+        return SignTest(0, 0, 1.0, 1.0)
+    return SignTest(
+        positive,
+        compared,
+        float(stats.binomtest(positive, compared, 0.5, alternative="greater").pvalue),
+        float(stats.binomtest(positive, compared, 0.5, alternative="less").pvalue),
+    )
+
+
+class Trend(NamedTuple):
+    """:func:`rank_trend`'s result."""
+
+    rho: float  # Spearman's ρ; nan when x or y is constant
+    p_increasing: float  # one-sided p of ρ > 0 (nan with rho)
+    p_decreasing: float  # one-sided p of ρ < 0
+    n: int  # pairs
+
+
+def rank_trend(x: npt.ArrayLike, y: npt.ArrayLike) -> Trend:
+    """Whether ``y`` grows with ``x`` (e.g. the gain of sharing with the team size N):
+    Spearman's rank correlation (``scipy.stats.spearmanr``; ties get their average rank) and
+    its one-sided p-values (scipy's t approximation). Needs ≥ 3 pairs."""
+    a, b = _as_values(x, "x"), _as_values(y, "y")
+    if a.size != b.size:
+        raise ValueError(f"x and y must have one length, got {a.size} and {b.size}")
+    if a.size < 3:
+        raise ValueError(f"a rank trend needs at least 3 pairs, got {a.size}")
+    if np.all(a == a[0]) or np.all(b == b[0]):
+        return Trend(math.nan, math.nan, math.nan, int(a.size))
+    up = stats.spearmanr(a, b, alternative="greater")
+    down = stats.spearmanr(a, b, alternative="less")
+    return Trend(float(up.statistic), float(up.pvalue), float(down.pvalue), int(a.size))

@@ -8,7 +8,7 @@ experiment         tables                                      figures
 ``exp1-coords``    ``table1`` (Table I), ``table1_claims``     ``fig3a`` reward, ``fig3b`` steps
 ``exp1-nocoords``  ``table2`` (Table II), ``table2_claims``    ``fig4a``, ``fig4b``
 ``exp2``           ``fig5_table``, ``fig5_claims``             ``fig5a`` cases, ``fig5b`` bars
-``exp3``           ``fig6_table``                              ``fig6a`` reward, ``fig6b`` success
+``exp3``           ``fig6_table``, ``fig6_claims``             ``fig6a`` reward, ``fig6b`` success
 ``exp-comm``       ``exp_comm_table`` (+ sent bytes)           ``exp_comm_faults`` vs each fault
 ``exp-memory``     ``exp_memory_table`` (cases, KiB)           ``exp_memory_memory``
 ``exp-sharing``    ``exp_sharing_coords`` / ``_nocoords``      ``exp_sharing_<coords>_n<N>_reward``
@@ -261,7 +261,7 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
     "exp3": ExperimentSpec(
         title="Experiment 3 — case sharing over team sizes and grid sizes",
         reproduces="Fig. 6",
-        tables=lambda e: [tables.fig6_table(e)],
+        tables=lambda e: [tables.fig6_table(e), tables.fig6_claims(e)],
         figures=_exp3_figures,
     ),
     "exp-comm": ExperimentSpec(

@@ -7,6 +7,7 @@ what the command makes of the committed results. KEY is ``exp1-<profile>`` (``ex
 for ``results/quick``; the profile from the experiments' ``sweep.json``) for the results
 table, ``table1-claims-<profile>`` / ``table2-claims-<profile>`` for the claims tables,
 ``fig5-<profile>`` / ``fig5-claims-<profile>`` for Experiment 2's table and claims (Fig. 5),
+``fig6-<profile>`` / ``fig6-claims-<profile>`` for Experiment 3's (Fig. 6),
 ``<study>-<profile>`` for each study beyond the paper (:data:`STUDIES`; one row per condition)
 and ``exp-sharing-poi-<profile>`` for its probabilities of improvement, and
 ``timings-<profile>`` for the training times (:mod:`.timing`) where the folder has them.
@@ -15,7 +16,7 @@ and ``exp-sharing-poi-<profile>`` for its probabilities of improvement, and
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 from d2cbrl.report import tables, timing
 from d2cbrl.report.conditions import ExperimentResults
@@ -26,6 +27,14 @@ __all__ = ["blocks", "blocks_in", "render", "replace_blocks"]
 #: The studies beyond the paper that the README shows, in its order.
 STUDIES = ("exp-sharing", "exp-comm", "exp-memory", "exp-scale", "exp-shifts")
 
+#: Experiments 2 and 3: the README key of their figure, and the table and claims behind it.
+_FIGURE_TABLES: tuple[
+    tuple[str, str, tuple[tuple[str, Callable[[ExperimentResults], Table]], ...]], ...
+] = (
+    ("exp2", "fig5", (("fig5_table", tables.fig5_table), ("fig5_claims", tables.fig5_claims))),
+    ("exp3", "fig6", (("fig6_table", tables.fig6_table), ("fig6_claims", tables.fig6_claims))),
+)
+
 _BLOCK = re.compile(
     r"^<!-- results:(?P<key>[\w.-]+):begin -->\n(?P<body>.*?)^<!-- results:(?P=key):end -->$",
     re.MULTILINE | re.DOTALL,
@@ -35,8 +44,8 @@ _BLOCK = re.compile(
 def blocks(
     experiments: Sequence[ExperimentResults], built: Mapping[str, Table] | None = None
 ) -> dict[str, str]:
-    """KEY → the Markdown the README shows between that key's markers (exp1's and exp2's
-    tables, the studies' tables, and the timing table where a folder has ``timings.csv``;
+    """KEY → the Markdown the README shows between that key's markers (exp1's, exp2's and
+    exp3's tables, the studies' tables, and the timing table where a folder has ``timings.csv``;
     empty when there is none of them). ``built``: tables the caller has made already, by table
     name (the report makes ``timings``, ``fig5_*`` and the studies' ``<exp>_poi``), so that
     none is computed twice."""
@@ -52,15 +61,15 @@ def blocks(
             if experiment is not None:  # the paper's claims about Table I / II, with our CIs
                 claims = tables.claims_table(experiment, name, "")
                 found[f"{name}-claims{suffix}"] = tables.render_markdown(claims, title=False)
-    exp2 = by_name.get("exp2")
-    if exp2 is not None:  # Fig. 5 as numbers, and the paper's claims about the decay rule
-        suffix = _suffix([exp2])
-        for key, name, make in (
-            (f"fig5{suffix}", "fig5_table", tables.fig5_table),
-            (f"fig5-claims{suffix}", "fig5_claims", tables.fig5_claims),
-        ):
-            table = built.get(name)
-            found[key] = tables.render_markdown(make(exp2) if table is None else table, title=False)
+    for name, figure, made_by in _FIGURE_TABLES:  # Figs. 5–6 as numbers, and their claims
+        shown = by_name.get(name)
+        if shown is not None:
+            suffix = _suffix([shown])
+            for key, (table_name, make) in zip((figure, f"{figure}-claims"), made_by, strict=True):
+                made = built.get(table_name)
+                found[f"{key}{suffix}"] = tables.render_markdown(
+                    make(shown) if made is None else made, title=False
+                )
     for name in STUDIES:  # the studies beyond the paper (issue 10)
         study = by_name.get(name)
         if study is not None:

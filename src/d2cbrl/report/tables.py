@@ -17,6 +17,7 @@ builder                what
 :func:`fig5_table`     Fig. 5: stored cases, reward, success per algorithm × δ⁰
 :func:`fig5_claims`    Fig. 5's 125.3 → 41.3 (3.03×) stored-case reduction vs. ours
 :func:`fig6_table`     Fig. 6: reward and success per N × G, with / without sharing
+:func:`fig6_claims`    Fig. 6's "consistent gains, growing with N and G" over the cells
 :func:`summary_table`  any other experiment: every metric per condition
 :func:`adaptation_table`  every experiment: adaptation after each shift per condition (issue 10)
 =====================  ====================================================================
@@ -65,6 +66,7 @@ __all__ = [
     "conditions_table",
     "fig5_claims",
     "fig5_table",
+    "fig6_claims",
     "fig6_table",
     "improvement_table",
     "latex_escape",
@@ -1052,6 +1054,181 @@ def fig6_table(experiment: ExperimentResults) -> Table:
         data_header=CSV_COLUMNS,
         data=tuple(data),
         notes=tuple(notes),
+    )
+
+
+#: A Fig. 6 claim's verdict needs this many (N, G) cells (and values of N or G for a trend).
+MIN_CELLS_FOR_VERDICT = 3
+_FIG6_ALPHA = 0.05  # one-sided tests of the claims across cells
+
+
+def _sharing_gains(experiment: ExperimentResults, metric_id: str) -> list[tuple[int, int, float]]:
+    """(N, G, gain) per cell of D²CBRL-DQN runs both with and without sharing: the mean over
+    the seeds both hold (the same layouts) of sharing − no sharing."""
+    cells: dict[tuple[int, int, bool], Condition] = {}
+    for c in experiment.conditions:
+        if c.key.algo == "d2cbrl":
+            cells.setdefault((c.key.n_agents, c.key.grid_size, c.key.sharing), c)
+    gains = []
+    for n, g in sorted({(n, g) for n, g, _ in cells}):
+        on = _per_seed(cells.get((n, g, True)), metric_id)
+        off = _per_seed(cells.get((n, g, False)), metric_id)
+        seeds = sorted(set(on) & set(off))
+        if seeds:
+            gains.append((n, g, float(np.mean([on[s] - off[s] for s in seeds]))))
+    return gains
+
+
+def _one_sided_verdict(p_claimed: float, p_opposite: float) -> str:
+    if p_claimed < _FIG6_ALPHA:
+        return "yes"
+    if p_opposite < _FIG6_ALPHA:
+        return "no: the opposite holds"
+    return "not shown (p ≥ 0.05)"
+
+
+class _CellClaim(NamedTuple):
+    """One row of :func:`fig6_claims`: its text, and its numbers for the CSV."""
+
+    claim: str
+    paper_text: str
+    ours_text: str
+    test_text: str
+    holds: str
+    unit: str  # "pp", "reward", "cells" or "rho"
+    statistic: str  # "mean", "positive" or "spearman_rho"
+    ours: float | None
+    ci_low: float | None = None
+    ci_high: float | None = None
+    p_value: float | None = None
+
+
+def _gain_claims(label: str, unit: str, gains: list[tuple[int, int, float]]) -> list[_CellClaim]:
+    """The four claims about one metric's per-cell gains (see :func:`fig6_claims`)."""
+    values = np.array([gain for _, _, gain in gains])
+    n_cells = len(gains)
+    enough = n_cells >= MIN_CELLS_FOR_VERDICT
+    too_few = f"n/a (< {MIN_CELLS_FOR_VERDICT} cells)"
+    rng = bootstrap_rng(f"fig6:{label}", "")
+    low, high = metrics.bootstrap_ci(values, np.mean, rng, BOOTSTRAP_RESAMPLES, vectorized=True)
+    # the CI is over cells: claim_verdict's count of seeds does not apply
+    mean_holds = claim_verdict(None, low, high, MIN_SEEDS_FOR_VERDICT, 0.0) if enough else too_few
+    ci_text = f"[{_claim_text(low, unit)}, {_claim_text(high, unit)}] ({n_cells} cells)"
+    sign = metrics.sign_test(values)
+    claims = [
+        _CellClaim(
+            f"{label} gain from sharing, mean over (N, G) cells",
+            "“consistent performance gains”",
+            _claim_text(float(values.mean()), unit),
+            ci_text if n_cells > 1 else _DASH,
+            mean_holds,
+            unit,
+            "mean",
+            float(values.mean()),
+            low,
+            high,
+        ),
+        _CellClaim(
+            f"{label}: cells where sharing is better",
+            "“consistent”",
+            f"{sign.positive} of {n_cells}",
+            f"sign test p = {sign.p_greater:.3g}",
+            _one_sided_verdict(sign.p_greater, sign.p_less) if enough else too_few,
+            "cells",
+            "positive",
+            sign.positive,
+            p_value=sign.p_greater,
+        ),
+    ]
+    for axis, name in ((0, "N"), (1, "G")):
+        xs = np.array([cell[axis] for cell in gains], dtype=float)
+        text = f"{label} gain grows with {name}"
+        paper_text = "“growing as N and G increase”"
+        if not enough or len(set(xs)) < MIN_CELLS_FOR_VERDICT:
+            why = f"n/a (< {MIN_CELLS_FOR_VERDICT} values of {name})" if enough else too_few
+            claims.append(
+                _CellClaim(text, paper_text, _DASH, _DASH, why, "rho", "spearman_rho", None)
+            )
+            continue
+        trend = metrics.rank_trend(xs, values)
+        if math.isnan(trend.rho):
+            claims.append(
+                _CellClaim(
+                    text,
+                    paper_text,
+                    _DASH,
+                    _DASH,
+                    "n/a (no variation)",
+                    "rho",
+                    "spearman_rho",
+                    None,
+                )
+            )
+            continue
+        claims.append(
+            _CellClaim(
+                text,
+                paper_text,
+                f"ρ = {trend.rho:+.2f}",
+                f"Spearman p = {trend.p_increasing:.3g}",
+                _one_sided_verdict(trend.p_increasing, trend.p_decreasing),
+                "rho",
+                "spearman_rho",
+                trend.rho,
+                p_value=trend.p_increasing,
+            )
+        )
+    return claims
+
+
+def fig6_claims(experiment: ExperimentResults) -> Table:
+    """The claims of the paper's §VI-D about Fig. 6 — "enabling case sharing yields consistent
+    performance gains in both metrics, with improvements growing as N and G increase" — tested
+    across the (N, G) cells, one gain per cell (:func:`_sharing_gains`): the mean gain with a
+    percentile-bootstrap CI over cells, the sign test of the gains (:func:`metrics.sign_test`),
+    and their rank trend against N and against G (:func:`metrics.rank_trend`)."""
+    claims: list[tuple[_CellClaim, int]] = []
+    for metric_id, unit, label in (
+        ("success_rate", "pp", "Success rate"),
+        ("average_reward", "reward", "Avg Reward"),
+    ):
+        gains = _sharing_gains(experiment, metric_id)
+        if gains:
+            claims += [(claim, len(gains)) for claim in _gain_claims(label, unit, gains)]
+    return Table(
+        name="fig6_claims",
+        title="Fig. 6 — what case sharing gains across team sizes and grids: the claims and ours",
+        header=("Claim", "Paper (text, §VI-D)", "Ours", "95 % CI / test", "Holds?"),
+        align="lllll",
+        rows=tuple((c.claim, c.paper_text, c.ours_text, c.test_text, c.holds) for c, _ in claims),
+        data_header=(
+            *("claim", "unit", "paper_text", "statistic", "ours"),
+            *("ci_low", "ci_high", "p_value", "n_cells", "holds"),
+        ),
+        data=tuple(
+            (
+                c.claim,
+                c.unit,
+                c.paper_text,
+                c.statistic,
+                c.ours,
+                c.ci_low,
+                c.ci_high,
+                c.p_value,
+                n_cells,
+                c.holds,
+            )
+            for c, n_cells in claims
+        ),
+        notes=(
+            "A cell: one (N, G) with D²CBRL-DQN runs both with and without sharing; its gain is "
+            "the mean over the seeds both hold of sharing − no sharing (they meet the same "
+            "layouts). Mean gain: percentile-bootstrap 95 % CI over cells. Cells better: exact "
+            "sign test, one-sided. Grows with N (G): Spearman's ρ of the cells' gains against N "
+            "(G), one-sided p. Holds?: yes at p < 0.05 (or a CI above zero); a verdict needs "
+            f"≥ {MIN_CELLS_FOR_VERDICT} cells, and a trend ≥ {MIN_CELLS_FOR_VERDICT} values of "
+            "N or G. The paper prints no numbers for Fig. 6.",
+        ),
     )
 
 
