@@ -279,6 +279,9 @@ def test_a_missing_algorithm_leaves_its_cells_empty(tmp_path: Path) -> None:
         (60.5, -30.0, -10.0, 5, 0.0, "no: the opposite holds"),
         (60.5, -5.0, 30.0, 5, 0.0, "not shown (CI includes no effect)"),
         (-20.0, -30.0, -10.0, 5, 0.0, "yes (paper's value in CI)"),  # a claimed decrease
+        (-20.0, -5.0, 30.0, 5, 0.0, "not shown (CI includes no effect)"),
+        (-20.0, 5.0, 30.0, 5, 0.0, "no: the opposite holds"),
+        (-20.0, -9.0, -1.0, 5, 0.0, "direction only"),
         (3.03, 1.2, 2.0, 5, 1.0, "direction only"),  # a ratio: no effect is 1
         (None, 1.0, 4.0, 3, 0.0, "yes"),  # "adapts faster", no number
         (96.8, 50.0, 150.0, 5, None, "yes (paper's value in CI)"),  # a value claim
@@ -289,6 +292,46 @@ def test_a_missing_algorithm_leaves_its_cells_empty(tmp_path: Path) -> None:
 )
 def test_claim_verdict(claimed, low, high, n, null, verdict) -> None:
     assert tables.claim_verdict(claimed, low, high, n, null) == verdict
+
+
+@pytest.mark.parametrize(
+    ("low", "high", "verdict"),
+    [
+        (-30.0, -10.0, "yes"),
+        (10.0, 30.0, "no: the opposite holds"),
+        (-5.0, 30.0, "not shown (CI includes no effect)"),
+    ],
+)
+def test_a_claimed_decrease_in_words_holds_below_no_effect(low, high, verdict) -> None:
+    """ "slightly reduces": no number, the claimed side is below zero."""
+    assert tables.claim_verdict(None, low, high, 5, 0.0, direction=-1.0) == verdict
+
+
+def test_fig5_claims_test_the_decay_cost_on_its_claimed_side(tmp_path: Path) -> None:
+    """Three seeds where δ⁰ = 0.3 raises D²CBRL-DQN's reward and success and shortens its
+    episodes: the paper's "slightly reduces reward and step performance" and "minimal
+    performance loss" are then the opposite of what holds."""
+    for seed, gain in ((0, 10.0), (1, 30.0), (2, 20.0)):
+        for delta_zero in (0.0, 0.3):
+            config = base_config(algo="d2cbrl", seed=seed, **{"cbr.delta_zero": delta_zero})
+            run = write_run(tmp_path / "exp2", config)
+            summary = json.loads((run / "summary.json").read_text())
+            summary["average_reward"] = -100.0 + (gain if delta_zero else 0.0)
+            summary["success_rate"] = 0.5 + (gain / 100 if delta_zero else 0.0)
+            summary["stored_cases"] = 40.0 if delta_zero else 120.0 + seed
+            (run / "summary.json").write_text(json.dumps(summary))
+    claims = tables.fig5_claims(load_experiment(tmp_path / "exp2"))
+    holds = {row[0]: row[-1] for row in claims.data}
+    ours = {row[0]: row[4] for row in claims.data}
+    assert ours["Avg Reward change, D²CBRL-DQN, δ⁰ = 0 → 0.3 < 0"] == pytest.approx(20.0)
+    assert holds["Avg Reward change, D²CBRL-DQN, δ⁰ = 0 → 0.3 < 0"] == "no: the opposite holds"
+    assert ours["Success rate change, D²CBRL-DQN, δ⁰ = 0 → 0.3 < 0"] == pytest.approx(20.0)
+    assert holds["Success rate change, D²CBRL-DQN, δ⁰ = 0 → 0.3 < 0"] == ("no: the opposite holds")
+    assert "Avg Steps change (episode length), D²CBRL-DQN, δ⁰ = 0 → 0.3 > 0" in holds
+    assert ours["Stored-case reduction, D²CBRL-DQN, δ⁰ = 0 → 0.3"] == pytest.approx(121 / 40)
+    assert holds["Stored-case reduction, D²CBRL-DQN, δ⁰ = 0 → 0.3"] == (
+        "yes (paper's value in CI)"  # 3.03× lies in [120, 122] / 40
+    )
 
 
 def test_claims_carry_paired_cis_over_common_seeds(tmp_path: Path) -> None:

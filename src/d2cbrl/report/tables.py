@@ -626,7 +626,7 @@ def _ratio(a: float | None, b: float | None) -> float | None:
     return None if a is None or b is None or b == 0 else a / b
 
 
-_UNIT_SUFFIX = {"%": " %", "pp": " pp", "×": "×", "reward": "", "episodes": " ep"}
+_UNIT_SUFFIX = {"%": " %", "pp": " pp", "×": "×", "reward": "", "episodes": " ep", "steps": ""}
 _CLAIM_COLUMNS = (
     "claim",
     "unit",
@@ -645,7 +645,7 @@ class ClaimRow(NamedTuple):
     its 95 % bootstrap CI over seeds, and whether the claim holds (:func:`claim_verdict`)."""
 
     claim: str
-    unit: str  # "%", "pp", "×", "reward" or "episodes"
+    unit: str  # "%", "pp", "×", "reward", "episodes" or "steps"
     paper_text: float | str | None  # the number as printed, or the text's words if none
     paper_derived: float | None  # computed from the paper's tables / printed values
     ours: float | None  # from our means over seeds
@@ -664,28 +664,38 @@ _NULL = {"reduction": 0.0, "difference": 0.0, "ratio": 1.0, "value": None}
 
 
 def claim_verdict(
-    claimed: float | None, low: float | None, high: float | None, n_seeds: int, null: float | None
+    claimed: float | None,
+    low: float | None,
+    high: float | None,
+    n_seeds: int,
+    null: float | None,
+    direction: float = 1.0,
 ) -> str:
     """Whether a claim holds at 95 % confidence, from our bootstrap CI ``[low, high]``.
 
     A comparison (``null`` = its no-effect value, 0 or 1) holds when the CI lies on the
-    claimed side of ``null`` (the side of ``claimed``; above it when the paper gives no
-    number); the verdict then says whether the paper's value itself lies in our CI. A value
-    claim (``null`` None) holds when the paper's value lies in our CI. Fewer than two seeds
-    give no CI; with fewer than :data:`MIN_SEEDS_FOR_VERDICT` the percentile bootstrap is
-    little more than the range of the seeds, so no verdict is given.
+    claimed side of ``null`` (the side of ``claimed``; when the paper gives no number, above
+    it for ``direction`` > 0 — "adapts faster" as a positive difference — and below it for
+    ``direction`` < 0 — "slightly reduces"); the verdict then says whether the paper's value
+    itself lies in our CI. A value claim (``null`` None) holds when the paper's value lies in
+    our CI. Fewer than two seeds give no CI; with fewer than :data:`MIN_SEEDS_FOR_VERDICT` the
+    percentile bootstrap is little more than the range of the seeds, so no verdict is given.
     """
     if low is None or high is None or n_seeds < MIN_SEEDS_FOR_VERDICT:
         return f"n/a (< {MIN_SEEDS_FOR_VERDICT} seeds)"
     inside = claimed is not None and low <= claimed <= high
     if null is None:
         return "yes (paper's value in CI)" if inside else "no (paper's value outside CI)"
-    side = 1.0 if claimed is None or claimed >= null else -1.0
-    if side * (low - null) > 0:
+    if claimed is None:
+        side = 1.0 if direction > 0 else -1.0
+    else:
+        side = 1.0 if claimed >= null else -1.0
+    near, far = (low, high) if side > 0 else (high, low)  # the CI's ends nearer / farther
+    if side * (near - null) > 0:  # the whole CI on the claimed side
         if claimed is None:
             return "yes"
         return "yes (paper's value in CI)" if inside else "direction only"
-    if side * (high - null) < 0:
+    if side * (far - null) < 0:  # the whole CI on the other side
         return "no: the opposite holds"
     return "not shown (CI includes no effect)"
 
@@ -719,10 +729,12 @@ def _claim(
     ours: Condition | None,
     metric_id: str,
     ours_value: float | None,
+    direction: float = 1.0,
 ) -> ClaimRow:
     """A claim row with the paired bootstrap CI (over the seeds both settings have) of
     ``kind`` ("reduction", "difference", "ratio" of ``baseline`` → ``ours``, or "value" of
-    ``ours``) and its verdict."""
+    ``ours``) and its verdict; ``direction``: the claimed sign of the effect where the paper
+    gives words, not a number (:func:`claim_verdict`)."""
     y_seeds = _per_seed(ours, metric_id)
     x_seeds = y_seeds if kind == "value" else _per_seed(baseline, metric_id)
     seeds = sorted(set(x_seeds) & set(y_seeds))
@@ -738,7 +750,7 @@ def _claim(
         low, high = metrics.paired_bootstrap_ci(x, y, statistic, rng, BOOTSTRAP_RESAMPLES)
     claimed = paper_text if isinstance(paper_text, float | int) else paper_derived
     holds = claim_verdict(
-        None if claimed is None else float(claimed), low, high, len(seeds), _NULL[kind]
+        None if claimed is None else float(claimed), low, high, len(seeds), _NULL[kind], direction
     )
     return ClaimRow(text, unit, paper_text, paper_derived, ours_value, low, high, len(seeds), holds)
 
@@ -749,7 +761,7 @@ def _claim_text(value: float | str | None, unit: str, digits: int | None = 2) ->
         return _DASH
     if isinstance(value, str):
         return value
-    sign = "+" if unit in ("pp", "reward", "episodes") and value > 0 else ""
+    sign = "+" if unit in ("pp", "reward", "episodes", "steps") and value > 0 else ""
     number = f"{value:g}" if digits is None else _num(value, digits)
     return f"{sign}{number}{_UNIT_SUFFIX[unit]}"
 
@@ -935,9 +947,27 @@ def fig5_table(experiment: ExperimentResults) -> Table:
     )
 
 
+#: §VI-C: "activating the decayment rule slightly reduces reward and step performance but
+#: significantly lowers the number of stored cases … with minimal performance loss" — said of
+#: both learners; each change as (metric, unit, label, the words, claimed sign of on − off).
+_FIG5_CHANGES = (
+    ("average_reward", "reward", "Avg Reward change", "“slightly reduces”", -1.0),
+    (
+        "average_episode_length",
+        "steps",
+        "Avg Steps change (episode length)",
+        "“slightly reduces step performance”",
+        +1.0,
+    ),
+    ("success_rate", "pp", "Success rate change", "“minimal performance loss”", -1.0),
+)
+
+
 def fig5_claims(experiment: ExperimentResults) -> Table:
-    """The stored-case reduction from δ⁰ = 0 to each active δ⁰, per algorithm, vs. the paper's
-    3.03× (D²CBRL-DQN, 125.3 → 41.3), and the reward / success cost of the decay."""
+    """§VI-C's claims about the decay rule, per algorithm, from δ⁰ = 0 to each active δ⁰: the
+    stored-case reduction (the paper's 3.03× for D²CBRL-DQN, 125.3 → 41.3; "significantly
+    lowers" for both) and the small cost in reward, steps and success (:data:`_FIG5_CHANGES`,
+    each tested on its claimed side)."""
     stored = paper.FIG5_STORED_CASES
     active = paper.FIG5_DELTA_ZERO_ACTIVE
     rows: list[ClaimRow] = []
@@ -953,7 +983,7 @@ def fig5_claims(experiment: ExperimentResults) -> Table:
                     f"Stored-case reduction, {name}",
                     "×",
                     "ratio",
-                    paper.FIG5_STORED_CASES_REDUCTION if papers else None,
+                    paper.FIG5_STORED_CASES_REDUCTION if papers else "“significantly lowers”",
                     _ratio(stored[("d2cbrl", 0.0)], stored[("d2cbrl", active)]) if papers else None,
                     off,
                     on,
@@ -963,20 +993,18 @@ def fig5_claims(experiment: ExperimentResults) -> Table:
             )
             rows += [
                 _claim(
-                    f"{label}, {name}",
+                    f"{label}, {name} {'<' if direction < 0 else '>'} 0",
                     unit,
                     "difference",
-                    "“slightly reduces”" if papers else None,  # §VI-C, no number given
+                    words,
                     None,
                     off,
                     on,
                     metric_id,
                     _difference(_mean_of(on, metric_id), _mean_of(off, metric_id)),
+                    direction,
                 )
-                for metric_id, unit, label in (
-                    ("average_reward", "reward", "Avg Reward change"),
-                    ("success_rate", "pp", "Success rate change"),
-                )
+                for metric_id, unit, label, words, direction in _FIG5_CHANGES
             ]
     return _claims(
         "fig5_claims",
