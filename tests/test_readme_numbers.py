@@ -78,6 +78,7 @@ def test_readme_tables_md_holds_the_exp1_table_between_markers(tmp_path: Path) -
         "fig5-claims-smoke",
         "fig6",  # exp3 of the synthetic results has no sweep.json: no profile
         "fig6-claims",
+        "fig5-levels-smoke",
     ]
     exp2 = load_experiment(results / "exp2")
     assert found["fig5-smoke"] == tables.render_markdown(tables.fig5_table(exp2), title=False)

@@ -16,6 +16,7 @@ from d2cbrl.report import build_report
 from report.synthetic_results import base_config, write_run
 
 TABLES = ("table1", "table1_claims", "table2", "table2_claims", "fig5_table", "fig5_claims")
+TABLES += ("fig5_levels",)  # exp1-nocoords is exp2's setting at δ⁰ = 0.1
 TABLES += ("fig6_table", "fig6_claims")
 FIGURES = ("fig3a", "fig3b", "fig4a", "fig4b", "fig5a", "fig5b", "fig6a", "fig6b")
 # Every experiment: adaptation after each shift, and recovery per shift (beyond the paper)

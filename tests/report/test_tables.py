@@ -239,7 +239,7 @@ def test_tables_are_byte_identical_when_built_twice(results_dir: Path, tmp_path:
         build_report(results_dir, tmp_path / attempt, figures_too=False)
         outputs.append({p.name: p.read_bytes() for p in sorted((tmp_path / attempt).iterdir())})
     assert outputs[0] == outputs[1]
-    assert len(outputs[0]) == 38  # 12 tables (4 of them adaptation) × 3 formats, readme, report
+    assert len(outputs[0]) == 41  # 13 tables (4 of them adaptation) × 3 formats, readme, report
 
 
 def test_paper_data_matches_the_papers_text() -> None:

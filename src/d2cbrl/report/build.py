@@ -7,7 +7,8 @@ experiment         tables                                      figures
 =================  ==========================================  ================================
 ``exp1-coords``    ``table1`` (Table I), ``table1_claims``     ``fig3a`` reward, ``fig3b`` steps
 ``exp1-nocoords``  ``table2`` (Table II), ``table2_claims``    ``fig4a``, ``fig4b``
-``exp2``           ``fig5_table``, ``fig5_claims``             ``fig5a`` cases, ``fig5b`` bars
+``exp2``           ``fig5_table``, ``fig5_claims``,            ``fig5a`` cases, ``fig5b`` bars
+                   ``fig5_levels`` (beside exp1-nocoords' δ⁰)
 ``exp3``           ``fig6_table``, ``fig6_claims``             ``fig6a`` reward, ``fig6b`` success
 ``exp-comm``       ``exp_comm_table`` (+ sent bytes)           ``exp_comm_faults`` vs each fault
 ``exp-memory``     ``exp_memory_table`` (cases, KiB)           ``exp_memory_memory``
@@ -55,13 +56,24 @@ __all__ = ["EXPERIMENTS", "MAX_CURVES", "ExperimentSpec", "build_report"]
 FigureMaker = tuple[str, str, Callable[[], Figure]]  # (file stem, caption, draw)
 
 
+def _no_tables(e: ExperimentResults, found: Sequence[ExperimentResults]) -> list[Table]:
+    return []
+
+
 class ExperimentSpec(NamedTuple):
-    """How one of the paper's experiments is reported."""
+    """How one of the paper's experiments is reported; ``related``: its tables that also read
+    the other experiments found (every experiment of the results folder)."""
 
     title: str
     reproduces: str
     tables: Callable[[ExperimentResults], list[Table]]
     figures: Callable[[ExperimentResults], list[FigureMaker]]
+    related: Callable[[ExperimentResults, Sequence[ExperimentResults]], list[Table]] = _no_tables
+
+
+def _exp2_related(e: ExperimentResults, found: Sequence[ExperimentResults]) -> list[Table]:
+    levels = tables.decay_levels_table(e, found)
+    return [] if levels is None else [levels]
 
 
 def _exp1(table: str, fig: str, coords: bool) -> ExperimentSpec:
@@ -257,6 +269,7 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         reproduces="Fig. 5",
         tables=lambda e: [tables.fig5_table(e), tables.fig5_claims(e)],
         figures=_exp2_figures,
+        related=_exp2_related,
     ),
     "exp3": ExperimentSpec(
         title="Experiment 3 — case sharing over team sizes and grid sizes",
@@ -509,7 +522,8 @@ def build_report(
             f"Collisions on a case's action by episode after each shift ({e.name}; beyond the "
             "paper)",
         )
-        for table in [*spec.tables(e), adaptation, *([stale] if stale.rows else [])]:
+        own_tables = [*spec.tables(e), *spec.related(e, experiments)]
+        for table in [*own_tables, adaptation, *([stale] if stale.rows else [])]:
             sections += _write_table(table, out, written, "###")
             made[table.name] = table
         if figures_too:

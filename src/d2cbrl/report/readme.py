@@ -7,6 +7,7 @@ what the command makes of the committed results. KEY is ``exp1-<profile>`` (``ex
 for ``results/quick``; the profile from the experiments' ``sweep.json``) for the results
 table, ``table1-claims-<profile>`` / ``table2-claims-<profile>`` for the claims tables,
 ``fig5-<profile>`` / ``fig5-claims-<profile>`` for Experiment 2's table and claims (Fig. 5),
+``fig5-levels-<profile>`` for its δ⁰ beside Experiment 1's (where the folder has both),
 ``fig6-<profile>`` / ``fig6-claims-<profile>`` for Experiment 3's (Fig. 6),
 ``<study>-<profile>`` for each study beyond the paper (:data:`STUDIES`; one row per condition)
 and ``exp-sharing-poi-<profile>`` for its probabilities of improvement, and
@@ -70,6 +71,13 @@ def blocks(
                 found[f"{key}{suffix}"] = tables.render_markdown(
                     make(shown) if made is None else made, title=False
                 )
+    exp2 = by_name.get("exp2")
+    if exp2 is not None:  # Fig. 5 beside the other δ⁰ of its setting (exp1-nocoords' 0.1)
+        levels = built.get("fig5_levels")
+        if levels is None:
+            levels = tables.decay_levels_table(exp2, experiments)
+        if levels is not None:
+            found[f"fig5-levels{_suffix([exp2])}"] = tables.render_markdown(levels, title=False)
     for name in STUDIES:  # the studies beyond the paper (issue 10)
         study = by_name.get(name)
         if study is not None:

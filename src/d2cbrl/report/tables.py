@@ -16,6 +16,7 @@ builder                what
 :func:`claims_table`   the relative claims of the paper's text (−71.7 % steps, …) vs. ours
 :func:`fig5_table`     Fig. 5: stored cases, reward, success per algorithm × δ⁰
 :func:`fig5_claims`    Fig. 5's 125.3 → 41.3 (3.03×) stored-case reduction vs. ours
+:func:`decay_levels_table`  Fig. 5's δ⁰ ∈ {0, 0.3} beside other experiments' runs of the setting
 :func:`fig6_table`     Fig. 6: reward and success per N × G, with / without sharing
 :func:`fig6_claims`    Fig. 6's "consistent gains, growing with N and G" over the cells
 :func:`summary_table`  any other experiment: every metric per condition
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import json
 import math
 import re
 import zlib
@@ -64,6 +66,7 @@ __all__ = [
     "bootstrap_rng",
     "claims_table",
     "conditions_table",
+    "decay_levels_table",
     "fig5_claims",
     "fig5_table",
     "fig6_claims",
@@ -943,6 +946,60 @@ def fig5_table(experiment: ExperimentResults) -> Table:
             "Paper: only Fig. 5a's stored-case averages of D²CBRL-DQN are printed (§VI-C), "
             "without saying per agent or for the team (shown beside per agent); Fig. 5b has no "
             "numbers in the text.",
+        ),
+    )
+
+
+def _without_delta_zero(condition: Condition) -> str:
+    data = json.loads(condition.uid)
+    del data["cbr"]["delta_zero"]
+    return json.dumps(data, sort_keys=True)
+
+
+def decay_levels_table(
+    experiment: ExperimentResults, others: Sequence[ExperimentResults]
+) -> Table | None:
+    """Experiment 2's δ⁰ levels beside those of the same setting in ``others``: a condition of
+    another experiment joins when its config differs from one of ``experiment``'s only in
+    ``cbr.delta_zero`` (Experiment 1 without coordinates runs exp2's setting at DESIGN's
+    δ⁰ = 0.1, with the same seeds and so the same layouts). Rows per learner in δ⁰ order; None
+    when no other experiment holds such a condition (the table would repeat Fig. 5's)."""
+    settings = {_without_delta_zero(c) for c in experiment.conditions}
+    levels = [(c, experiment.name) for c in experiment.conditions]
+    for other in others:
+        if other.name == experiment.name:
+            continue
+        levels += [
+            (c, other.name)
+            for c in other.conditions
+            if c.key.algo in _CASE_LEARNERS and _without_delta_zero(c) in settings
+        ]
+    if len(levels) == len(experiment.conditions):
+        return None
+    levels.sort(key=lambda item: (item[0].key.sort_key(), item[1]))
+    conditions = [
+        dataclasses.replace(
+            c,
+            label=f"{algo_label(c.key.algo, c.key.sharing)}, δ⁰={c.key.delta_zero:g} ({name})",
+        )
+        for c, name in levels
+    ]
+    return _long_table(
+        "fig5_levels",
+        "Fig. 5 beside the other δ⁰ of its setting in these results (beyond the paper)",
+        conditions,
+        (
+            "stored_cases",
+            "stored_cases_team",
+            "success_rate",
+            "average_reward",
+            "recovery_after_shift",
+        ),
+        notes=(
+            "Each condition's runs as its own experiment reports them (same numbers and CIs); "
+            "the experiment in brackets. Experiment 1 without coordinates is Experiment 2's "
+            "setting at DESIGN's δ⁰ = 0.1 (the paper's parameter list), with the same seeds "
+            "and so the same layouts.",
         ),
     )
 

@@ -1,0 +1,60 @@
+"""Fig. 5 beside the other δ⁰ of its setting: Experiment 1 without coordinates is exp2's
+setting at δ⁰ = 0.1, and the report shows its case learners between exp2's 0 and 0.3."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from d2cbrl.report import build_report, readme, tables
+from d2cbrl.report.conditions import load_experiment, load_results
+
+
+def _by_label(table: tables.Table) -> dict[str, list[str]]:
+    rows: dict[str, list[str]] = {}
+    metric = ""
+    for row in table.rows:
+        metric = row[0] or metric
+        if metric == "Success Rate (%)":
+            rows.setdefault(row[1], list(row))
+    return rows
+
+
+def test_exp1_nocoords_case_learners_join_as_delta_zero_0_1(results_dir: Path) -> None:
+    found = load_results(results_dir)
+    exp2 = next(e for e in found if e.name == "exp2")
+    table = tables.decay_levels_table(exp2, found)
+    assert table is not None
+    labels = list(_by_label(table))
+    assert labels == [
+        "DQN_Sh(CBR), δ⁰=0 (exp2)",
+        "DQN_Sh(CBR), δ⁰=0.1 (exp1-nocoords)",
+        "DQN_Sh(CBR), δ⁰=0.3 (exp2)",
+        "D²CBRL-DQN, δ⁰=0 (exp2)",
+        "D²CBRL-DQN, δ⁰=0.1 (exp1-nocoords)",
+        "D²CBRL-DQN, δ⁰=0.3 (exp2)",
+    ]  # no IDQN (no case memory), nothing of exp1-coords (another setting), nor of exp3
+    nocoords = load_experiment(results_dir / "exp1-nocoords")
+    d2 = next(c for c in nocoords.conditions if c.key.algo == "d2cbrl")
+    success = [100 * run.summary["success_rate"] for run in d2.runs]
+    row = _by_label(table)["D²CBRL-DQN, δ⁰=0.1 (exp1-nocoords)"]
+    assert row[2] == str(len(d2.runs))
+    assert row[3] == f"{np.mean(success):.2f} ± {np.std(success, ddof=1):.1f}"
+
+
+def test_no_other_level_gives_no_table(results_dir: Path) -> None:
+    exp2 = load_experiment(results_dir / "exp2")
+    assert tables.decay_levels_table(exp2, [exp2]) is None
+
+
+@pytest.mark.parametrize("with_exp1", [True, False])
+def test_the_report_writes_the_levels_only_with_exp1(
+    results_dir: Path, tmp_path: Path, with_exp1: bool
+) -> None:
+    source = results_dir if with_exp1 else results_dir / "exp2"
+    build_report(source, tmp_path / "out", figures_too=False)
+    assert (tmp_path / "out" / "fig5_levels.md").exists() == with_exp1
+    found = readme.blocks_in((tmp_path / "out" / "readme_tables.md").read_text("utf-8"))
+    assert ("fig5-levels-smoke" in found) == with_exp1
