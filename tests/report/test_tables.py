@@ -394,3 +394,21 @@ def test_renderers_escape_and_align() -> None:
     assert tables.render_csv(table) == "a,flag,v\nx,true,0.1\ny,,1e-300\n"
     tex = tables.render_latex(table).splitlines()
     assert tex[tex.index("x & 1 \\\\") + 1] == "\\midrule"  # a rule between the two blocks
+
+
+def test_a_claim_is_computed_over_the_seeds_both_settings_hold(tmp_path: Path) -> None:
+    """δ⁰ = 0 has seeds 0–2, δ⁰ = 0.3 only 0–1: the claim (and its CI) use seeds 0–1, so a
+    third seed of one side alone cannot put our number outside its own CI."""
+    for seed, cases in ((0, 120.0), (1, 80.0), (2, 400.0)):
+        for delta_zero in (0.0, 0.3):
+            if seed == 2 and delta_zero:
+                continue
+            config = base_config(algo="d2cbrl", seed=seed, **{"cbr.delta_zero": delta_zero})
+            run = write_run(tmp_path / "exp2", config)
+            summary = json.loads((run / "summary.json").read_text())
+            summary["stored_cases"] = 40.0 if delta_zero else cases
+            (run / "summary.json").write_text(json.dumps(summary))
+    claims = tables.fig5_claims(load_experiment(tmp_path / "exp2"))
+    (row,) = [r for r in claims.data if r[0] == "Stored-case reduction, D²CBRL-DQN, δ⁰ = 0 → 0.3"]
+    assert row[4] == pytest.approx(100 / 40)  # (120 + 80) / 2 over 40, not (120 + 80 + 400) / 3
+    assert row[5] <= row[4] <= row[6] and row[7] == 2

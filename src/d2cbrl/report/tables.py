@@ -737,7 +737,9 @@ def _claim(
     """A claim row with the paired bootstrap CI (over the seeds both settings have) of
     ``kind`` ("reduction", "difference", "ratio" of ``baseline`` → ``ours``, or "value" of
     ``ours``) and its verdict; ``direction``: the claimed sign of the effect where the paper
-    gives words, not a number (:func:`claim_verdict`)."""
+    gives words, not a number (:func:`claim_verdict`). Ours is the same statistic over those
+    paired seeds (so it lies in its CI while some settings miss seeds); ``ours_value`` is used
+    only when no seed is paired."""
     y_seeds = _per_seed(ours, metric_id)
     x_seeds = y_seeds if kind == "value" else _per_seed(baseline, metric_id)
     seeds = sorted(set(x_seeds) & set(y_seeds))
@@ -751,6 +753,7 @@ def _claim(
         uid = "" if ours is None else ours.uid
         rng = bootstrap_rng(f"claim:{text}:{metric_id}", uid)
         low, high = metrics.paired_bootstrap_ci(x, y, statistic, rng, BOOTSTRAP_RESAMPLES)
+        ours_value = float(statistic(x, y))  # over the seeds its CI is over
     claimed = paper_text if isinstance(paper_text, float | int) else paper_derived
     holds = claim_verdict(
         None if claimed is None else float(claimed), low, high, len(seeds), _NULL[kind], direction
@@ -796,7 +799,8 @@ def _claims(name: str, title: str, rows: Sequence[ClaimRow], derived_header: str
         data_header=_CLAIM_COLUMNS,
         data=tuple(tuple(r) for r in rows),
         notes=(
-            "Ours: from the means over seeds of the table above. CI: percentile bootstrap over "
+            "Ours: from the means over the seeds both settings hold (those of the table "
+            "above once every setting has all its seeds). CI: percentile bootstrap over "
             "seeds, paired (a resample keeps each seed's runs of both settings together: they "
             "meet the same layouts). Holds?: a comparison holds when its CI lies on the "
             "claimed side of no effect (then: is the paper's value in our CI?); a value claim "
