@@ -119,6 +119,16 @@ def base_config(**changes: Any) -> TrainConfig:
     return TrainConfig().replace(**settings)
 
 
+def exp3_config(n_agents: int, grid_size: int, sharing: bool, seed: int) -> TrainConfig:
+    """A synthetic run of one Fig. 6 cell: D²CBRL-DQN with or without sharing."""
+    return base_config(
+        algo="d2cbrl",
+        sharing=sharing,
+        seed=seed,
+        **{"env.n_agents": n_agents, "env.grid_size": grid_size, "env.n_obstacles": 5},
+    )
+
+
 def write_sweep(experiment_dir: Path, name: str, configs: Sequence[TrainConfig]) -> None:
     """sweep.json as the sweep layer writes it (profile "smoke")."""
     atomic_write_json(
@@ -170,11 +180,5 @@ def make_results(root: Path) -> Path:
         for g in EXP3_G:
             for sharing in (True, False):
                 for s in SEEDS:
-                    config = base_config(
-                        algo="d2cbrl",
-                        sharing=sharing,
-                        seed=s,
-                        **{"env.n_agents": n, "env.grid_size": g, "env.n_obstacles": 5},
-                    )
-                    write_run(root / "exp3", config)
+                    write_run(root / "exp3", exp3_config(n, g, sharing, s))
     return root

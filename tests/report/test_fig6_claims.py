@@ -11,7 +11,7 @@ from scipy import stats
 
 from d2cbrl.report import build_report, readme, tables
 from d2cbrl.report.conditions import load_experiment
-from report.synthetic_results import base_config, write_run
+from report.synthetic_results import base_config, exp3_config, write_run
 
 N_VALUES, G_VALUES = (2, 4, 6), (10, 15, 20)
 
@@ -31,13 +31,7 @@ def _write_exp3(folder: Path, seeds: tuple[int, ...] = (0, 1)) -> None:
         for g in G_VALUES:
             for sharing in (True, False):
                 for seed in seeds:
-                    config = base_config(
-                        algo="d2cbrl",
-                        sharing=sharing,
-                        seed=seed,
-                        **{"env.n_agents": n, "env.grid_size": g, "env.n_obstacles": 5},
-                    )
-                    run = write_run(folder, config)
+                    run = write_run(folder, exp3_config(n, g, sharing, seed))
                     summary = json.loads((run / "summary.json").read_text())
                     summary["success_rate"] = _success(n, g, sharing, seed)
                     summary["average_reward"] = _reward(n, g, sharing, seed)

@@ -1075,13 +1075,19 @@ def fig5_claims(experiment: ExperimentResults) -> Table:
     )
 
 
+def _sharing_cells(experiment: ExperimentResults) -> dict[tuple[int, int, bool], Condition]:
+    """Fig. 6's cells: D²CBRL-DQN's conditions by (N, G, sharing), the first of any two."""
+    cells: dict[tuple[int, int, bool], Condition] = {}
+    for c in experiment.conditions:
+        if c.key.algo == "d2cbrl":
+            cells.setdefault((c.key.n_agents, c.key.grid_size, c.key.sharing), c)
+    return cells
+
+
 def fig6_table(experiment: ExperimentResults) -> Table:
     """Fig. 6 as numbers: reward and success rate (mean ± std over seeds) per N × G, with and
     without case sharing (D²CBRL-DQN runs only). The paper prints no numbers for Fig. 6."""
-    conditions = [c for c in experiment.conditions if c.key.algo == "d2cbrl"]
-    cells: dict[tuple[int, int, bool], Condition] = {}
-    for c in conditions:
-        cells.setdefault((c.key.n_agents, c.key.grid_size, c.key.sharing), c)
+    cells = _sharing_cells(experiment)
     reward, success = METRICS["average_reward"], METRICS["success_rate"]
     rows: list[tuple[str, ...]] = []
     data: list[tuple[Cell, ...]] = []
@@ -1115,7 +1121,7 @@ def fig6_table(experiment: ExperimentResults) -> Table:
             for cell in (on, off):
                 if cell is not None:
                     data.append(_data_row(cell, m, aggs[(m.id, cell.key.sharing)]))
-    ignored = len(experiment.conditions) - len(conditions)
+    ignored = sum(c.key.algo != "d2cbrl" for c in experiment.conditions)
     notes = [
         "Ours: mean ± sample std over seeds (as the paper's Fig. 6); IQM and 95 % CIs in the CSV."
         " The paper prints no numbers for Fig. 6.",
@@ -1154,10 +1160,7 @@ _FIG6_ALPHA = 0.05  # one-sided tests of the claims across cells
 def _sharing_gains(experiment: ExperimentResults, metric_id: str) -> list[tuple[int, int, float]]:
     """(N, G, gain) per cell of D²CBRL-DQN runs both with and without sharing: the mean over
     the seeds both hold (the same layouts) of sharing − no sharing."""
-    cells: dict[tuple[int, int, bool], Condition] = {}
-    for c in experiment.conditions:
-        if c.key.algo == "d2cbrl":
-            cells.setdefault((c.key.n_agents, c.key.grid_size, c.key.sharing), c)
+    cells = _sharing_cells(experiment)
     gains = []
     for n, g in sorted({(n, g) for n, g, _ in cells}):
         on = _per_seed(cells.get((n, g, True)), metric_id)
@@ -1233,25 +1236,20 @@ def _gain_claims(label: str, unit: str, gains: list[tuple[int, int, float]]) -> 
         xs = np.array([cell[axis] for cell in gains], dtype=float)
         text = f"{label} gain grows with {name}"
         paper_text = "“growing as N and G increase”"
-        if not enough or len(set(xs)) < MIN_CELLS_FOR_VERDICT:
-            why = f"n/a (< {MIN_CELLS_FOR_VERDICT} values of {name})" if enough else too_few
+        trend = (
+            metrics.rank_trend(xs, values)
+            if enough and len(set(xs)) >= MIN_CELLS_FOR_VERDICT
+            else None
+        )
+        if trend is None or math.isnan(trend.rho):
+            if not enough:
+                why = too_few
+            elif trend is None:
+                why = f"n/a (< {MIN_CELLS_FOR_VERDICT} values of {name})"
+            else:
+                why = "n/a (no variation)"
             claims.append(
                 _CellClaim(text, paper_text, _DASH, _DASH, why, "rho", "spearman_rho", None)
-            )
-            continue
-        trend = metrics.rank_trend(xs, values)
-        if math.isnan(trend.rho):
-            claims.append(
-                _CellClaim(
-                    text,
-                    paper_text,
-                    _DASH,
-                    _DASH,
-                    "n/a (no variation)",
-                    "rho",
-                    "spearman_rho",
-                    None,
-                )
             )
             continue
         claims.append(
