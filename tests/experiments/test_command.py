@@ -110,7 +110,7 @@ def test_list_with_a_profile_shows_every_run_and_what_varies(
     assert exp3[1].split()[:2] == ["every", "run:"]  # the fields every run of it sets
     for field in ("algo=d2cbrl", "episodes=45", "env.shift_every=15", "env.max_steps=50"):
         assert field in exp3[1].split()
-    header = ["run_id", "seed", "status", "sharing", "env.n_agents", "env.grid_size"]
+    header = ["run_id", "seed", "status", "env.n_agents", "env.grid_size", "sharing"]
     assert exp3[2].split() == header
 
 

@@ -32,7 +32,7 @@ PAPER = {  # DESIGN §4: axis values, seeds, and the fields every run of the exp
         {"episodes": 500, "env.n_agents": 2, "env.global_coords": False},
     ),
     "exp3": (
-        {"sharing": (True, False), "n_agents": (2, 4, 6, 8), "grid_size": (10, 15, 20, 25)},
+        {"n_agents": (2, 4, 6, 8), "grid_size": (10, 15, 20, 25), "sharing": (True, False)},
         15,
         {"algo": "d2cbrl", "episodes": 300, "env.n_obstacles": 20, "env.global_coords": False},
     ),
@@ -375,3 +375,20 @@ def test_variants_set_every_field_of_their_bundle() -> None:
     assert axis.label_of(axis.values[1]) == "b"
     assert Axis("n", "env.n_agents", (2,)).changes(2) == {"env.n_agents": 2}
     assert Axis("n", "env.n_agents", (2,)).fields == ("env.n_agents",)
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_exp3_starts_each_cells_two_runs_together(profile: str) -> None:
+    # The sweep starts a seed's runs longest first (stable: ties in grid order); with sharing
+    # the innermost axis, each (N, G) cell's on/off runs are neighbours in that start order,
+    # so a sweep stopped part-way leaves whole cells for Fig. 6's paired comparison.
+    from d2cbrl.experiments.sweep import _cost
+
+    runs = sorted(experiment_runs("exp3", profile), key=lambda r: (r.seed, -_cost(r)))
+    for on, off in zip(runs[::2], runs[1::2], strict=True):
+        assert (on.seed, on.config.env.n_agents, on.config.env.grid_size) == (
+            off.seed,
+            off.config.env.n_agents,
+            off.config.env.grid_size,
+        )
+        assert (on.config.sharing, off.config.sharing) == (True, False)

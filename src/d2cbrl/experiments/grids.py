@@ -14,7 +14,7 @@ experiment          grid (paper profile)                                   paper
 ``exp1-nocoords``   same, no coords, 500 episodes; × 5 seeds = 15 runs      table2, fig4a, fig4b
 ``exp2``            algo ∈ {dqn_sh_cbr, d2cbrl} × δ⁰ ∈ {0, 0.3}; 500 ep     fig5a, fig5b
                     × 15 seeds = 60 runs
-``exp3``            sharing ∈ {on, off} × N ∈ {2,4,6,8} × G ∈ {10,…,25};    fig6
+``exp3``            N ∈ {2,4,6,8} × G ∈ {10,…,25} × sharing ∈ {on, off};    fig6
                     300 ep × 15 seeds = 480 runs
 ==================  =====================================================  ===================
 
@@ -394,10 +394,13 @@ PAPER_EXPERIMENTS: dict[str, Experiment] = {
         description="D²CBRL-DQN with vs without case sharing over team size N × grid side G, "
         "no coordinates, 20 obstacles, 300 episodes",
         artefacts=("fig6",),
+        # sharing innermost: each (N, G) cell's two runs are adjacent, and so start together
+        # (the sweep starts a seed's runs longest first, ties in this order), so a sweep
+        # stopped part-way leaves whole cells — Fig. 6 compares within a cell
         axes=(
-            Axis("sharing", "sharing", (True, False)),
             Axis("n_agents", "env.n_agents", (2, 4, 6, 8)),
             Axis("grid_size", "env.grid_size", (10, 15, 20, 25)),
+            Axis("sharing", "sharing", (True, False)),
         ),
         profiles={
             "paper": Scale(
