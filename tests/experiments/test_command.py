@@ -28,6 +28,7 @@ def test_help_lists_every_flag() -> None:
     for flag in (
         "--profile",
         "--seeds",
+        "--where",
         "--out",
         "--executor",
         "--workers",
@@ -70,6 +71,17 @@ def test_list_shows_runs_per_profile_and_paper_artefacts(capsys: pytest.CaptureF
         (["exp2", "--executor", "ray", "--address", "nohost"], "is not HOST:PORT"),
         (["exp2", "--executor", "serial", "--workers", "2"], "--workers applies to"),
         (["exp2", "--list", "--seeds", "1", "1"], "seeds must be distinct"),
+        (["exp2", "--where", "env.n_agents"], "expected FIELD=VALUE, got 'env.n_agents'"),
+        (["exp2", "--where", "=2"], "expected FIELD=VALUE, got '=2'"),
+        (["exp2", "--where", "n_agents=2"], "--where n_agents=…: no config field 'n_agents'"),
+        (
+            ["exp2", "--where", "env.n_agents=4"],
+            "--where env.n_agents=4: no run of these experiments matches (env.n_agents ∈ {2})",
+        ),
+        (
+            ["exp3", "--where", "sharing=True", "--where", "sharing=False"],
+            "no run of these experiments matches (sharing ∈ {False, True})",
+        ),
     ],
 )
 def test_bad_values_exit_2_with_a_clear_message(
@@ -162,3 +174,42 @@ def test_a_failed_run_exits_1_and_names_its_error_file(
     assert str(tmp_path / "exp1-coords" / idqn.run_id / "error.txt") in out
     assert main([*argv, "--out", str(tmp_path), "--list"]) == 0
     assert "failed (see error.txt)" in capsys.readouterr().out
+
+
+def test_where_sweeps_and_lists_only_its_slice_of_the_grid(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    argv = ["sweep", "exp3", "--profile", "smoke", "--out", str(tmp_path)]
+    where = ["--where", "env.n_agents=2", "--where", "env.grid_size=6"]
+    assert main([*argv, *where, "--list"]) == 0
+    listed = capsys.readouterr().out
+    every = experiment_runs("exp3", "smoke")
+    inside = [r for r in every if (r.config.env.n_agents, r.config.env.grid_size) == (2, 6)]
+    assert [r.config.sharing for r in inside] == [True, False]
+    assert "exp3 (smoke profile, 2 runs, seeds 0)" in listed
+    assert all((r.run_id in listed) == (r in inside) for r in every)
+    assert main([*argv, *where, "--executor", "serial", "--no-progress"]) == 0
+    assert "2 runs in" in capsys.readouterr().out
+    trained = {p.name for p in (tmp_path / "exp3").iterdir() if (p / "summary.json").exists()}
+    assert trained == {r.run_id for r in inside}
+    sweep = (tmp_path / "exp3" / "sweep.json").read_text()
+    assert all((r.run_id in sweep) == (r in inside) for r in every)  # a later slice adds more
+    # Another slice of the same folder: the run it shares with the first is finished.
+    assert main([*argv, "--where", "sharing=False", "--list"]) == 0
+    listing = capsys.readouterr().out
+    assert "exp3 (smoke profile, 16 runs, seeds 0)" in listing
+    assert listing.count(" finished ") == 1
+    # A float field matches as --list prints it.
+    exp2 = ["sweep", "exp2", "--profile", "smoke", "--out", str(tmp_path), "--list"]
+    assert main([*exp2, "--where", "cbr.delta_zero=0.3"]) == 0
+    assert "exp2 (smoke profile, 2 runs, seeds 0)" in capsys.readouterr().out
+
+
+def test_the_command_that_continues_a_slice_keeps_its_where() -> None:
+    from d2cbrl.cli import _build_parser
+    from d2cbrl.experiments.command import _rerun_command
+
+    argv = ["sweep", "exp3", "--seeds", "0", "--where", "env.n_agents=2", "--where", "sharing=True"]
+    rerun = _rerun_command(_build_parser().parse_args(argv))
+    assert rerun.startswith("d2cbrl sweep exp3 --profile paper --seeds 0 ")
+    assert " --where env.n_agents=2 --where sharing=True " in rerun

@@ -7,6 +7,7 @@
     d2cbrl sweep exp1-coords --profile quick --workers 2   # Table I / Fig. 3 in minutes
     d2cbrl sweep exp3 --executor ray --address auto        # Fig. 6 on a Ray cluster
     d2cbrl sweep exp1-coords --list --profile quick        # its runs and their status
+    d2cbrl sweep exp3 --seeds 0 --where env.n_agents=2    # a slice of a grid: N = 2 only
 
 Rerunning an interrupted command continues it: finished runs are skipped, the others resume
 from their last checkpoint. Every error is ``d2cbrl sweep: error: …`` with exit status 2,
@@ -66,6 +67,13 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
+def _condition(text: str) -> tuple[str, str]:
+    field, sep, value = text.partition("=")
+    if not sep or not field or not value:
+        raise argparse.ArgumentTypeError(f"expected FIELD=VALUE, got {text!r}")
+    return field, value
+
+
 def register(sub: Any) -> None:
     """Add ``d2cbrl sweep`` to the ``d2cbrl`` parser's subcommands."""
     names = ", ".join(ALL_EXPERIMENTS)
@@ -97,6 +105,16 @@ def register(sub: Any) -> None:
         default=None,
         metavar="S",
         help="run these seeds instead of the profile's 0 … k−1",
+    )
+    parser.add_argument(
+        "--where",
+        type=_condition,
+        action="append",
+        default=None,
+        metavar="FIELD=VALUE",
+        help="only the runs whose config field FIELD (dotted, as --list shows it) is VALUE, "
+        "e.g. --where env.n_agents=2; repeat to require several (a slice of a grid, for one "
+        "machine or session of many)",
     )
     parser.add_argument(
         "--out", type=Path, default=Path("results"), help="results folder (default: results)"
@@ -244,6 +262,8 @@ def _handle(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         runs = [run for name in names for run in experiment_runs(name, profile, args.seeds)]
     except ValueError as error:
         parser.error(str(error))
+    if args.where:
+        runs = _runs_where(runs, args.where, parser)
     if args.list:
         print(_runs_table(runs, args.out, profile))
         return 0
@@ -289,6 +309,8 @@ def _rerun_command(args: argparse.Namespace) -> str:
     words = ["d2cbrl", "sweep", *args.experiments, "--profile", args.profile or "paper"]
     if args.seeds is not None:
         words += ["--seeds", *map(str, args.seeds)]
+    for field, value in args.where or ():
+        words += ["--where", f"{field}={value}"]
     words += ["--out", str(args.out), "--executor", args.executor]
     if args.workers is not None:
         words += ["--workers", str(args.workers)]
@@ -394,6 +416,32 @@ def _flat(config: TrainConfig) -> dict[str, Any]:
 
 def _show(value: Any) -> str:
     return repr(round(value, 6)) if isinstance(value, float) else str(value)
+
+
+def _runs_where(
+    runs: Sequence[RunSpec], where: Sequence[tuple[str, str]], parser: argparse.ArgumentParser
+) -> list[RunSpec]:
+    """The runs whose every ``--where`` field shows (as ``--list`` prints it) the given value;
+    an unknown field, or a slice with no run, is an error naming it."""
+    known = _flat(TrainConfig())
+    for field, _ in where:
+        if field not in known:
+            parser.error(
+                f"--where {field}=…: no config field {field!r}; the fields are dotted as "
+                "--list shows them, e.g. env.n_agents, cbr.delta_zero, sharing"
+            )
+    flats = [_flat(run.config) for run in runs]
+    kept = [
+        run
+        for run, flat in zip(runs, flats, strict=True)
+        if all(_show(flat[field]) == value for field, value in where)
+    ]
+    if not kept:
+        asked = " ".join(f"{field}={value}" for field, value in where)
+        seen = {field: sorted({_show(flat[field]) for flat in flats}) for field, _ in where}
+        values = "; ".join(f"{field} ∈ {{{', '.join(v)}}}" for field, v in seen.items())
+        parser.error(f"--where {asked}: no run of these experiments matches ({values})")
+    return kept
 
 
 def _runs_table(runs: Sequence[RunSpec], out: Path, profile: str) -> str:
