@@ -114,3 +114,28 @@ def test_cells_missing_one_side_are_left_out(tmp_path: Path, sharing: bool) -> N
     write_run(tmp_path / "exp3", extra)  # N = 8 on one side only: not a cell
     rows = _rows(tables.fig6_claims(load_experiment(tmp_path / "exp3")))
     assert rows["Success rate: cells where sharing is better"][2] == "9 of 9"
+
+
+@pytest.mark.parametrize("seeds", [(0,), (0, 1)])
+def test_one_seed_per_cell_shows_its_value_without_a_spread(
+    tmp_path: Path, seeds: tuple[int, ...]
+) -> None:
+    """One seed has no spread: Fig. 6's table and heatmaps show the value alone, not "± 0.0";
+    two seeds show mean ± sample std."""
+    from d2cbrl.report import figures
+
+    _write_exp3(tmp_path / "exp3", seeds)
+    experiment = load_experiment(tmp_path / "exp3")
+    row = next(r for r in tables.fig6_table(experiment).rows if r[:2] == ("2", "10"))
+    # N = 2, G = 10, sharing: reward −120 (+ seed), success 40 + 2 + 1 (+ seed) %
+    if seeds == (0,):
+        assert row[2:] == ("1 / 1", "-120.00", "-100.00", "43.00", "40.00")
+    else:
+        assert row[2:] == ("2 / 2", "-119.50 ± 0.7", "-99.50 ± 0.7", "43.50 ± 0.7", "40.00 ± 0.0")
+    fig = figures.heatmap_figure(experiment, "average_reward", "Fig. 6a")
+    texts = [t.get_text() for ax in fig.axes[:2] for t in ax.texts]
+    assert len(texts) == 2 * len(N_VALUES) * len(G_VALUES)
+    assert ("-120.0" if seeds == (0,) else "-119.5\n± 0.7") in texts
+    assert all(("±" in t) == (len(seeds) > 1) for t in texts)
+    note = fig.get_supxlabel()
+    assert ("one seed's value" in note) == (seeds == (0,))

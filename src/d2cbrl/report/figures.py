@@ -529,7 +529,8 @@ def fig5b_figure(experiment: ExperimentResults, title: str) -> Figure:
 def _heat_grid(
     conditions: Sequence[Condition], metric_id: str, sharing: bool, ns: list[int], gs: list[int]
 ) -> tuple[FloatArray, FloatArray]:
-    """(mean, std) over seeds per (N, G) cell; NaN where there is no finished run."""
+    """(mean, std) over seeds per (N, G) cell; NaN where there is no finished run (both) or
+    one seed only (the std: no spread from one value)."""
     mean = np.full((len(ns), len(gs)), np.nan)  # (n_N, n_G)
     std = np.full((len(ns), len(gs)), np.nan)
     for c in conditions:
@@ -538,7 +539,8 @@ def _heat_grid(
         agg = aggregate(c, METRICS[metric_id])
         if agg is not None:
             i, j = ns.index(c.key.n_agents), gs.index(c.key.grid_size)
-            mean[i, j], std[i, j] = agg.mean, agg.std
+            mean[i, j] = agg.mean
+            std[i, j] = agg.std if agg.n > 1 else np.nan
     return mean, std
 
 
@@ -574,7 +576,8 @@ def heatmap_figure(experiment: ExperimentResults, metric_id: str, title: str) ->
                 ax.text(
                     j,
                     i,
-                    f"{mean[i, j]:.1f}{unit}\n± {std[i, j]:.1f}",
+                    f"{mean[i, j]:.1f}{unit}"
+                    + (f"\n± {std[i, j]:.1f}" if np.isfinite(std[i, j]) else ""),
                     ha="center",
                     va="center",
                     fontsize=8.5,
@@ -592,9 +595,14 @@ def heatmap_figure(experiment: ExperimentResults, metric_id: str, title: str) ->
     assert image is not None
     fig.colorbar(image, ax=list(axes), label=metric.label, shrink=0.95, pad=0.02)
     counts = sorted({len(c.runs) for c in conditions})
-    seeds = "/".join(map(str, counts)) + " seed" + ("" if counts == [1] else "s")
+    if counts == [1]:
+        cells = "each cell: one seed's value"
+    else:
+        cells = (
+            f"each cell: mean ± std over {'/'.join(map(str, counts))} seeds (one seed: its value)"
+        )
     fig.supxlabel(
-        f"D²CBRL-DQN; each cell: mean ± std over {seeds}; — : no finished run",
+        f"D²CBRL-DQN; {cells}; — : no finished run",
         fontsize=8.5,
         color=_NOTE_COLOUR,
     )

@@ -408,8 +408,12 @@ def _num(value: float, digits: int) -> str:
 
 
 def _mean_std(agg: metrics.SeedAggregate | None, digits: int) -> str:
+    """Mean ± sample std, or the value alone from one seed (no spread; the tables that use it
+    have a seeds column)."""
     if agg is None:
         return _DASH
+    if agg.n == 1:
+        return _num(agg.mean, digits)
     return f"{_num(agg.mean, digits)} ± {_num(agg.std, max(digits - 1, 1))}"
 
 
