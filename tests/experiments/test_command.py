@@ -145,7 +145,9 @@ def test_a_smoke_sweep_reports_its_groups_then_skips_on_rerun(
     assert f"results: {tmp_path / 'exp1-coords'}" in out
     assert "3 runs in" in out and "3 trained" in out
     for algo in ("idqn", "dqn_sh_cbr", "d2cbrl"):
-        assert f"exp1-coords  algo={algo}: 1/1 seeds  success " in out
+        line = next(li for li in out.splitlines() if f"exp1-coords  algo={algo}: " in li)
+        assert line.startswith(f"  exp1-coords  algo={algo}: 1/1 seeds  success ")
+        assert "±" not in line  # one seed: its value, no spread
     assert main(argv) == 0
     assert "0 trained, 3 had finished before, 0 failed" in capsys.readouterr().out
     assert main([*argv, "--list"]) == 0

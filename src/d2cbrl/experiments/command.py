@@ -486,7 +486,7 @@ def _mean_std(values: Sequence[float | None]) -> str:
     from d2cbrl.metrics import mean_std
 
     mean, std = mean_std(present)
-    return f"{mean:.2f} ± {std:.2f}"
+    return f"{mean:.2f}" if len(present) == 1 else f"{mean:.2f} ± {std:.2f}"  # 1 seed: no spread
 
 
 def _report(result: SweepResult, seconds: float) -> str:
