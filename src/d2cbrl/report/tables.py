@@ -1127,8 +1127,8 @@ def fig6_table(experiment: ExperimentResults) -> Table:
                     data.append(_data_row(cell, m, aggs[(m.id, cell.key.sharing)]))
     ignored = sum(c.key.algo != "d2cbrl" for c in experiment.conditions)
     notes = [
-        "Ours: mean ± sample std over seeds (as the paper's Fig. 6; one seed: its value); IQM and 95 % CIs in the CSV."
-        " The paper prints no numbers for Fig. 6.",
+        "Ours: mean ± sample std over seeds (as the paper's Fig. 6; one seed: its value); IQM "
+        "and 95 % CIs in the CSV. The paper prints no numbers for Fig. 6.",
         "Sharing better than no sharing (mean): "
         f"reward in {wins['average_reward'][0]}/{wins['average_reward'][1]} (N, G) cells, "
         f"success rate in {wins['success_rate'][0]}/{wins['success_rate'][1]} "
