@@ -1685,13 +1685,6 @@ STUDY_README_EXTRA: dict[str, tuple[str, ...]] = {
 }
 
 
-def _plain(agg: metrics.SeedAggregate | None) -> str:
-    """Mean ± sample std, or the value alone from one seed (the table has a seeds column)."""
-    if agg is None:
-        return _DASH
-    return _num(agg.mean, 1) if agg.n == 1 else f"{_num(agg.mean, 1)} ± {_num(agg.std, 1)}"
-
-
 def readme_study_table(experiment: ExperimentResults) -> Table:
     """A study as the README shows it: one row per condition, its seeds, and mean ± sample std
     over seeds of :data:`STUDY_README_METRICS` (and the study's own columns); one seed's value
@@ -1700,7 +1693,7 @@ def readme_study_table(experiment: ExperimentResults) -> Table:
     rows = []
     for condition in experiment.conditions:
         aggs = [aggregate(condition, METRICS[m]) for m in metric_ids]
-        rows.append((condition.label, _seed_count(aggs), *(_plain(a) for a in aggs)))
+        rows.append((condition.label, _seed_count(aggs), *(_mean_std(a, 1) for a in aggs)))
     return Table(
         name=f"readme_{experiment.name}",
         title=f"{experiment.name} (README)",
