@@ -1,6 +1,6 @@
 """How often a case stored at one cell can be retrieved at another, by grid size.
 
-Run ``python docs/view_aliasing.py`` (about 1 min). Without coordinates a case's problem is the
+Run ``python docs/view_aliasing.py`` (a few seconds). Without coordinates a case's problem is the
 agent's 9×9 view and retrieval accepts the nearest case closer than ε_d (1.5: up to two cells
 differ). For the paper's 20 obstacles on G × G grids it draws layouts as a run does (uniform
 obstacles and target, a path from every start) and, for every free cell b of a layout, asks
@@ -23,7 +23,7 @@ import itertools
 
 import numpy as np
 
-from d2cbrl.env.core import ViewChannel, padded_channels, view_at
+from d2cbrl.env.core import MOVES, ViewChannel, padded_channels, view_at
 from d2cbrl.env.layouts import Layout, sample_layout, sample_starts
 
 GRID_SIZES = (10, 15, 20, 25, 30)
@@ -37,7 +37,7 @@ SEED = 0
 
 def free_cells(layout: Layout) -> np.ndarray:
     """``(n, 2)`` cells an agent can stand on: neither obstacle nor target."""
-    free = ~layout.obstacles.copy()
+    free = ~layout.obstacles
     free[layout.target] = False
     return np.argwhere(free)
 
@@ -49,13 +49,11 @@ def views(layout: Layout, cells: np.ndarray, view_size: int = VIEW_SIZE) -> np.n
 
 
 def obstacle_moves(view_stack: np.ndarray) -> np.ndarray:
-    """``(n, 4)`` bool: the move up, down, left, right runs into an obstacle (the agent sits at
-    the centre of its view; a move off the grid is no collision: the agent just stays put)."""
-    centre = view_stack.shape[-1] // 2
-    neighbours = ((centre - 1, centre), (centre + 1, centre), (centre, centre - 1))
-    neighbours += ((centre, centre + 1),)
-    obstacle = view_stack[:, ViewChannel.OBSTACLE] > 0
-    return np.stack([obstacle[:, r, c] for r, c in neighbours], axis=1)
+    """``(n, 4)`` bool: each move of :data:`~d2cbrl.env.core.MOVES` (in Action order) runs into
+    an obstacle (the agent sits at the centre of its view; a move off the grid is no
+    collision: the agent just stays put)."""
+    rows, cols = (view_stack.shape[-1] // 2 + MOVES).T
+    return view_stack[:, ViewChannel.OBSTACLE, rows, cols] > 0
 
 
 def cell_aliasing(
@@ -69,7 +67,7 @@ def cell_aliasing(
     a_flat = a_views.reshape(len(a_cells), -1).astype(np.float64)
     b_flat = b_views.reshape(len(b_cells), -1).astype(np.float64)
     sq = (b_flat**2).sum(1)[:, None] + (a_flat**2).sum(1)[None, :] - 2.0 * b_flat @ a_flat.T
-    close = sq < epsilon_d * epsilon_d - 1e-9
+    close = sq < epsilon_d * epsilon_d  # retrieval's own test (exact: the terms are integers)
     if source is query:
         np.fill_diagonal(close, False)
     # a move without obstacle at a (a case there may hold it) but into one at b
