@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 
 import d2cbrl.experiments.sweep as sweep
-import d2cbrl.runs as runs
+import d2cbrl.provenance as provenance
 import d2cbrl.timings as timings
 import d2cbrl.training as training
 from d2cbrl.experiments.executors import SerialExecutor
@@ -164,11 +164,11 @@ def test_the_source_commit_is_read_once_per_process(monkeypatch: pytest.MonkeyPa
         head = "a" * 40 if len(calls) <= 2 else "b" * 40  # HEAD moves after the first read
         return subprocess.CompletedProcess(args, 0, head if "rev-parse" in args else "", "")
 
-    monkeypatch.setattr(runs.subprocess, "run", git)
-    runs.source_commit.cache_clear()
+    monkeypatch.setattr(provenance.subprocess, "run", git)
+    provenance.source_commit.cache_clear()
     try:
-        assert runs.source_commit() == "a" * 40
-        assert runs.source_commit() == "a" * 40
+        assert provenance.source_commit() == "a" * 40
+        assert provenance.source_commit() == "a" * 40
         assert len(calls) == 2  # rev-parse and status, once
     finally:
-        runs.source_commit.cache_clear()
+        provenance.source_commit.cache_clear()

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, get_args, get_origin, get_type_hints
 
+from d2cbrl import kernels
 from d2cbrl.config import TrainConfig, leaf_fields
 
 
@@ -135,6 +136,12 @@ def _build_parser() -> argparse.ArgumentParser:
     out.add_argument(
         "--resume", action="store_true", help="continue from the run's last checkpoint"
     )
+    out.add_argument(
+        "--allow-dirty",
+        action="store_true",
+        help="train a paper-profile run from a source tree that differs from its git commit "
+        "(the run records the commit with '+dirty' and the SHA-256 of the diff)",
+    )
     out.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default: 1)")
     out.add_argument("--gif", type=Path, default=None, help="also render the final policy to GIF")
     out.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -187,6 +194,12 @@ def _cmd_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
         check_record_episodes(args.record_episodes, config.episodes)
     except ValueError as error:
         parser.error(str(error))
+    if not args.allow_dirty:
+        from d2cbrl.experiments.command import paper_profile_experiment, require_clean_source
+
+        experiment = paper_profile_experiment(config)
+        if experiment is not None:
+            require_clean_source(parser, f"this is a run of {experiment} at the paper profile")
     if args.tensorboard is not None:
         from d2cbrl.monitor import require_tensorboard
 
@@ -257,6 +270,8 @@ def _main(argv: Sequence[str] | None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra:  # named by the subcommand that got them ("d2cbrl report: error: …")
         getattr(args, "subparser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
+    if not getattr(args, "native_kernels", None):
+        kernels.pin()  # before anything imports torch: the same bytes on every CPU
     if args.command == "train":
         return _cmd_train(args, args.subparser)
     if args.command == "render":

@@ -303,6 +303,14 @@ class TrainConfig(_Validated):
         "enters the run id",
         choices=("auto", "cpu", "cuda"),
     )
+    native_kernels: bool = _param(
+        False,
+        "--native-kernels",
+        "run this CPU's own torch kernels instead of the AVX2 ones pinned on every CPU "
+        "(faster on AVX-512, but other bytes than other machines: enters the run id; "
+        "d2cbrl.kernels)",
+        added=True,
+    )
     env: EnvConfig = field(default_factory=EnvConfig)
     dqn: DQNConfig = field(default_factory=DQNConfig)
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
@@ -338,7 +346,7 @@ class TrainConfig(_Validated):
         ``device`` enters it unless it is ``"cpu"``: a cuda run is a different result from a cpu
         run of the same config, and every cpu run keeps the id it had before the field existed.
         So do the fields marked ``added`` (``cbr.max_cases``, ``env.shift_schedule``,
-        ``agent_id``): only a value other than their default enters it.
+        ``agent_id``, ``native_kernels``, …): only a value other than their default enters it.
         """
         data = _id_data(TrainConfig, self.to_dict())
         if data["device"] == "cpu":

@@ -14,10 +14,8 @@ Checkpoints hold tensors and plain values only (:mod:`d2cbrl.checkpoint`,
 
 from __future__ import annotations
 
-import functools
 import importlib.metadata
 import platform
-import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,11 +23,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from d2cbrl import episodes
+from d2cbrl import episodes, kernels
 from d2cbrl.checkpoint import load_checkpoint, save_checkpoint
 from d2cbrl.config import TrainConfig
 from d2cbrl.io import atomic_write_json, read_json
 from d2cbrl.learners import Learner, make_learner
+from d2cbrl.provenance import source_commit, source_diff_sha256
 from d2cbrl.timings import machine_name
 
 CHECKPOINT_FORMAT = 2  # 2: episode rows with case_collisions and team_case_base_size
@@ -72,51 +71,75 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
-@functools.cache
-def source_commit() -> str | None:
-    """The git commit of the d2cbrl source that is running, with ``+dirty`` if its tracked
-    files differ from that commit; None outside a git checkout (e.g. an installed wheel).
-
-    Read once per process, at its first call (a sweep worker's is when it starts its first run,
-    right after it imported the code): a commit made in the checkout while a long sweep runs
-    is not the code its running processes imported, and must not be recorded as theirs."""
-    source = Path(__file__).resolve().parent
-
-    def git(*args: str) -> str:
-        done = subprocess.run(
-            ["git", *args], cwd=source, capture_output=True, text=True, timeout=10, check=True
-        )
-        return done.stdout.strip()
-
-    try:
-        commit = git("rev-parse", "HEAD")
-        dirty = git("status", "--porcelain", "--untracked-files=no", "--", str(source))
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return f"{commit}+dirty" if dirty else commit
-
-
 def machine() -> dict[str, str]:
     """The facts of this machine that a run's float results depend on: the CPU model and the
-    instruction set torch's CPU kernels dispatch to (``AVX2``, ``AVX512``, …). The same seed
-    gives byte-identical results on machines that agree here (and in thread count); an
-    AVX-512 machine rounds differently from an AVX2 one, and runs diverge after a few episodes
-    (README, "Reproducibility")."""
+    instruction set torch's CPU kernels dispatch to (``AVX2``, ``AVX512``, …; pinned to AVX2
+    unless the run asked for native kernels, :mod:`d2cbrl.kernels`)."""
     return {"cpu": machine_name(), "torch_cpu_capability": torch.backends.cpu.get_cpu_capability()}
 
 
-def write_config(run_dir: Path, config: TrainConfig) -> None:
-    """``config.json``: the validated config, its run id, the package versions, the git
-    commit of the source that produced the run and the :func:`machine` it ran on (at its last
-    start or resume)."""
+def segment(first_episode: int, kernels_in_force: dict[str, Any]) -> dict[str, Any]:
+    """One start or resume of a run: the first episode it trained, the source commit (and the
+    diff's hash when the tree was dirty), the machine and the kernels in force."""
+    entry: dict[str, Any] = {
+        "first_episode": first_episode,
+        "git_commit": source_commit(),
+        "machine": machine(),
+        "kernels": kernels_in_force,
+    }
+    diff = source_diff_sha256()
+    if diff is not None:
+        entry["source_diff_sha256"] = diff
+    return entry
+
+
+def _earlier_segments(run_dir: Path, first_episode: int) -> list[dict[str, Any]]:
+    """The segments of the episodes before ``first_episode``, from the run's ``config.json``
+    (none for a fresh start). A ``config.json`` written before segments were recorded gives
+    one entry with its commit and machine and ``first_episode`` None: the episodes before
+    the resume ran there, from an episode it did not record."""
+    path = run_dir / "config.json"
+    if first_episode == 0 or not path.exists():
+        return []
+    stored = read_json(path)
+    if "segments" not in stored:
+        return [
+            {
+                "first_episode": None,
+                "git_commit": stored.get("git_commit"),
+                "machine": stored.get("machine"),
+            }
+        ]
+    return [
+        s
+        for s in stored["segments"]
+        if s.get("first_episode") is None or s["first_episode"] < first_episode
+    ]
+
+
+def write_config(
+    run_dir: Path,
+    config: TrainConfig,
+    first_episode: int = 0,
+    kernels_in_force: dict[str, Any] | None = None,
+) -> None:
+    """``config.json``: the validated config, its run id, the package versions, and the
+    ``segments`` the run was trained in — one per start or resume (:func:`segment`), so that
+    a run made in pieces names every commit, machine and kernel setting it ran on. The top
+    level repeats the last segment's ``git_commit``, ``machine`` and ``kernels``."""
+    if kernels_in_force is None:
+        kernels_in_force = kernels.record(config.native_kernels)
+    latest = segment(first_episode, kernels_in_force)
     atomic_write_json(
         run_dir / "config.json",
         {
             "run_id": config.run_id(),
             "config": config.to_dict(),
             "versions": package_versions(),
-            "git_commit": source_commit(),
-            "machine": machine(),
+            "git_commit": latest["git_commit"],
+            "machine": latest["machine"],
+            "kernels": kernels_in_force,
+            "segments": [*_earlier_segments(run_dir, first_episode), latest],
         },
     )
 

@@ -21,7 +21,7 @@ from typing import Any, TypeVar
 import numpy as np
 import torch
 
-from d2cbrl import episodes, metrics
+from d2cbrl import episodes, kernels, metrics
 from d2cbrl.cbr import make_problem
 from d2cbrl.config import TrainConfig
 from d2cbrl.env import ShiftGrid
@@ -392,6 +392,7 @@ def train(
         raise ValueError("record_episodes needs out_dir (recordings live in the run folder)")
     if tensorboard is not None:
         require_tensorboard()
+    kernels.check(config.native_kernels)  # other kernels than asked for: fail before writing
     if threads is not None:
         torch.set_num_threads(threads)
     resolve_device(config.device)  # a device this machine lacks fails before anything is written
@@ -429,7 +430,7 @@ def _run_steps(
             checkpoint = run_dir / "checkpoint.pt"
             if resume and checkpoint.exists():
                 start, rows = restore_run_state(checkpoint, config, learner)
-            write_config(run_dir, config)
+            write_config(run_dir, config, start)
             episodes.write_episodes_csv(rows, run_dir / "episodes.csv")
 
         board = None
@@ -566,6 +567,10 @@ def train_many(
         _check_options(folder, checkpoint_every, resume, threads)
     if any(board is not None for board in boards):
         require_tensorboard()
+    if len({config.native_kernels for config in configs}) > 1:
+        raise ValueError("configs of train_many share one process: mixed native_kernels")
+    for config in configs[:1]:
+        kernels.check(config.native_kernels)
     if threads is not None:
         torch.set_num_threads(threads)
     for config in configs:

@@ -47,8 +47,8 @@ def test_list_shows_runs_per_profile_and_paper_artefacts(capsys: pytest.CaptureF
     assert main(["sweep", "--list"]) == 0
     lines = capsys.readouterr().out.splitlines()
     rows = {line.split()[0]: line.split() for line in lines[1:]}
-    assert rows["exp1-coords"][1:7] == ["15", "6", "3", "table1", "fig3a", "fig3b"]
-    assert rows["exp1-nocoords"][1:4] == ["15", "6", "3"]
+    assert rows["exp1-coords"][1:7] == ["15", "9", "3", "table1", "fig3a", "fig3b"]
+    assert rows["exp1-nocoords"][1:4] == ["15", "9", "3"]
     assert rows["exp2"][1:6] == ["60", "8", "4", "fig5a", "fig5b"]
     assert rows["exp3"][1:5] == ["480", "64", "32", "fig6"]
 
@@ -112,7 +112,9 @@ def test_list_with_a_profile_shows_every_run_and_what_varies(
     out = capsys.readouterr().out
     for name in ("exp1-coords", "exp1-nocoords", "exp2", "exp3"):
         runs = experiment_runs(name, "quick")
-        assert f"{name} (quick profile, {len(runs)} runs, seeds 0 1)" in out
+        seeds = " ".join(map(str, sorted({r.seed for r in runs})))
+        assert seeds == ("0 1 2" if name.startswith("exp1") else "0 1")
+        assert f"{name} (quick profile, {len(runs)} runs, seeds {seeds})" in out
         for run in runs:  # one line per run: id, seed, status, then its varying fields
             line = next(li for li in out.splitlines() if li.split()[:1] == [run.run_id])
             assert line.split() == [run.run_id, str(run.seed), "not", "started"] + [

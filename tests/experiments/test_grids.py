@@ -251,7 +251,8 @@ def test_issue10_studies_are_experiment_1_nocoords_with_their_axes(name: str, pr
         assert run.config.episodes == base.overrides["episodes"]
         assert not run.config.env.global_coords
     # The paper's default setting of each study is Experiment 1's own run (one id, one folder).
-    exp1 = {r.run_id for r in experiment_runs("exp1-nocoords", profile)}
+    seeds = {r.seed for r in runs}  # exp1 may have more seeds (quick: three)
+    exp1 = {r.run_id for r in experiment_runs("exp1-nocoords", profile) if r.seed in seeds}
     assert len(exp1 & {r.run_id for r in runs}) == {"exp-memory": 2}.get(name, 3) * base.seeds
 
 
@@ -355,7 +356,8 @@ def test_exp_sharing_is_six_learners_by_coords_by_team_size(profile: str) -> Non
         )
         assert c.exploration == base.exploration and c.dqn == base.dqn
     # The paper's setting of each learner is the run of exp1 (N = 2, same coordinates).
-    exp1 = {r.run_id for r in experiment_runs("exp1-nocoords", profile)}
+    seeds = {r.seed for r in runs}  # exp1 may have more seeds (quick: three)
+    exp1 = {r.run_id for r in experiment_runs("exp1-nocoords", profile) if r.seed in seeds}
     same = {
         r.run_id
         for r in runs

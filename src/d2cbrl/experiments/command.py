@@ -18,6 +18,7 @@ before anything is written; a run that fails makes the exit status 1; an interru
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import shlex
@@ -179,6 +180,18 @@ def register(sub: Any) -> None:
         "every 30 s otherwise) and the line per finished run",
     )
     parser.add_argument(
+        "--native-kernels",
+        action="store_true",
+        help="run each CPU's own torch kernels instead of the AVX2 ones pinned on every CPU "
+        "(faster on AVX-512, but bytes that differ across machines; enters every run id)",
+    )
+    parser.add_argument(
+        "--allow-dirty",
+        action="store_true",
+        help="run the paper profile from a source tree that differs from its git commit (each "
+        "run records the commit with '+dirty' and the SHA-256 of the diff)",
+    )
+    parser.add_argument(
         "--list",
         action="store_true",
         help="list the experiments (with names or --profile: every run, its varying config "
@@ -218,16 +231,41 @@ def _check_executor_flags(args: argparse.Namespace, parser: argparse.ArgumentPar
         parser.error("--workers applies to --executor local only")
 
 
+def require_clean_source(parser: argparse.ArgumentParser, why: str) -> None:
+    """Refuse (``parser.error``) a source tree whose tracked files differ from its commit:
+    ``why`` says what must be traceable to committed code. ``--allow-dirty`` skips this."""
+    from d2cbrl.provenance import source_commit
+
+    commit = source_commit()
+    if commit is not None and commit.endswith("+dirty"):
+        parser.error(
+            f"the d2cbrl source differs from its commit {commit.removesuffix('+dirty')[:12]} "
+            f"(git status), and {why}, which must be traceable to committed code: commit "
+            "first, or give --allow-dirty (the run then records the diff's SHA-256)"
+        )
+
+
+def paper_profile_experiment(config: TrainConfig) -> str | None:
+    """The experiment whose paper profile holds ``config`` (at any seed), else None."""
+    key = config.replace(seed=0, native_kernels=False).run_id()
+    for name, experiment in ALL_EXPERIMENTS.items():
+        if any(run.config.replace(seed=0).run_id() == key for run in experiment.runs("paper", [0])):
+            return name
+    return None
+
+
 def _make_executor(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Any:
+    from d2cbrl import kernels
     from d2cbrl.experiments import executors
 
+    environ = kernels.environment(args.native_kernels)
     if args.executor == "serial":
         return executors.SerialExecutor()
     if args.executor == "local":
-        return executors.LocalExecutor(args.workers)
+        return executors.LocalExecutor(args.workers, environ=environ)
     timeout = DEFAULT_RAY_TIMEOUT if args.ray_timeout is None else args.ray_timeout
     try:
-        return executors.RayExecutor(address=args.address, timeout=timeout)
+        return executors.RayExecutor(address=args.address, timeout=timeout, environ=environ)
     except (ImportError, ValueError) as error:
         parser.error(f"--executor ray: {error}")
 
@@ -262,6 +300,8 @@ def _handle(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         runs = [run for name in names for run in experiment_runs(name, profile, args.seeds)]
     except ValueError as error:
         parser.error(str(error))
+    if args.native_kernels:
+        runs = [dataclasses.replace(r, config=r.config.replace(native_kernels=True)) for r in runs]
     if args.where:
         runs = _runs_where(runs, args.where, parser)
     if args.list:
@@ -275,6 +315,8 @@ def _handle(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         except ImportError as error:
             parser.error(str(error))
     executor = _make_executor(args, parser)
+    if profile == "paper" and not args.allow_dirty:
+        require_clean_source(parser, "the runs are of the paper profile")
     from d2cbrl.experiments.sweep import run_sweep
 
     start = time.perf_counter()
@@ -324,6 +366,10 @@ def _rerun_command(args: argparse.Namespace) -> str:
         words += ["--checkpoint-every", str(args.checkpoint_every)]
     if args.tensorboard is not None:
         words += ["--tensorboard", str(args.tensorboard)]
+    if args.native_kernels:
+        words.append("--native-kernels")
+    if args.allow_dirty:
+        words.append("--allow-dirty")
     if args.no_progress:
         words.append("--no-progress")
     return shlex.join(words)

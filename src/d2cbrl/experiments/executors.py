@@ -29,6 +29,8 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from typing import Any, Generic, NamedTuple, Protocol, TypeVar
 
+from d2cbrl import kernels
+
 __all__ = ["Done", "Executor", "LocalExecutor", "RayExecutor", "SerialExecutor"]
 
 T = TypeVar("T")
@@ -76,14 +78,16 @@ def _check_positive(name: str, value: Any) -> int:
     return value
 
 
-def _init_worker() -> None:
-    """Set up a worker process: one torch thread, no SIGINT, exit with the parent.
+def _init_worker(environ: dict[str, str]) -> None:
+    """Set up a worker process: ``environ`` (the pinned CPU kernels, :mod:`d2cbrl.kernels`)
+    set before torch loads, one torch thread, no SIGINT, exit with the parent.
 
     The parent handles Ctrl-C and terminates its workers; a worker whose parent was killed
     (SIGKILL) exits on its own instead of finishing its run in the background, so that the
     rerun of the sweep is the only process writing to the run folders.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.environ.update(environ)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import torch
 
@@ -111,12 +115,17 @@ def _terminate_workers(pool: ProcessPoolExecutor) -> None:
 
 
 class LocalExecutor:
-    """A pool of ``workers`` spawned processes on this machine (default: one per CPU)."""
+    """A pool of ``workers`` spawned processes on this machine (default: one per CPU).
 
-    def __init__(self, workers: int | None = None) -> None:
+    ``environ``: variables each worker sets before it imports torch (default: the pinned CPU
+    kernels of :func:`d2cbrl.kernels.environment`; ``{}`` leaves the inherited environment).
+    """
+
+    def __init__(self, workers: int | None = None, environ: dict[str, str] | None = None) -> None:
         if workers is None:
             workers = os.cpu_count() or 1
         self.workers = _check_positive("workers", workers)
+        self.environ = kernels.environment() if environ is None else dict(environ)
 
     def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[Done[T, R]]:
         """Run the items on ``min(workers, len(items))`` fresh processes; none without items."""
@@ -127,6 +136,7 @@ class LocalExecutor:
             max_workers=min(self.workers, len(items)),
             mp_context=multiprocessing.get_context("spawn"),  # no fork of a torch-threaded parent
             initializer=_init_worker,
+            initargs=(self.environ,),
         )
         try:
             futures: dict[Future[R], T] = {pool.submit(fn, item): item for item in items}
@@ -164,7 +174,11 @@ class RayExecutor:
     """
 
     def __init__(
-        self, address: str | None = None, num_cpus_per_run: float = 1, timeout: float = 30.0
+        self,
+        address: str | None = None,
+        num_cpus_per_run: float = 1,
+        timeout: float = 30.0,
+        environ: dict[str, str] | None = None,
     ) -> None:
         if isinstance(num_cpus_per_run, bool) or not (
             isinstance(num_cpus_per_run, int | float) and num_cpus_per_run > 0
@@ -186,6 +200,9 @@ class RayExecutor:
         self.address = address
         self.num_cpus_per_run = num_cpus_per_run
         self.timeout = float(timeout)
+        # Set in every task's worker before it imports torch (its runtime_env): the pinned
+        # CPU kernels by default (d2cbrl.kernels), whatever the nodes' own environment holds.
+        self.environ = kernels.environment() if environ is None else dict(environ)
         self.cancelled = 0  # tasks cancelled when the last iteration stopped early
 
     @property
@@ -234,7 +251,10 @@ class RayExecutor:
             return
         self.connect()
         ray = self._ray
-        remote = ray.remote(num_cpus=self.num_cpus_per_run)(fn)
+        options: dict[str, Any] = {"num_cpus": self.num_cpus_per_run}
+        if self.environ:
+            options["runtime_env"] = {"env_vars": self.environ}
+        remote = ray.remote(**options)(fn)
         index = {remote.remote(item): i for i, item in enumerate(items)}
         pending = list(index)
         try:

@@ -27,12 +27,13 @@ same number of layouts and so of shifts per run):
 
 - ``paper``: DESIGN §4 exactly (the defaults of :class:`~d2cbrl.config.TrainConfig` are the
   paper's Section VI-A parameters).
-- ``quick``: minutes on a laptop. Two seeds, fewer episodes, a smaller grid with the paper's
-  obstacle density, a shorter horizon; ``shift_every`` shrinks with the episodes, and the ε
-  decay is raised to the power paper-episodes-per-layout / quick-episodes-per-layout, so that
-  ε reaches its floor at the same point of the first layout as in the paper (just before the
-  first shift) — after a shift, every learner must adapt without fresh random exploration,
-  as in the paper (timings: the README).
+- ``quick``: minutes on a laptop. Two seeds (three for Experiment 1, whose claims need three),
+  fewer episodes, a smaller grid with the paper's obstacle density, a shorter horizon;
+  ``shift_every`` shrinks with the episodes, and the ε decay is raised to the power paper-
+  episodes-per-layout / quick-episodes-per-layout, so that ε reaches its floor at the same
+  point of the first layout as in the paper (just before the first shift) — after a shift,
+  every learner must adapt without fresh random exploration, as in the paper (timings: the
+  README).
 - ``smoke``: seconds, for tests: an 8×8-ish grid, a 5×5 view, a few episodes, one seed, a tiny
   replay.
 
@@ -315,7 +316,7 @@ PAPER_EXPERIMENTS: dict[str, Experiment] = {
         profiles={
             "paper": Scale(5, {"episodes": 300, "env.n_agents": 2, "env.global_coords": True}),
             "quick": Scale(
-                2,
+                3,  # three seeds: the claims of Tables I–II need ≥ 3 for a verdict
                 {
                     **_QUICK_EXP12,
                     "episodes": 90,
@@ -343,7 +344,7 @@ PAPER_EXPERIMENTS: dict[str, Experiment] = {
         profiles={
             "paper": Scale(5, {"episodes": 500, "env.n_agents": 2, "env.global_coords": False}),
             "quick": Scale(
-                2,
+                3,  # as exp1-coords
                 {
                     **_QUICK_EXP12,
                     "env.n_agents": 2,

@@ -53,7 +53,7 @@ from d2cbrl.io import (
     run_folder_lock,
 )
 from d2cbrl.monitor import require_tensorboard
-from d2cbrl.runs import source_commit
+from d2cbrl.provenance import source_commit
 
 __all__ = ["ERROR_FILE", "SWEEP_FILE", "RunGroup", "RunOutcome", "SweepResult", "run_sweep"]
 

@@ -151,6 +151,8 @@ class ExperimentResults:
 def _condition_uid(config: TrainConfig) -> str:
     data = config.to_dict()
     del data["seed"]
+    if not data["native_kernels"]:  # joined the config after the reports were published: at
+        del data["native_kernels"]  # its default it keeps every condition's uid (and bootstrap)
     return json.dumps(data, sort_keys=True, separators=(",", ":"))
 
 
