@@ -33,6 +33,21 @@ def register(sub: Any) -> None:
     parser.add_argument(
         "--no-figures", action="store_true", help="write the tables and report.md only"
     )
+    parser.add_argument(
+        "--pages",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="also write the documentation's results pages of RESULTS' profile into DIR "
+        "(docs/results in this repository), rendered from the report's files",
+    )
+    parser.add_argument(
+        "--templates",
+        type=Path,
+        default=Path("docs/templates/results"),
+        metavar="DIR",
+        help="the page templates, one folder per profile (default: %(default)s)",
+    )
 
     def handler(args: argparse.Namespace, _main_parser: argparse.ArgumentParser) -> int:
         return _cmd_report(args, parser)  # errors show this subcommand's usage
@@ -46,12 +61,18 @@ def _cmd_report(args: argparse.Namespace, parser: argparse.ArgumentParser) -> in
 
     out = args.out if args.out is not None else args.results / "report"
     try:
+        if args.pages is not None:  # checked before the report is built
+            from d2cbrl.report import pages
+
+            profile = pages.profile_of(args.results)
         paths = build_report(
             args.results,
             out,
             figures_too=not args.no_figures,
             log=lambda line: print(line, file=sys.stderr),
         )
+        if args.pages is not None:
+            paths += pages.write_pages(out, args.templates, args.pages, profile)
     except (ValueError, OSError) as error:  # bad paths, no finished run, unwritable output
         parser.error(str(error))
     for path in paths:
