@@ -1,21 +1,26 @@
-"""The README's results tables are what `d2cbrl report` makes of the committed results.
+"""The README's results table, the documentation's results pages and the committed reports are
+what `d2cbrl report` makes of the committed results.
 
-Each ``<!-- results:exp1-PROFILE:begin/end -->`` block of the README must equal, byte for
-byte, the same block of ``readme_tables.md`` built from ``results/PROFILE/``. To update the
-README after new results: ``d2cbrl report results/quick --out /tmp/r --no-figures`` and paste
-the block of ``/tmp/r/readme_tables.md`` (or use ``d2cbrl.report.readme.replace_blocks``).
+Each ``<!-- results:KEY-PROFILE:begin/end -->`` block of the README must equal, byte for byte,
+the same block of ``readme_tables.md`` built from ``results/PROFILE/``; each page of
+``docs/results/`` rendered from a template in ``docs/templates/results/PROFILE/`` must equal
+what ``d2cbrl report results/PROFILE --pages docs/results`` writes; and neither the README nor
+a page template types a result by hand. To update them after new results:
+``d2cbrl report results/PROFILE --out results/PROFILE/report --pages docs/results`` and paste
+the README's block from ``readme_tables.md`` (or use ``d2cbrl.report.readme.replace_blocks``).
 """
 
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from d2cbrl.report import build_report, readme, tables
+from d2cbrl.report import build_report, pages, readme, tables
 from d2cbrl.report.conditions import load_experiment
 from report.synthetic_results import make_results
 
@@ -23,9 +28,16 @@ ROOT = Path(__file__).resolve().parents[1]
 README_BLOCKS = readme.blocks_in((ROOT / "README.md").read_text(encoding="utf-8"))
 
 
-def test_the_readme_marks_its_quick_results_table() -> None:
-    assert "exp1-quick" in README_BLOCKS
-    assert README_BLOCKS["exp1-quick"].startswith("| algorithm")
+TEMPLATES = ROOT / "docs" / "templates" / "results"
+PAGES = ROOT / "docs" / "results"
+TEMPLATED = sorted(
+    (path.parent.name, path.name) for path in TEMPLATES.glob("*/*.md")
+)  # (profile, page)
+
+
+def test_the_readme_marks_its_results_table_at_the_papers_sizes() -> None:
+    assert list(README_BLOCKS) == ["exp1-paper"]
+    assert README_BLOCKS["exp1-paper"].startswith("| algorithm")
 
 
 @pytest.fixture(scope="module")
@@ -136,3 +148,54 @@ def test_a_committed_report_is_what_report_makes_of_the_committed_results(
                 f"results/{profile}/report/{name} differs from what `d2cbrl report "
                 f"results/{profile} --out results/{profile}/report` makes: rebuild it"
             )
+
+
+def test_every_experiment_of_the_committed_results_has_a_page() -> None:
+    names = {page for _, page in TEMPLATED}
+    assert {"exp1.md", "exp2.md", "exp3.md", "readings.md"} <= names
+    assert {f"{study}.md" for study in readme.STUDIES} <= names
+    assert len(names) == len(TEMPLATED), "two profiles' templates write the same page"
+
+
+@pytest.mark.parametrize(("profile", "page"), TEMPLATED)
+def test_a_results_page_is_what_report_makes_of_the_committed_results(
+    profile: str, page: str, built: Callable[[str], Path], tmp_path: Path
+) -> None:
+    made = pages.write_pages(built(profile), TEMPLATES, tmp_path, profile)
+    assert tmp_path / page in made
+    committed = PAGES / page
+    assert committed.is_file(), f"docs/results/{page} is missing: run d2cbrl report --pages"
+    assert (tmp_path / page).read_text("utf-8") == committed.read_text("utf-8"), (
+        f"docs/results/{page} differs from what `d2cbrl report results/{profile} --pages "
+        f"docs/results` makes of the committed runs: rebuild it"
+    )
+
+
+def test_every_generated_page_has_its_template() -> None:
+    generated = sorted(
+        path.name
+        for path in PAGES.glob("*.md")
+        if path.read_text("utf-8").startswith(pages.HEADER.split("{", 1)[0])
+    )
+    assert generated == sorted(page for _, page in TEMPLATED)
+
+
+#: Values of parameters (ε_d, δ⁰, drop rates, …), not results: prose may type them.
+PARAMETERS = {"0.01", "0.1", "0.25", "0.3", "0.5", "0.75", "0.8", "1.0", "1.5", "2.5"}
+_NOT_PROSE = re.compile(
+    r"```.*?```|`[^`\n]*`|\{\{.*?\}\}|\{%.*?%\}|"
+    r"<!-- (?P<key>[\w:.-]+):begin -->.*?<!-- (?P=key):end -->",
+    re.DOTALL,
+)
+
+
+@pytest.mark.parametrize(
+    "path", [ROOT / "README.md", *sorted(TEMPLATES.glob("*/*.md"))], ids=lambda p: p.name
+)
+def test_prose_types_no_result_by_hand(path: Path) -> None:
+    """Every decimal in the README's and the page templates' prose is a parameter's value;
+    a result comes from a generated block or a ``{{ … }}`` cell of a report table."""
+    # (the view-aliasing block of exp3.md is docs/view_aliasing.py's output, checked by its test)
+    prose = _NOT_PROSE.sub("", path.read_text("utf-8"))
+    typed = sorted(set(re.findall(r"(?<![\w.])\d+\.\d+(?![\w.])", prose)) - PARAMETERS)
+    assert typed == [], f"{path.relative_to(ROOT)} types these numbers by hand: {typed}"

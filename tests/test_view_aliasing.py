@@ -3,7 +3,10 @@ into an obstacle (the README's explanation of Experiment 3's stale-case collisio
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+import pytest
 import view_aliasing as va
 
 from d2cbrl.env.layouts import Layout
@@ -73,3 +76,16 @@ def test_obstacle_moves_reads_the_obstacles_around_the_centre_not_the_grid_edge(
         [False, False, True, False],
         [False, False, False, False],
     ]
+
+
+@pytest.mark.slow
+def test_the_table_on_the_experiment_3_page_is_what_the_script_prints(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The page template quotes ``python docs/view_aliasing.py`` between markers (~15 s)."""
+    template = Path(__file__).resolve().parents[1] / "docs/templates/results/paper/exp3.md"
+    text = template.read_text(encoding="utf-8")
+    begin, end = "<!-- view-aliasing:begin -->\n", "<!-- view-aliasing:end -->"
+    quoted = text[text.index(begin) + len(begin) : text.index(end)]
+    va.main()
+    assert capsys.readouterr().out == quoted
