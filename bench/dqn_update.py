@@ -48,7 +48,7 @@ GRID_SIZE = 30
 AGENT_COUNTS = (1, 2, 4, 8)
 ROUNDS = 7  # interleaved timing rounds; the best is reported
 UPDATES_PER_ROUND = 15
-HYPER = DQNConfig()  # the paper's / DESIGN's values: batch 32, learning starts at 500
+HYPER = DQNConfig()  # the paper's values (docs/design.md#dqn): batch 32, learning starts at 500
 
 
 def network_flops_per_sample(view_size: int = VIEW_SIZE, n_actions: int = 4) -> dict[str, int]:

@@ -10,7 +10,7 @@ Row = dict[str, Any]
 
 
 def make_row(episode: int, agent: int, *, v1: bool = False, **overrides: Any) -> Row:
-    """A valid row of the current schema (``v1=True``: of the schema before issue 8);
+    """A valid row of the current schema (``v1=True``: of the schema before the added columns);
     overrides set the columns a test is about."""
     row: Row = {
         "episode": episode,

@@ -1,4 +1,5 @@
-"""Adaptation per shift (issue 10): recovery, zero-shot success, AUC20 and the post-shift
+"""Adaptation per shift (docs/design.md#adaptation): recovery, zero-shot success, AUC20 and the
+post-shift
 anatomy, on a hand-made table whose every expected value is worked out by hand below."""
 
 from __future__ import annotations

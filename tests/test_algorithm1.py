@@ -71,7 +71,7 @@ OPEN_FLOOR = """
 """
 
 
-# ---------------------------------------------------------------- loop erasure (issue 8)
+# ---------------------------------------------------------------- loop erasure
 
 
 @pytest.mark.parametrize(("erasure", "expected_len"), [("displacement", 8), ("view", 5)])
@@ -97,7 +97,7 @@ def test_loop_erasure_with_coordinates_is_by_problem_whatever_the_option() -> No
     assert len(learner.own_tcbs[0]) == 8  # the position makes every problem distinct
 
 
-# ---------------------------------------------------------------- collisions (issue 8)
+# ---------------------------------------------------------------- collisions
 
 WALL = """
     . . . . .
@@ -232,7 +232,8 @@ def test_messages_arrive_the_step_after_they_are_sent_before_that_steps_actions(
 
 
 def test_both_successful_agents_receive_the_others_path() -> None:
-    # The last finisher's broadcast is delivered before Retain (DESIGN §2, the default).
+    # The last finisher's broadcast is delivered before Retain
+    # (docs/design.md#messages-in-flight-at-the-episode-end, the default).
     config = tiny(episodes=15, **{"env.max_steps": 60})
     rows = train(config).episodes
     both = [

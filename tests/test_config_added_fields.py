@@ -1,4 +1,4 @@
-"""Config fields added after runs were published (issue 10): ``cbr.max_cases`` and
+"""Config fields added after runs were published: ``cbr.max_cases`` and
 ``env.shift_schedule``. At their defaults they leave every run id unchanged; set, they reach
 the component that reads them."""
 

@@ -214,7 +214,7 @@ def test_reader_rejects_a_bad_header(tmp_path: Path) -> None:
 
 
 def test_reader_rejects_malformed_rows(tmp_path: Path) -> None:
-    header = ",".join(V1_COLUMNS) + "\n"  # a file from before issue 8
+    header = ",".join(V1_COLUMNS) + "\n"  # a file from before the added columns
     good = "0,0,1.0,5,1,0,0,0,5,0,0,0,0,0.5,0.5,0,5\n"
     assert len(read_episodes_csv(write_text(tmp_path, header + good))) == 1
     short = good.rsplit(",", 1)[0] + "\n"

@@ -5,7 +5,8 @@ experiment grids build it from data, and ``config.json`` stores it. Every field 
 flag and help text, so the schema lives in exactly one place. Construction validates every value
 and raises a ``ValueError`` that names the field, before anything runs.
 
-The defaults are the paper's (Section VI-A) and DESIGN §1–2.
+The defaults are the paper's (Section VI-A) and the project's (docs/design.md#environment,
+docs/design.md#learners).
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args, get_origin, get_type_hints
 
-# The paper's three learners in the paper's order, then the two sharing baselines of issue 10
+# The paper's three learners in the paper's order, then the two sharing baselines beyond the paper
+# (docs/design.md#other-sharing-learners)
 # (transitions, parameters); the report sorts conditions in this order.
 ALGORITHMS = ("idqn", "dqn_sh_cbr", "d2cbrl", "shared_replay", "param_sharing")
 Algorithm = Literal["idqn", "dqn_sh_cbr", "d2cbrl", "shared_replay", "param_sharing"]
@@ -114,7 +116,7 @@ def _check_type(path: str, value: Any, hint: Any) -> None:
 
 @dataclass(frozen=True)
 class EnvConfig(_Validated):
-    """ShiftGrid parameters (DESIGN §1)."""
+    """ShiftGrid parameters (docs/design.md#environment)."""
 
     _prefix = "env."
     grid_size: int = _param(30, "--grid", "grid side G (G×G cells)")
@@ -156,7 +158,7 @@ class EnvConfig(_Validated):
 
 @dataclass(frozen=True)
 class DQNConfig(_Validated):
-    """Per-agent DQN hyper-parameters (DESIGN §2)."""
+    """Per-agent DQN hyper-parameters (docs/design.md#dqn)."""
 
     _prefix = "dqn."
     lr: float = _param(1e-3, "--lr", "Adam learning rate α")

@@ -1,8 +1,9 @@
-"""The episode table: its schema, its validation and ``episodes.csv`` (DESIGN §3).
+"""The episode table: its schema, its validation and ``episodes.csv`` (docs/design.md#metrics).
 
 The training loop logs one row per agent and episode with the columns of
 :data:`EPISODE_COLUMNS`. Files written before the two columns of :data:`ADDED_COLUMNS`
-(issue 8) hold the :data:`V1_COLUMNS`; both are read, and a table of either schema is valid
+(before ``case_collisions`` and ``team_case_base_size``) hold the :data:`V1_COLUMNS`; both are read,
+and a table of either schema is valid
 (the added columns are then absent, never invented).
 
 A table is validated once, where it enters — :func:`check_table` on rows or columns,
@@ -82,10 +83,11 @@ EPISODE_COLUMNS: tuple[str, ...] = (
     "shortest_path",
 )
 
-#: Columns added by issue 8; files (and rows) from before have none of them.
+#: The columns added later (``case_collisions``, ``team_case_base_size``); files (and rows) from
+#: before have none of them.
 ADDED_COLUMNS: frozenset[str] = frozenset({"case_collisions", "team_case_base_size"})
 
-#: The schema before issue 8 (17 columns), still read and written.
+#: The schema before those columns (17 columns), still read and written.
 V1_COLUMNS: tuple[str, ...] = tuple(c for c in EPISODE_COLUMNS if c not in ADDED_COLUMNS)
 
 _SCHEMAS = {frozenset(EPISODE_COLUMNS): EPISODE_COLUMNS, frozenset(V1_COLUMNS): V1_COLUMNS}
@@ -303,7 +305,8 @@ def write_episodes_csv(rows: Sequence[EpisodeRow], path: str | os.PathLike[str])
     """Write the episode table to ``path`` atomically (temp file + fsync + ``os.replace``).
 
     Header = the rows' schema (:data:`EPISODE_COLUMNS`, or :data:`V1_COLUMNS` for rows from
-    before issue 8; :data:`EPISODE_COLUMNS` for no rows); int columns as ints, float columns as
+    before the added columns; :data:`EPISODE_COLUMNS` for no rows); int columns as ints, float
+    columns as
     ``repr(float)``, so the same rows always give the same bytes. All rows are validated first;
     on a ValueError nothing is written. ``*.gz``: gzip-compressed.
     """

@@ -1,4 +1,4 @@
-"""The paper's metrics, computed from the episode table (paper §VI-A; DESIGN §3).
+"""The paper's metrics, computed from the episode table (paper §VI-A; docs/design.md#metrics).
 
 The episode table (its schema, validation and file format) is :mod:`d2cbrl.episodes`. This
 module turns a table into the numbers of the paper's Tables I/II and figures, and aggregates
@@ -238,7 +238,8 @@ def _first_stable_run(good: BoolArray, window: int) -> int | None:
 
 
 def steps_to_convergence(table: Table, window: int = 10, length_factor: float = 2.0) -> Convergence:
-    """Steps to convergence (paper §VI-A (ii), made precise in DESIGN §3), per (agent, layout).
+    """Steps to convergence (paper §VI-A (ii), made precise in docs/design.md#convergence), per
+    (agent, layout).
 
     An episode is *good* when it succeeded and ``length ≤ length_factor × shortest_path``.
     Within each layout, for each agent (its episodes in order), the layout converged at the
@@ -281,7 +282,7 @@ def average_steps_to_convergence(
     )
 
 
-#: DESIGN §3's recovery rule: the rolling success rate over this many episodes …
+#: The recovery rule (docs/design.md#recovery): the rolling success rate over this many episodes …
 RECOVERY_WINDOW = 10
 #: … first reaches this.
 RECOVERY_THRESHOLD = 0.8
@@ -319,7 +320,7 @@ def _episodes_to_recover(success: IntArray, window: int, threshold: float) -> in
 def recovery_after_shift(
     table: Table, window: int = RECOVERY_WINDOW, threshold: float = RECOVERY_THRESHOLD
 ) -> Recovery:
-    """Recovery after a shift (DESIGN §3), per agent and layout k ≥ 1.
+    """Recovery after a shift (docs/design.md#recovery), per agent and layout k ≥ 1.
 
     Layout k ≥ 1 starts with a distributional shift. Over the agent's episodes of that
     layout, in order, the rolling success rate is the mean ``success`` of the last
@@ -362,7 +363,7 @@ def average_recovery_after_shift(
 
 
 # ---------------------------------------------------------------------------------------------
-# Adaptation per shift (issue 10): beyond the paper
+# Adaptation per shift (docs/design.md#adaptation): beyond the paper
 # ---------------------------------------------------------------------------------------------
 
 #: Episodes of a layout over which :func:`adaptation_after_shift` averages success (AUC20).
@@ -470,7 +471,7 @@ def average_adaptation_after_shift(
 
 class PostShift(NamedTuple):
     """The first :data:`POST_SHIFT_EPISODES` episodes of each layout ≥ 1, per (agent, layout)
-    pair, sorted by agent then layout: why returns dip after a shift (issue 8 §3)."""
+    pair, sorted by agent then layout: why returns dip after a shift (docs/design.md#collisions)."""
 
     agent: IntArray  # (n_pairs,)
     layout: IntArray  # (n_pairs,)
@@ -478,7 +479,7 @@ class PostShift(NamedTuple):
     failure_rate: FloatArray  # (n_pairs,) fraction of them without success
     collisions: FloatArray  # (n_pairs,) mean collisions per episode
     case_collisions: FloatArray  # (n_pairs,) mean per episode of those from a case's action;
-    # NaN for a table without ``case_collisions`` (written before issue 8)
+    # NaN for a table without ``case_collisions`` (written before the column existed)
     length: FloatArray  # (n_pairs,) mean episode length (steps the agent was active)
 
 
@@ -780,7 +781,8 @@ def aggregate_over_seeds(
     n_resamples: int = 2000,
     confidence: float = 0.95,
 ) -> SeedAggregate:
-    """DESIGN §3's report of one metric over seeds: :func:`mean_std`, :func:`iqm` and the
+    """The report of one metric over seeds (docs/design.md#statistics): :func:`mean_std`,
+    :func:`iqm` and the
     :func:`bootstrap_ci` of the IQM."""
     arr = _as_values(values)
     mean, std = mean_std(arr)

@@ -1,4 +1,5 @@
-"""A run's identity and its folder (DESIGN §5): random streams, config.json, checkpoints, results.
+"""A run's identity and its folder (docs/design.md#run-folder): random streams, config.json,
+checkpoints, results.
 
 ``<out_dir>/<run_id>/`` holds::
 

@@ -2,7 +2,8 @@
 
 ``train(config) -> TrainResult`` is a pure function of the config (one seed → bit-identical
 episodes and weights), so a sweep maps it over many configs. With ``out_dir`` it keeps the run
-folder of DESIGN §5 (:mod:`d2cbrl.runs`). A finished run is never redone: calling ``train``
+folder (docs/design.md#run-folder) (:mod:`d2cbrl.runs`). A finished run is never redone: calling
+``train``
 again returns the stored result. With ``resume=True`` an interrupted run continues from its
 last checkpoint, and its final ``episodes.csv`` and ``summary.json`` are byte-identical to an
 uninterrupted run's.

@@ -253,7 +253,7 @@ def test_flush_keeps_drops_and_range_decided_at_send_time() -> None:
     assert list(ch.flush()) == [1]  # agent 2 was out of range when the message left
 
 
-# ---------------------------------------------------------------- each fault alone (issue 10)
+# ---------------------------------------------------------------- each fault alone
 
 
 def _script(ch: Channel[Case], positions: np.ndarray, steps: int = 60) -> dict:

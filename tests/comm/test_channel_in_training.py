@@ -1,4 +1,4 @@
-"""The channel's faults reach a D²CBRL-DQN run (issue 10)."""
+"""The channel's faults reach a D²CBRL-DQN run (beyond the paper)."""
 
 import pytest
 

@@ -1,4 +1,5 @@
-"""The experiment grids: DESIGN §4's structure and counts, profiles, seeds, labels."""
+"""The experiment grids: docs/design.md#experiments' structure and counts, profiles, seeds,
+labels."""
 
 from __future__ import annotations
 
@@ -15,7 +16,8 @@ from d2cbrl.experiments.grids import (
 )
 from d2cbrl.training import make_env, run_streams
 
-PAPER = {  # DESIGN §4: axis values, seeds, and the fields every run of the experiment sets
+# docs/design.md#experiments: axis values, seeds, and the fields every run of the experiment sets
+PAPER = {
     "exp1-coords": (
         {"algo": ("idqn", "dqn_sh_cbr", "d2cbrl")},
         5,
@@ -225,7 +227,7 @@ def test_the_readings_studies_are_experiment_1_with_more_axes() -> None:
     assert all(r.config.algo == "idqn" for r in experiment_runs("readings-nocoords", "quick"))
 
 
-# ---------------------------------------------------------------- issue 10's studies
+# ---------------------------------------------------------------- the studies beyond the paper
 
 ISSUE10 = {"exp-comm": 21, "exp-memory": 12, "exp-scale": 12, "exp-shifts": 12}  # settings
 

@@ -1,4 +1,5 @@
-"""Bounded memories (issue 10): ``cbr.max_cases`` caps every case base of a learner, in a run."""
+"""Bounded memories (docs/design.md#bounded-memories): ``cbr.max_cases`` caps every case base of a
+learner, in a run."""
 
 from pathlib import Path
 

@@ -1,4 +1,5 @@
-"""A synthetic results folder, laid out as the sweep writes one (DESIGN §5), for the report tests.
+"""A synthetic results folder, laid out as the sweep writes one (docs/design.md#run-folder), for the
+report tests.
 
 Runs are made without training: plausible episode tables (learning within each layout, a drop
 at every shift, better algorithms learn faster) written with the project's own writers, and

@@ -74,7 +74,7 @@ def test_gains_are_paired_by_seed_and_tested_across_cells(tmp_path: Path) -> Non
 
 
 def test_one_seed_per_cell_is_enough_and_too_few_values_give_no_verdict(tmp_path: Path) -> None:
-    """The issue's minimum at the paper's sizes is one seed per cell: the cells, not the seeds,
+    """The committed minimum at the paper's sizes is one seed per cell: the cells, not the seeds,
     are the sample. With two values of G (here: one) a trend gets no verdict."""
     for n in N_VALUES:
         for sharing in (True, False):

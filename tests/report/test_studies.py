@@ -1,4 +1,5 @@
-"""Report sections of issue 10's studies, on synthetic results: exp-comm and exp-memory."""
+"""Report sections of the studies beyond the paper, on synthetic results: exp-comm and
+exp-memory."""
 
 from __future__ import annotations
 

@@ -10,7 +10,8 @@ the storage that makes them fast:
   nearest-neighbour retrieval is one matrix–vector product;
 * removals compact every array in place, preserving insertion order.
 
-Bounded memories (beyond the paper, issue 10): with ``config.max_cases = K`` Retain ends by
+Bounded memories (beyond the paper, docs/design.md#bounded-memories): with ``config.max_cases = K``
+Retain ends by
 evicting cases until at most K remain (:func:`~d2cbrl.cbr.rules.bounded_mask`: lowest trust
 first, then least recently used, then oldest), so the base holds ≤ K cases after every Retain.
 A case's *last use* is the latest episode whose Revise listed it as reused (its action was
@@ -43,7 +44,7 @@ from d2cbrl.config import CBRConfig
 __all__ = ["CaseBase"]
 
 _INITIAL_CAPACITY = 64
-_STATE_VERSION = 2  # 2: + max_cases and last_used (issue 10); a version 1 state still loads
+_STATE_VERSION = 2  # 2: + max_cases and last_used (bounded memories); a version 1 state still loads
 _HYPERPARAMETERS = (
     "theta_min",
     "epsilon_d",

@@ -81,7 +81,8 @@ def retained_mask(trust: npt.NDArray[np.float64], theta_min: float) -> npt.NDArr
 def bounded_mask(
     trust: npt.NDArray[np.float64], last_used: npt.NDArray[np.int64], max_cases: int
 ) -> npt.NDArray[np.bool_]:
-    """Bounded Retain (beyond the paper, issue 10): which cases survive a cap of ``max_cases``.
+    """Bounded Retain (beyond the paper, docs/design.md#bounded-memories): which cases survive a cap
+    of ``max_cases``.
 
     While more than ``max_cases`` cases are stored, evict the lowest trust first; among equal
     trust the least recently used (smallest ``last_used``, the episode of the case's last

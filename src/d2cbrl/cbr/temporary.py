@@ -4,7 +4,7 @@
   revisiting a *state* erases the loop back to its earlier visit, so the memory is the
   agent's trajectory with its detours cut out, each state once, with the action of
   its last visit. ``steps_to_go`` of a pair is then its distance to the target along
-  that loop-free path. "The same state" is the same cell (DESIGN §2): with global
+  that loop-free path. "The same state" is the same cell (docs/design.md#loop-erasure): with global
   coordinates the problem holds the position, so it is the problem; without them the
   caller passes the agent's displacement since the episode start as the ``state`` key,
   since distinct cells often show identical views.

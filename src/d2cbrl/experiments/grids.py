@@ -18,14 +18,15 @@ experiment          grid (paper profile)                                   paper
                     300 ep × 15 seeds = 480 runs
 ==================  =====================================================  ===================
 
-Studies beyond the paper (:data:`STUDIES`): the ``readings-*`` grids (issue 8), and
-``exp-sharing`` (issue 10): learner ∈ {idqn, param_sharing, shared_replay, dqn_sh_cbr, d2cbrl,
+Studies beyond the paper (:data:`STUDIES`): the ``readings-*`` grids, and
+``exp-sharing``: learner ∈ {idqn, param_sharing, shared_replay, dqn_sh_cbr, d2cbrl,
 d2cbrl_no_sharing} × coords ∈ {on, off} × N ∈ {2, 4}; 500 episodes × 5 seeds = 120 runs.
 
 Profiles shrink an experiment without changing its structure (same algorithms, same axes,
 same number of layouts and so of shifts per run):
 
-- ``paper``: DESIGN §4 exactly (the defaults of :class:`~d2cbrl.config.TrainConfig` are the
+- ``paper``: docs/design.md#experiments exactly (the defaults of :class:`~d2cbrl.config.TrainConfig`
+are the
   paper's Section VI-A parameters).
 - ``quick``: minutes on a laptop. Two seeds (three for Experiment 1, whose claims need three),
   fewer episodes, a smaller grid with the paper's obstacle density, a shorter horizon;
@@ -37,7 +38,7 @@ same number of layouts and so of shifts per run):
 - ``smoke``: seconds, for tests: an 8×8-ish grid, a 5×5 view, a few episodes, one seed, a tiny
   replay.
 
-Beyond the paper (issue 10), :data:`STUDIES`: ``readings-*`` (issue 8), and
+Beyond the paper, :data:`STUDIES`: ``readings-*``, and
 
 ==================  =====================================================  ===================
 study               grid (paper profile; all without coordinates)          report section
@@ -450,7 +451,8 @@ PAPER_EXPERIMENTS: dict[str, Experiment] = {
     ),
 }
 
-# The readings of the paper the comparison hinges on (issue 8): Experiment 1 again, with the
+# The readings of the paper the comparison hinges on (docs/design.md#collisions,
+# docs/design.md#retrieval): Experiment 1 again, with the
 # collision rule and (without coordinates, for the case-based learners, the only ones it
 # touches) the retrieval radius ε_d as axes. Same profiles as Experiment 1; (collision=stay,
 # ε_d=1.5) is Experiment 1 itself.
@@ -485,7 +487,7 @@ STUDIES["readings-nocoords-cbr"] = Experiment(
 )
 
 
-# -- issue 10: unreliable radios, bounded memories, bigger teams, other shifts -----------------
+# -- beyond the paper: unreliable radios, bounded memories, bigger teams, other shifts ---------
 #
 # All on Experiment 1's no-coordinates profiles (the paper's harder setting, and Experiment 2's).
 
@@ -592,7 +594,7 @@ STUDIES["exp-shifts"] = Experiment(
     axes=(_ALGOS, Axis("shift_schedule", "env.shift_schedule", SHIFT_SCHEDULES)),
     profiles=_NOCOORDS,
 )
-# Issue 10: which kind of sharing helps — none (IDQN; D²CBRL-DQN without its channel),
+# Beyond the paper: which kind of sharing helps — none (IDQN; D²CBRL-DQN without its channel),
 # parameters (one network), transitions (shared replay), cases (a central base; broadcast).
 # One experiment over coordinates on/off and N ∈ {2, 4}, so all settings share one profile:
 # Experiment 1 without coordinates' (500 episodes at paper size, the longer of the two, so

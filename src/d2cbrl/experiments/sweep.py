@@ -1,6 +1,6 @@
 """Run the runs of an experiment grid, resumably, on any :class:`~.executors.Executor`.
 
-:func:`run_sweep` writes each run to its folder of DESIGN §5::
+:func:`run_sweep` writes each run to its folder (docs/design.md#run-folder)::
 
     <out_dir>/<experiment>/sweep.json           the grid: experiment, profile, runs (written first)
     <out_dir>/<experiment>/<run_id>/...         config.json, episodes.csv, summary.json, …

@@ -1,4 +1,4 @@
-"""The report layer: a results folder → the paper's tables and figures (DESIGN §5).
+"""The report layer: a results folder → the paper's tables and figures (docs/design.md#run-folder).
 
 >>> from d2cbrl.report import build_report
 >>> paths = build_report("results", "results/report")   # doctest: +SKIP

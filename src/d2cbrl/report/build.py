@@ -1,6 +1,6 @@
 """``build_report``: a results folder → the paper's tables and figures, and an index.
 
-Each experiment folder found is matched by name to the paper's (DESIGN §4):
+Each experiment folder found is matched by name to the paper's (docs/design.md#experiments):
 
 =================  ==========================================  ================================
 experiment         tables                                      figures
@@ -20,12 +20,12 @@ experiment         tables                                      figures
 anything else      ``<name>_table``                            ``<name>_reward``, ``_steps``
 =================  ==========================================  ================================
 
-The studies beyond the paper (issue 10, :mod:`.studies`) have no paper artefact.
+The studies beyond the paper (:mod:`.studies`) have no paper artefact.
 Every experiment also gets ``<name>_adaptation``, adaptation after each shift (recovery,
 zero-shot success, AUC20, post-shift collisions and their share from cases), and the figure
 ``<name>_recovery`` of recovery per shift per condition, and (where a learner has cases)
 ``<name>_stale_cases``, collisions on a case's action by episode after each shift — beyond the
-paper (issue 10); ``<name>``
+paper (docs/design.md#adaptation); ``<name>``
 is the experiment's id as a file stem (``exp1_coords``).
 
 Tables are written as ``.md``, ``.csv`` and ``.tex``, figures as ``.png`` and ``.pdf``, all
@@ -260,7 +260,8 @@ def _with_improvement(title: str) -> ExperimentSpec:
     )
 
 
-#: The paper's experiments by id (DESIGN §4), and the studies beyond it with their own section.
+#: The paper's experiments by id (docs/design.md#experiments), and the studies beyond it with their
+#: own section.
 EXPERIMENTS: dict[str, ExperimentSpec] = {
     "exp1-coords": _exp1("table1", "fig3", coords=True),
     "exp1-nocoords": _exp1("table2", "fig4", coords=False),

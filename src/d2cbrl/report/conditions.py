@@ -1,7 +1,8 @@
 """A results folder's runs (read by :func:`d2cbrl.results.scan`), grouped into conditions,
 grouped into experiments.
 
-The layout (DESIGN §5); run folders are found at any depth, and an experiment is the folder
+The layout (docs/design.md#run-folder); run folders are found at any depth, and an experiment is the
+folder
 that holds run folders, so ``<results>`` may also be one experiment folder itself (e.g. the
 ``--out`` folder of several ``d2cbrl train`` runs)::
 
@@ -45,7 +46,7 @@ __all__ = [
 # Run = d2cbrl.results.RunFolder: one finished run (config, summary.json, episode table).
 
 #: Display names of the algorithms, as the paper writes them (and of the two sharing
-#: baselines beyond the paper, issue 10).
+#: baselines beyond the paper, docs/design.md#other-sharing-learners).
 ALGO_LABELS: dict[str, str] = {
     "idqn": "IDQN",
     "dqn_sh_cbr": "DQN_Sh(CBR)",

@@ -611,7 +611,7 @@ def heatmap_figure(experiment: ExperimentResults, metric_id: str, title: str) ->
 
 
 # ---------------------------------------------------------------------------------------------
-# Recovery per shift (issue 10)
+# Recovery per shift (docs/design.md#adaptation)
 # ---------------------------------------------------------------------------------------------
 
 

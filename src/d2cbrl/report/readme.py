@@ -78,7 +78,7 @@ def blocks(
             levels = tables.decay_levels_table(exp2, experiments)
         if levels is not None:
             found[f"fig5-levels{_suffix([exp2])}"] = tables.render_markdown(levels, title=False)
-    for name in STUDIES:  # the studies beyond the paper (issue 10)
+    for name in STUDIES:  # the studies beyond the paper
         study = by_name.get(name)
         if study is not None:
             key = f"{name}{_suffix([study])}"

@@ -1,4 +1,4 @@
-"""Report sections of issue 10's studies (beyond the paper): ``exp-comm`` and ``exp-memory``.
+"""Report sections of the studies beyond the paper: ``exp-comm`` and ``exp-memory``.
 
 ``exp-comm``: D²CBRL-DQN (cases) and shared replay (transitions) under each channel fault
 alone. :func:`comm_fault` reads a condition's fault from its config (never from a sweep label,

@@ -1,6 +1,7 @@
 """Tables: our numbers over seeds beside the paper's, as Markdown, CSV and LaTeX.
 
-Every cell aggregates one metric over the seeds of one condition (DESIGN §3): mean ± *sample*
+Every cell aggregates one metric over the seeds of one condition (docs/design.md#statistics): mean ±
+*sample*
 std (as the paper reports) and the interquartile mean with a 95 % percentile-bootstrap CI
 (:func:`d2cbrl.metrics.aggregate_over_seeds`). The bootstrap draws from a generator seeded by
 the metric and the condition (:func:`bootstrap_rng`), so a cell's CI is the same whatever else
@@ -20,7 +21,8 @@ builder                what
 :func:`fig6_table`     Fig. 6: reward and success per N × G, with / without sharing
 :func:`fig6_claims`    Fig. 6's "consistent gains, growing with N and G" over the cells
 :func:`summary_table`  any other experiment: every metric per condition
-:func:`adaptation_table`  every experiment: adaptation after each shift per condition (issue 10)
+:func:`adaptation_table`  every experiment: adaptation after each shift per condition (beyond the
+paper)
 =====================  ====================================================================
 
 :func:`readme_exp1_table` is Experiment 1 as the README's results table shows it.
@@ -165,7 +167,7 @@ def _transition_kib(run: Run) -> float:
 
 
 def _sent_kib_bound(run: Run) -> float | None:
-    """Upper bound of the KiB the team broadcasts per episode (issue 10), from the episode
+    """Upper bound of the KiB the team broadcasts per episode (beyond the paper), from the episode
     table: each broadcast carries the sender's loop-erased trajectory, at most its episode
     length in cases (and at most the channel's case budget); shared replay's carries the
     sender's episode as transitions, exactly that many."""
@@ -969,7 +971,7 @@ def decay_levels_table(
 ) -> Table | None:
     """Experiment 2's δ⁰ levels beside those of the same setting in ``others``: a condition of
     another experiment joins when its config differs from one of ``experiment``'s only in
-    ``cbr.delta_zero`` (Experiment 1 without coordinates runs exp2's setting at DESIGN's
+    ``cbr.delta_zero`` (Experiment 1 without coordinates runs exp2's setting at the paper's
     δ⁰ = 0.1, with the same seeds and so the same layouts). Rows per learner in δ⁰ order; None
     when no other experiment holds such a condition (the table would repeat Fig. 5's)."""
     settings = {_without_delta_zero(c) for c in experiment.conditions}
@@ -1508,7 +1510,8 @@ def _shift_count(condition: Condition) -> str:
 
 
 def adaptation_table(experiment: ExperimentResults, name: str, title: str) -> Table:
-    """Adaptation after each shift (issue 10; beyond the paper): one row per condition, every
+    """Adaptation after each shift (docs/design.md#adaptation; beyond the paper): one row per
+    condition, every
     column mean ± std over seeds of a per-run mean over the (agent, shift) pairs of
     :func:`d2cbrl.metrics.adaptation_after_shift` and :func:`~d2cbrl.metrics.post_shift_anatomy`.
     IQMs and CIs are in the CSV."""
@@ -1672,7 +1675,7 @@ def readme_exp1_table(
 # The README's tables of the studies beyond the paper
 # ---------------------------------------------------------------------------------------------
 
-#: The columns of every study's README table, then each study's own (issue 10).
+#: The columns of every study's README table, then each study's own.
 STUDY_README_METRICS: tuple[str, ...] = (
     "success_rate",
     "average_reward",

@@ -1,6 +1,6 @@
 """The RL policy component (paper Section V-B): per-agent DQNs trained as one batched computation.
 
-- :mod:`~d2cbrl.rl.network`: the Q-network of DESIGN §2, single (:class:`QNetwork`) and
+- :mod:`~d2cbrl.rl.network`: the Q-network of docs/design.md#dqn, single (:class:`QNetwork`) and
   stacked over N agents (:class:`BatchedQNetwork`).
 - :mod:`~d2cbrl.rl.im2col`: the update's forward and hand-written backward of the batched
   network, as im2col gathers and batched matmuls on preallocated buffers.

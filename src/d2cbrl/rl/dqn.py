@@ -1,4 +1,4 @@
-"""N independent DQN agents (DESIGN §2) trained as one batched computation.
+"""N independent DQN agents (docs/design.md#dqn) trained as one batched computation.
 
 Each agent has its own online and target Q-network, replay buffer and Adam moments; they are
 stored stacked (:class:`~d2cbrl.rl.network.BatchedQNetwork`,

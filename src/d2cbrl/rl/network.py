@@ -1,4 +1,5 @@
-"""The per-agent Q-network of DESIGN §2, and the same N networks stacked into one computation.
+"""The per-agent Q-network (docs/design.md#dqn), and the same N networks stacked into one
+computation.
 
 One agent's network (:class:`QNetwork`, plain torch layers, applied in this order)::
 
@@ -25,7 +26,7 @@ from torch import Tensor, nn
 
 from d2cbrl.env.core import Action
 
-VIEW_CHANNELS = 4  # obstacle, target, other agents, outside-grid (DESIGN §1)
+VIEW_CHANNELS = 4  # obstacle, target, other agents, outside-grid (docs/design.md#observations)
 CONV1_CHANNELS = 16
 CONV2_CHANNELS = 32
 HIDDEN_UNITS = 256
@@ -67,7 +68,7 @@ def _check_sizes(view_size: int, position_dim: int, n_actions: int) -> None:
 
 
 class QNetwork(nn.Module):
-    """One agent's Q-network (DESIGN §2) from ordinary torch layers.
+    """One agent's Q-network (docs/design.md#dqn) from ordinary torch layers.
 
     The reference the batched network is tested against, and what a CleanRL-style
     implementation would write. With a ``generator`` the layers get PyTorch's default
