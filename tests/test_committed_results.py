@@ -2,7 +2,7 @@
 run from its ``config.json`` gives the same ``episodes.csv`` and ``summary.json``, byte for byte.
 
 A change of numbers (a new kernel, a new rule) or a machine on which one seed gives other
-numbers fails here; then rerun and recommit the results (the README says how)."""
+numbers fails here; then rerun and recommit the results (docs/usage.md#the-report says how)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """docs/view_aliasing.py: which cells a case stored elsewhere can be retrieved at, and steer
-into an obstacle (the README's explanation of Experiment 3's stale-case collisions)."""
+into an obstacle (the explanation of Experiment 3's stale-case collisions, docs/results/exp3.md)."""
 
 from __future__ import annotations
 

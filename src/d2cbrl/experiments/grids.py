@@ -25,16 +25,15 @@ d2cbrl_no_sharing} × coords ∈ {on, off} × N ∈ {2, 4}; 500 episodes × 5 se
 Profiles shrink an experiment without changing its structure (same algorithms, same axes,
 same number of layouts and so of shifts per run):
 
-- ``paper``: docs/design.md#experiments exactly (the defaults of :class:`~d2cbrl.config.TrainConfig`
-are the
-  paper's Section VI-A parameters).
+- ``paper``: docs/design.md#experiments exactly (the defaults of
+  :class:`~d2cbrl.config.TrainConfig` are the paper's Section VI-A parameters).
 - ``quick``: minutes on a laptop. Two seeds (three for Experiment 1, whose claims need three),
   fewer episodes, a smaller grid with the paper's obstacle density, a shorter horizon;
   ``shift_every`` shrinks with the episodes, and the ε decay is raised to the power paper-
   episodes-per-layout / quick-episodes-per-layout, so that ε reaches its floor at the same
   point of the first layout as in the paper (just before the first shift) — after a shift,
-  every learner must adapt without fresh random exploration, as in the paper (timings: the
-  README).
+  every learner must adapt without fresh random exploration, as in the paper (timings:
+  docs/results/quick-profile.md).
 - ``smoke``: seconds, for tests: an 8×8-ish grid, a 5×5 view, a few episodes, one seed, a tiny
   replay.
 
