@@ -1,5 +1,8 @@
-"""ShiftGrid, the paper's multi-agent gridworld with episodic distributional shift.
+"""The environments: the protocol the learners need, and ShiftGrid, the paper's multi-agent
+gridworld with episodic distributional shift.
 
+- :mod:`~d2cbrl.env.protocol`: :class:`EpisodicGridEnv`, what Algorithm 1 needs from an
+  environment (the one place it is written down), :func:`env_spec`, :func:`protocol_test`.
 - :mod:`~d2cbrl.env.core`: world rules (moves, rewards, BFS, views), plain numpy.
 - :mod:`~d2cbrl.env.layouts`: :class:`Layout`, the seeded layout streams and shift schedules.
 - :mod:`~d2cbrl.env.shift_grid`: :class:`ShiftGrid`, the PettingZoo ``ParallelEnv`` (env card).
@@ -16,12 +19,15 @@ from d2cbrl.env.layouts import (
     ShiftSchedule,
     TargetOnly,
 )
+from d2cbrl.env.protocol import EnvSpec, EpisodicGridEnv, env_spec, protocol_test
 from d2cbrl.env.render import random_policy, rollout_frames, write_gif
 from d2cbrl.env.shift_grid import ShiftGrid
 
 __all__ = [
     "Action",
     "DriftObstacles",
+    "EnvSpec",
+    "EpisodicGridEnv",
     "FullResample",
     "Layout",
     "LayoutSpec",
@@ -30,6 +36,8 @@ __all__ = [
     "ShiftSchedule",
     "TargetOnly",
     "ViewChannel",
+    "env_spec",
+    "protocol_test",
     "random_policy",
     "rollout_frames",
     "write_gif",
