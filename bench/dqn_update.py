@@ -33,6 +33,7 @@ import numpy as np
 import torch
 
 from d2cbrl.config import DQNConfig
+from d2cbrl.env import EnvSpec
 from d2cbrl.rl import (
     BatchedDQN,
     BatchedQNetwork,
@@ -44,7 +45,7 @@ from d2cbrl.rl import (
 from d2cbrl.rl.im2col import Im2colPass
 
 VIEW_SIZE = 9
-GRID_SIZE = 30
+SHIFT_GRID = {"view_channels": 4, "n_actions": 4}  # the sizes of ShiftGrid's spaces
 AGENT_COUNTS = (1, 2, 4, 8)
 ROUNDS = 7  # interleaved timing rounds; the best is reported
 UPDATES_PER_ROUND = 15
@@ -115,8 +116,8 @@ class NaiveAgent:
     default Adam, with the same Eq. 10 update as :meth:`BatchedDQN.update`."""
 
     def __init__(self, generator: torch.Generator, rng: np.random.Generator) -> None:
-        self.online = QNetwork(VIEW_SIZE, generator=generator)
-        self.target = QNetwork(VIEW_SIZE)
+        self.online = QNetwork(VIEW_SIZE, **SHIFT_GRID, generator=generator)
+        self.target = QNetwork(VIEW_SIZE, **SHIFT_GRID)
         self.target.load_state_dict(self.online.state_dict())
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=HYPER.lr)
         capacity = HYPER.replay_capacity
@@ -186,10 +187,7 @@ class PreviousDQN(BatchedDQN):
 
 def _filled(cls: type[BatchedDQN], n_agents: int, steps: list[Transition]) -> BatchedDQN:
     dqn = cls(
-        n_agents,
-        VIEW_SIZE,
-        GRID_SIZE,
-        global_coords=False,
+        EnvSpec(n_agents, (4, VIEW_SIZE, VIEW_SIZE), 4, None),  # ShiftGrid's, no coordinates
         config=HYPER,
         torch_generator=torch.Generator().manual_seed(0),
         rng=np.random.default_rng(0),
@@ -236,9 +234,9 @@ def bf16_passes(n_agents: int) -> tuple[float, float, float]:
 
     def passes(dtype: torch.dtype) -> Callable[[], None]:
         online, target = (
-            BatchedQNetwork(n_agents, VIEW_SIZE, generator=torch.Generator().manual_seed(s)).to(
-                dtype
-            )
+            BatchedQNetwork(
+                n_agents, VIEW_SIZE, **SHIFT_GRID, generator=torch.Generator().manual_seed(s)
+            ).to(dtype)
             for s in (0, 1)
         )
         online_pass, target_pass = Im2colPass(online, batch), Im2colPass(target, batch)
@@ -254,7 +252,7 @@ def bf16_passes(n_agents: int) -> tuple[float, float, float]:
     params = [
         p.detach()
         for p in BatchedQNetwork(
-            n_agents, VIEW_SIZE, generator=torch.Generator().manual_seed(0)
+            n_agents, VIEW_SIZE, **SHIFT_GRID, generator=torch.Generator().manual_seed(0)
         ).parameters()
     ]
     shadows = [p.to(torch.bfloat16) for p in params]

@@ -39,19 +39,19 @@ class NaiveDQN:
         hyper = batched.config
         self.hyper = hyper
         self.n_agents = batched.n_agents
-        self.grid_size = batched.grid_size
+        high = batched.position_high or (1, 1)  # coordinates are normalised per axis
+        self.high = torch.tensor(high, dtype=torch.float32)
         self.global_coords = batched.global_coords
         self.online = [batched.online.agent_module(i) for i in range(self.n_agents)]
         self.target = [batched.online.agent_module(i) for i in range(self.n_agents)]
         for net in self.target:
             net.requires_grad_(False)
         self.optimizers = [torch.optim.Adam(m.parameters(), lr=hyper.lr) for m in self.online]
-        f = batched.view_size
         cap = hyper.replay_capacity
         self.buffers = [
             {
-                "view": np.zeros((cap, 4, f, f), np.uint8),
-                "next_view": np.zeros((cap, 4, f, f), np.uint8),
+                "view": np.zeros((cap, *batched.spec.view_shape), np.uint8),
+                "next_view": np.zeros((cap, *batched.spec.view_shape), np.uint8),
                 "position": np.zeros((cap, 2), np.float32),
                 "next_position": np.zeros((cap, 2), np.float32),
                 "action": np.zeros(cap, np.int64),
@@ -69,7 +69,7 @@ class NaiveDQN:
     def _pos(self, position: np.ndarray | None) -> torch.Tensor | None:
         if not self.global_coords or position is None:
             return None
-        return torch.as_tensor(position, dtype=torch.float32) / (self.grid_size - 1)
+        return torch.as_tensor(position, dtype=torch.float32) / self.high
 
     def greedy_actions(self, views: np.ndarray, positions: np.ndarray | None) -> np.ndarray:
         out = np.zeros(self.n_agents, dtype=np.int64)
@@ -106,8 +106,8 @@ class NaiveDQN:
             b = self.buffers[i]
             view = torch.as_tensor(b["view"][idx], dtype=torch.float32)
             next_view = torch.as_tensor(b["next_view"][idx], dtype=torch.float32)
-            pos = self._pos(b["position"][idx] * (self.grid_size - 1))
-            next_pos = self._pos(b["next_position"][idx] * (self.grid_size - 1))
+            pos = self._pos(b["position"][idx] * self.high.numpy())
+            next_pos = self._pos(b["next_position"][idx] * self.high.numpy())
             action = torch.as_tensor(b["action"][idx])
             reward = torch.as_tensor(b["reward"][idx])
             terminated = torch.as_tensor(b["terminated"][idx])

@@ -11,7 +11,6 @@ uninterrupted run's.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 from collections import deque
 from collections.abc import Callable, Collection, Generator, Sequence
 from dataclasses import dataclass
@@ -24,7 +23,8 @@ import torch
 from d2cbrl import episodes, kernels, metrics
 from d2cbrl.cbr import make_problem
 from d2cbrl.config import TrainConfig
-from d2cbrl.env import ShiftGrid
+from d2cbrl.env import EpisodicGridEnv
+from d2cbrl.env import make_env as make_world
 from d2cbrl.io import atomic_write_json, run_folder_lock
 from d2cbrl.learners import Branch, Choice, Learner, make_learner
 from d2cbrl.monitor import TensorBoardMonitor, require_tensorboard
@@ -63,9 +63,9 @@ class _EpisodeStats:
         self.branch_counts = np.zeros((n, len(Branch)), dtype=np.int64)
 
 
-def make_env(config: TrainConfig, render_mode: str | None = None) -> ShiftGrid:
-    """The ShiftGrid of ``config.env``."""
-    return ShiftGrid(**dataclasses.asdict(config.env), render_mode=render_mode)
+def make_env(config: TrainConfig, render_mode: str | None = None) -> EpisodicGridEnv:
+    """The environment of ``config.env`` (:func:`d2cbrl.env.make_env`)."""
+    return make_world(config.env, render_mode=render_mode)
 
 
 # -- Algorithm 1 --------------------------------------------------------------------------
@@ -75,14 +75,14 @@ def _stack(
     observations: dict[str, dict[str, np.ndarray]],
     names: list[str],
     mask: np.ndarray,
-    view_size: int,
+    view_shape: tuple[int, int, int],
     global_coords: bool,
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Observations of the agents in ``mask`` → views (N,4,F,F) uint8, positions (N,2) or None.
+    """Observations of the agents in ``mask`` → views (N,C,F,F) uint8, positions (N,2) or None.
 
     Rows of agents outside ``mask`` stay zero (they are neither acted for nor stored)."""
     n = len(names)
-    views = np.zeros((n, 4, view_size, view_size), dtype=np.uint8)
+    views = np.zeros((n, *view_shape), dtype=np.uint8)
     positions = np.zeros((n, 2), dtype=np.int64) if global_coords else None
     for i in np.flatnonzero(mask):
         obs = observations[names[i]]
@@ -92,7 +92,7 @@ def _stack(
     return views, positions
 
 
-def _frame(env: ShiftGrid) -> np.ndarray:
+def _frame(env: EpisodicGridEnv) -> np.ndarray:
     frame = env.render()
     if not isinstance(frame, np.ndarray):
         raise ValueError("frames need an environment with render_mode='rgb_array'")
@@ -100,7 +100,7 @@ def _frame(env: ShiftGrid) -> np.ndarray:
 
 
 def run_episode(
-    env: ShiftGrid,
+    env: EpisodicGridEnv,
     learner: Learner,
     episode: int,
     *,
@@ -136,7 +136,7 @@ def _updating(steps: Generator[Learner, None, T]) -> T:
 
 
 def _episode_steps(
-    env: ShiftGrid,
+    env: EpisodicGridEnv,
     learner: Learner,
     episode: int,
     *,
@@ -168,7 +168,9 @@ def _episode_steps(
     if frames is not None:
         frames.append(_frame(env))
     active = np.ones(n, dtype=bool)  # (N,) agents still on the grid
-    views, positions = _stack(observations, names, active, config.view_size, config.global_coords)
+    views, positions = _stack(
+        observations, names, active, learner.spec.view_shape, config.global_coords
+    )
     step = 0
     while env.agents:  # line 6: not all agents done and step ≤ max_steps
         learner.receive(step)  # Eq. 9: CommO_j(t) = CommA_i(t − 1)
@@ -183,7 +185,7 @@ def _episode_steps(
         actions = {names[i]: c.action for i, c in enumerate(choices) if c is not None}
         observations, rewards, terminations, _, infos = env.step(actions)  # line 22
         next_views, next_positions = _stack(
-            observations, names, active, config.view_size, config.global_coords
+            observations, names, active, learner.spec.view_shape, config.global_coords
         )
 
         action = np.zeros(n, dtype=np.int64)

@@ -189,14 +189,14 @@ def test_the_agent_id_tells_identical_views_apart() -> None:
     learner = _learner("param_sharing", agent_id=True)
     assert isinstance(learner.dqn, SharedDQN)
     views = np.repeat(np.ones((1, 4, VIEW, VIEW), dtype=np.uint8), N, axis=0)
-    features = agent_features(None, 8, N, agent_id=True)
+    features = agent_features(None, (7, 7), N, agent_id=True)
     assert features is not None and np.array_equal(features, np.eye(N, dtype=np.float32))
     q = learner.dqn.online(
         torch.tensor(views, dtype=torch.float32).unsqueeze(0),
         torch.from_numpy(features).unsqueeze(0),
     )[0]
     assert not torch.equal(q[0], q[1]) and not torch.equal(q[1], q[2])
-    coords = agent_features(np.array([[0, 7], [7, 0], [0, 0]]), 8, N, agent_id=True)
+    coords = agent_features(np.array([[0, 7], [7, 0], [0, 0]]), (7, 7), N, agent_id=True)
     assert coords is not None and coords.shape == (N, 2 + N)
     assert np.array_equal(coords[:, :2], [[0, 1], [1, 0], [0, 0]])
 

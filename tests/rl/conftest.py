@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from d2cbrl.config import DQNConfig
+from d2cbrl.env import EnvSpec
 from d2cbrl.rl import BatchedDQN, Transition
 
 MakeStep = Callable[..., Transition]
@@ -23,9 +24,11 @@ def random_step(
     *,
     grid_size: int = 10,
     global_coords: bool = False,
+    channels: int = 4,
+    n_actions: int = 4,
 ) -> Transition:
     """One random environment step for N agents (raw grid positions)."""
-    shape = (n_agents, 4, view_size, view_size)
+    shape = (n_agents, channels, view_size, view_size)
 
     def positions() -> np.ndarray | None:
         return rng.integers(0, grid_size, (n_agents, 2)) if global_coords else None
@@ -33,7 +36,7 @@ def random_step(
     return Transition(
         view=(rng.random(shape) < 0.3).astype(np.uint8),
         position=positions(),
-        action=rng.integers(0, 4, n_agents),
+        action=rng.integers(0, n_actions, n_agents),
         reward=rng.normal(size=n_agents).astype(np.float32),
         next_view=(rng.random(shape) < 0.3).astype(np.uint8),
         next_position=positions(),
@@ -64,17 +67,17 @@ def make_dqn() -> MakeDQN:
         data_seed: int = 99,
         view_size: int = 9,
         grid_size: int = 10,
+        channels: int = 4,
+        n_actions: int = 4,
         device: str = "cpu",
         **dqn: Any,
     ) -> BatchedDQN:
         dqn.setdefault("replay_capacity", 200)
         dqn.setdefault("learning_starts", 20)
         dqn.setdefault("batch_size", 8)
+        high = (grid_size - 1, grid_size - 1) if global_coords else None
         batched = BatchedDQN(
-            n_agents,
-            view_size,
-            grid_size,
-            global_coords=global_coords,
+            EnvSpec(n_agents, (channels, view_size, view_size), n_actions, high),
             config=DQNConfig(**dqn),
             torch_generator=torch.Generator().manual_seed(seed),
             rng=np.random.default_rng(seed if rng_seed is None else rng_seed),
@@ -84,7 +87,13 @@ def make_dqn() -> MakeDQN:
         everyone = np.ones(n_agents, dtype=bool)
         for _ in range(fill):
             step = random_step(
-                data, n_agents, view_size, grid_size=grid_size, global_coords=global_coords
+                data,
+                n_agents,
+                view_size,
+                grid_size=grid_size,
+                global_coords=global_coords,
+                channels=channels,
+                n_actions=n_actions,
             )
             batched.store(step, everyone)
         return batched

@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from d2cbrl.config import DQNConfig
+from d2cbrl.env import EnvSpec
 from d2cbrl.rl import BatchedDQN, Transition, td_target
 
 MakeDQN = Callable[..., BatchedDQN]  # the conftest fixtures
@@ -261,10 +262,7 @@ def test_learns_a_one_step_problem() -> None:
     every state, and the episode terminates: Q of that action must become the largest."""
     rewarded = np.array([1, 3])
     dqn = BatchedDQN(
-        2,
-        5,
-        5,
-        global_coords=False,
+        EnvSpec(2, (4, 5, 5), 4, None),
         config=DQNConfig(batch_size=32, replay_capacity=400, learning_starts=400),
         torch_generator=torch.Generator().manual_seed(0),
         rng=np.random.default_rng(0),
@@ -283,3 +281,58 @@ def test_learns_a_one_step_problem() -> None:
     test_views = (data.random((50, 2, 4, 5, 5)) < 0.3).astype(np.uint8)
     greedy = np.stack([dqn.greedy_actions(v, None) for v in test_views])  # (50, N)
     assert np.all(greedy == rewarded)
+
+
+def test_sizes_come_from_the_spec_channels_actions_and_per_axis_positions(
+    make_dqn: MakeDQN,
+) -> None:
+    """A POGEMA-shaped spec: 3 channels, 5 actions, a 6×11 map; positions / (5, 10)."""
+    spec = EnvSpec(2, (3, 7, 7), 5, (5, 10))
+    dqn = BatchedDQN(
+        spec,
+        config=DQNConfig(batch_size=4, replay_capacity=50, learning_starts=5),
+        torch_generator=torch.Generator().manual_seed(0),
+        rng=np.random.default_rng(0),
+    )
+    assert dqn.online.conv1_weight.shape == (2 * 16, 3, 3, 3)
+    assert dqn.online.fc2_weight.shape == (2, 256, 5)
+    data = np.random.default_rng(1)
+    for _ in range(6):
+        views = (data.random((2, 3, 7, 7)) < 0.3).astype(np.uint8)
+        cells = np.array([[5, 10], [2, 4]])
+        step = Transition(
+            views,
+            cells,
+            data.integers(0, 5, 2),
+            np.ones(2, np.float32),
+            views,
+            cells,
+            np.zeros(2, bool),
+            np.zeros(2, bool),
+        )
+        dqn.store(step, BOTH)
+    batch = dqn.replay.sample(2, np.random.default_rng(0))
+    assert batch.position is not None
+    np.testing.assert_array_equal(batch.position[0, 0].numpy(), [1.0, 1.0])
+    np.testing.assert_allclose(batch.position[1, 0].numpy(), [2 / 5, 4 / 10])
+    assert dqn.update().shape == (2,)
+    actions = dqn.greedy_actions((data.random((2, 3, 7, 7)) < 0.3).astype(np.uint8), cells)
+    assert actions.shape == (2,) and ((0 <= actions) & (actions < 5)).all()
+    with torch.no_grad():
+        dqn.online.fc2_bias[:, :, 4].fill_(1e6)  # the fifth action (POGEMA's "right") wins
+    assert dqn.greedy_actions(views, cells).tolist() == [4, 4]
+
+
+def test_checkpoints_from_before_the_sizes_were_stored_still_load(make_dqn: MakeDQN) -> None:
+    """They were all ShiftGrid's: 4 channels, 4 actions and a square "grid_size"."""
+    saved = make_dqn(2, global_coords=True, grid_size=10, fill=25).state_dict()
+    legacy = dict(saved["config"])
+    for key in ("view_channels", "n_actions", "position_high"):
+        del legacy[key]
+    legacy["grid_size"] = 10
+    dqn = make_dqn(2, global_coords=True, grid_size=10, seed=7)
+    dqn.load_state_dict({**saved, "config": legacy})
+    assert torch.equal(dqn.online.fc1_weight, saved["online"]["fc1_weight"])
+    legacy["grid_size"] = 12  # positions normalised by 11, not 9: refused
+    with pytest.raises(ValueError, match="position_high"):
+        make_dqn(2, global_coords=True, grid_size=10).load_state_dict({**saved, "config": legacy})

@@ -10,19 +10,27 @@ from d2cbrl.rl.im2col import Im2colPass
 
 
 @pytest.mark.parametrize(
-    ("n_agents", "view_size", "position_dim"), [(1, 9, 0), (3, 9, 2), (2, 5, 2)]
+    ("n_agents", "view_size", "position_dim", "channels", "n_actions"),
+    [(1, 9, 0, 4, 4), (3, 9, 2, 4, 4), (2, 5, 2, 4, 4), (2, 9, 0, 3, 5), (3, 7, 2, 3, 5)],
 )
 def test_forward_and_backward_equal_autograd(
-    n_agents: int, view_size: int, position_dim: int
+    n_agents: int, view_size: int, position_dim: int, channels: int, n_actions: int
 ) -> None:
     g = torch.Generator().manual_seed(0)
-    net = BatchedQNetwork(n_agents, view_size, position_dim=position_dim, generator=g)
+    net = BatchedQNetwork(
+        n_agents,
+        view_size,
+        view_channels=channels,
+        n_actions=n_actions,
+        position_dim=position_dim,
+        generator=g,
+    )
     batch = 6
-    views = (torch.rand(n_agents, batch, 4, view_size, view_size, generator=g) < 0.3).to(
+    views = (torch.rand(n_agents, batch, channels, view_size, view_size, generator=g) < 0.3).to(
         torch.uint8
     )
     positions = torch.rand(n_agents, batch, position_dim, generator=g) if position_dim else None
-    grad_q = torch.randn(n_agents, batch, 4, generator=g)
+    grad_q = torch.randn(n_agents, batch, n_actions, generator=g)
 
     expected_q = net(views.float(), positions)
     (expected_q * grad_q).sum().backward()
@@ -42,7 +50,9 @@ def test_forward_and_backward_equal_autograd(
 
 
 def test_backward_reattaches_gradients_after_zero_grad_to_none() -> None:
-    net = BatchedQNetwork(2, 9, generator=torch.Generator().manual_seed(1))
+    net = BatchedQNetwork(
+        2, 9, view_channels=4, n_actions=4, generator=torch.Generator().manual_seed(1)
+    )
     im2col = Im2colPass(net, 4)
     views = torch.ones(2, 4, 4, 9, 9, dtype=torch.uint8)
     im2col.forward(views, None)

@@ -8,10 +8,13 @@ from torch import nn
 
 from d2cbrl.rl import BatchedQNetwork, QNetwork, default_init_
 
+SHIFT_GRID = {"view_channels": 4, "n_actions": 4}  # ShiftGrid's spaces
+POGEMA = {"view_channels": 3, "n_actions": 5}  # POGEMA's (obstacles, agents, target; wait + 4)
 
-def _inputs(n: int, batch: int, view_size: int, position_dim: int, seed: int = 0):
+
+def _inputs(n: int, batch: int, view_size: int, position_dim: int, seed: int = 0, channels=4):
     g = torch.Generator().manual_seed(seed)
-    views = (torch.rand(n, batch, 4, view_size, view_size, generator=g) < 0.3).float()
+    views = (torch.rand(n, batch, channels, view_size, view_size, generator=g) < 0.3).float()
     positions = torch.rand(n, batch, position_dim, generator=g) if position_dim else None
     return views, positions
 
@@ -33,16 +36,18 @@ def test_default_init_draws_pytorchs_default_distributions() -> None:
 
 def test_init_does_not_touch_the_global_torch_rng() -> None:
     before = torch.random.get_rng_state()
-    BatchedQNetwork(2, 9, generator=torch.Generator().manual_seed(0))
-    QNetwork(9, generator=torch.Generator().manual_seed(0))
+    BatchedQNetwork(2, 9, **SHIFT_GRID, generator=torch.Generator().manual_seed(0))
+    QNetwork(9, **SHIFT_GRID, generator=torch.Generator().manual_seed(0))
     assert torch.equal(torch.random.get_rng_state(), before)
 
 
 def test_agent_i_starts_as_the_ith_network_drawn_from_the_generator() -> None:
-    batched = BatchedQNetwork(3, 9, position_dim=2, generator=torch.Generator().manual_seed(4))
+    batched = BatchedQNetwork(
+        3, 9, **SHIFT_GRID, position_dim=2, generator=torch.Generator().manual_seed(4)
+    )
     generator = torch.Generator().manual_seed(4)
     for i in range(3):
-        single = QNetwork(9, position_dim=2, generator=generator)
+        single = QNetwork(9, **SHIFT_GRID, position_dim=2, generator=generator)
         got = batched.agent_module(i).state_dict()
         for name, tensor in single.state_dict().items():
             assert torch.equal(got[name], tensor), name
@@ -53,20 +58,32 @@ def test_agent_i_starts_as_the_ith_network_drawn_from_the_generator() -> None:
 @pytest.mark.parametrize("n_agents", [1, 3])
 @pytest.mark.parametrize("position_dim", [0, 2])
 @pytest.mark.parametrize("view_size", [5, 9])
-def test_forward_equals_separate_networks(n_agents: int, position_dim: int, view_size: int) -> None:
+@pytest.mark.parametrize("sizes", [SHIFT_GRID, POGEMA], ids=["shift_grid", "pogema"])
+def test_forward_equals_separate_networks(
+    n_agents: int, position_dim: int, view_size: int, sizes: dict[str, int]
+) -> None:
     net = BatchedQNetwork(
-        n_agents, view_size, position_dim=position_dim, generator=torch.Generator().manual_seed(1)
+        n_agents,
+        view_size,
+        **sizes,
+        position_dim=position_dim,
+        generator=torch.Generator().manual_seed(1),
     )
-    views, positions = _inputs(n_agents, 6, view_size, position_dim)
+    views, positions = _inputs(
+        n_agents, 6, view_size, position_dim, channels=sizes["view_channels"]
+    )
     q = net(views, positions)
-    assert q.shape == (n_agents, 6, 4)
+    assert q.shape == (n_agents, 6, sizes["n_actions"])
+    assert net.conv1_weight.shape == (n_agents * 16, sizes["view_channels"], 3, 3)
     for i in range(n_agents):
         expected = net.agent_module(i)(views[i], None if positions is None else positions[i])
         torch.testing.assert_close(q[i], expected, atol=1e-5, rtol=1e-5)
 
 
 def test_gradient_of_summed_losses_is_each_agents_own_gradient() -> None:
-    net = BatchedQNetwork(3, 9, position_dim=2, generator=torch.Generator().manual_seed(2))
+    net = BatchedQNetwork(
+        3, 9, **SHIFT_GRID, position_dim=2, generator=torch.Generator().manual_seed(2)
+    )
     singles = [net.agent_module(i) for i in range(3)]
     views, positions = _inputs(3, 5, 9, 2)
     assert positions is not None
@@ -82,7 +99,7 @@ def test_gradient_of_summed_losses_is_each_agents_own_gradient() -> None:
 
 
 def test_agent_module_holds_a_copy() -> None:
-    net = BatchedQNetwork(2, 9, generator=torch.Generator().manual_seed(3))
+    net = BatchedQNetwork(2, 9, **SHIFT_GRID, generator=torch.Generator().manual_seed(3))
     module = net.agent_module(1)
     before = net.fc2_weight.detach().clone()
     with torch.no_grad():
@@ -96,11 +113,15 @@ def test_agent_module_holds_a_copy() -> None:
 def test_bad_construction_raises_value_error() -> None:
     g = torch.Generator().manual_seed(0)
     with pytest.raises(ValueError, match="n_agents"):
-        BatchedQNetwork(0, 9, generator=g)
+        BatchedQNetwork(0, 9, **SHIFT_GRID, generator=g)
     with pytest.raises(ValueError, match="view_size"):
-        BatchedQNetwork(2, 3, generator=g)
+        BatchedQNetwork(2, 3, **SHIFT_GRID, generator=g)
+    with pytest.raises(ValueError, match="view_channels"):
+        BatchedQNetwork(2, 9, view_channels=0, n_actions=4, generator=g)
+    with pytest.raises(ValueError, match="n_actions"):
+        BatchedQNetwork(2, 9, view_channels=4, n_actions=0, generator=g)
     with pytest.raises(ValueError, match="generator"):
-        BatchedQNetwork(2, 9, generator=None)
-    net = BatchedQNetwork(2, 9, position_dim=2, generator=g)
+        BatchedQNetwork(2, 9, **SHIFT_GRID, generator=None)
+    net = BatchedQNetwork(2, 9, **SHIFT_GRID, position_dim=2, generator=g)
     with pytest.raises(ValueError, match="agent index"):
         net.agent_module(2)

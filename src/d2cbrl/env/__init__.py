@@ -7,9 +7,11 @@ gridworld with episodic distributional shift.
 - :mod:`~d2cbrl.env.layouts`: :class:`Layout`, the seeded layout streams and shift schedules.
 - :mod:`~d2cbrl.env.shift_grid`: :class:`ShiftGrid`, the PettingZoo ``ParallelEnv`` (env card).
 - :mod:`~d2cbrl.env.render`: RGB / text frames, GIFs of episodes.
+- :mod:`~d2cbrl.env.factory`: :func:`make_env`, the environment of a run's ``config.env``.
 """
 
 from d2cbrl.env.core import Action, ViewChannel
+from d2cbrl.env.factory import make_env
 from d2cbrl.env.layouts import (
     DriftObstacles,
     FullResample,
@@ -37,6 +39,7 @@ __all__ = [
     "TargetOnly",
     "ViewChannel",
     "env_spec",
+    "make_env",
     "protocol_test",
     "random_policy",
     "rollout_frames",

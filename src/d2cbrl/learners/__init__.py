@@ -7,7 +7,14 @@ from d2cbrl.learners.case_memory import (
     NoCaseMemory,
     SharedCaseMemory,
 )
-from d2cbrl.learners.learner import Learner, make_dqn, make_learner, problem_size, uses_channel
+from d2cbrl.learners.learner import (
+    Learner,
+    make_dqn,
+    make_learner,
+    problem_size,
+    run_env_spec,
+    uses_channel,
+)
 from d2cbrl.learners.selection import Branch, Choice, decay_epsilon, select_action
 
 __all__ = [
@@ -22,6 +29,7 @@ __all__ = [
     "make_dqn",
     "make_learner",
     "problem_size",
+    "run_env_spec",
     "select_action",
     "uses_channel",
 ]

@@ -36,7 +36,7 @@ import torch
 from d2cbrl.cbr import OthersTCB, OwnTCB
 from d2cbrl.comm import Channel
 from d2cbrl.config import TrainConfig
-from d2cbrl.env.core import Action
+from d2cbrl.env import EnvSpec, env_spec, make_env
 from d2cbrl.learners.case_memory import (
     CaseMemory,
     DistributedCaseMemory,
@@ -49,34 +49,42 @@ from d2cbrl.rl import BatchedDQN, Transition
 from d2cbrl.rl.shared import SharedDQN
 
 
-def problem_size(view_size: int, global_coords: bool) -> int:
-    """Length in bytes of a case problem: the view, plus two int64 coordinates if used."""
-    return 4 * view_size * view_size + (16 if global_coords else 0)
+def problem_size(spec: EnvSpec) -> int:
+    """Length in bytes of a case problem: the ``(C, F, F)`` view, plus two int64 coordinates
+    if the environment observes them (:func:`d2cbrl.cbr.make_problem`)."""
+    return spec.view_bytes + (16 if spec.position_high is not None else 0)
 
 
-def make_case_memory(config: TrainConfig) -> CaseMemory:
+def run_env_spec(config: TrainConfig) -> EnvSpec:
+    """The :class:`~d2cbrl.env.EnvSpec` of the run's environment, read from the spaces of the
+    environment ``config.env`` builds (building one draws nothing)."""
+    return env_spec(make_env(config.env))
+
+
+def make_case_memory(config: TrainConfig, spec: EnvSpec) -> CaseMemory:
     """The case memory of ``config.algo``; exact retrieval (Eq. 4) iff global coordinates."""
-    env = config.env
-    size = problem_size(env.view_size, env.global_coords)
+    size = problem_size(spec)
+    exact = spec.position_high is not None
     if config.algo in ("idqn", "shared_replay", "param_sharing"):
         return NoCaseMemory()
     if config.algo == "dqn_sh_cbr":
-        return SharedCaseMemory(size, exact=env.global_coords, cbr=config.cbr)
-    return DistributedCaseMemory(env.n_agents, size, exact=env.global_coords, cbr=config.cbr)
+        return SharedCaseMemory(size, exact=exact, cbr=config.cbr)
+    return DistributedCaseMemory(spec.n_agents, size, exact=exact, cbr=config.cbr)
 
 
 def make_dqn(
-    config: TrainConfig, torch_generator: torch.Generator, rng: np.random.Generator
+    config: TrainConfig,
+    torch_generator: torch.Generator,
+    rng: np.random.Generator,
+    spec: EnvSpec | None = None,
 ) -> BatchedDQN | SharedDQN:
     """The DQN of ``config.algo``: one network for all agents (``param_sharing``), else one
-    per agent. ``torch_generator`` draws the initial weights, ``rng`` the minibatches."""
-    env = config.env
+    per agent. ``torch_generator`` draws the initial weights, ``rng`` the minibatches; ``spec``
+    (default: :func:`run_env_spec`) sizes the network."""
+    spec = run_env_spec(config) if spec is None else spec
     if config.algo == "param_sharing":
         return SharedDQN(
-            env.n_agents,
-            env.view_size,
-            env.grid_size,
-            global_coords=env.global_coords,
+            spec,
             agent_id=config.agent_id,
             config=config.dqn,
             torch_generator=torch_generator,
@@ -84,10 +92,7 @@ def make_dqn(
             device=config.device,
         )
     return BatchedDQN(
-        env.n_agents,
-        env.view_size,
-        env.grid_size,
-        global_coords=env.global_coords,
+        spec,
         config=config.dqn,
         torch_generator=torch_generator,
         rng=rng,
@@ -105,19 +110,28 @@ def _generator_state(rng: np.random.Generator) -> dict[str, Any]:
 
 
 class Learner:
-    """All N agents of one run. The training loop (``d2cbrl.training``) talks to it only."""
+    """All N agents of one run. The training loop (``d2cbrl.training``) talks to it only.
 
-    def __init__(self, config: TrainConfig, seeds: np.random.SeedSequence) -> None:
+    ``spec`` (default: :func:`run_env_spec` of ``config``) gives the sizes read from the
+    environment's spaces: view channels and side, number of actions, coordinate ranges.
+    """
+
+    def __init__(
+        self, config: TrainConfig, seeds: np.random.SeedSequence, spec: EnvSpec | None = None
+    ) -> None:
         env = config.env
         self.config = config
+        self.spec = spec = run_env_spec(config) if spec is None else spec
+        if spec.n_agents != env.n_agents:
+            raise ValueError(f"spec has {spec.n_agents} agents, env.n_agents={env.n_agents}")
         self.n_agents = env.n_agents
         init_seed, replay_seed, action_seed, channel_seed = seeds.spawn(4)
         torch_generator = torch.Generator().manual_seed(
             int(init_seed.generate_state(1, np.uint64)[0])
         )
-        self.dqn = make_dqn(config, torch_generator, np.random.default_rng(replay_seed))
+        self.dqn = make_dqn(config, torch_generator, np.random.default_rng(replay_seed), spec)
         self.poolable = isinstance(self.dqn, BatchedDQN)
-        self.memory = make_case_memory(config)
+        self.memory = make_case_memory(config, spec)
         self.rng = np.random.default_rng(action_seed)
         self.own_tcbs = [OwnTCB(config.cbr.t_init) for _ in range(env.n_agents)]
         self.others_tcbs = [OthersTCB() for _ in range(env.n_agents)]
@@ -133,7 +147,7 @@ class Learner:
         self.reused: list[set[bytes]] = [set() for _ in range(env.n_agents)]
         # Without coordinates the agent knows "the same state" from its own displacement.
         self._erase_by_displacement = (
-            not env.global_coords and config.cbr.loop_erasure == "displacement"
+            spec.position_high is None and config.cbr.loop_erasure == "displacement"
         )
         self._start_cells = np.zeros((env.n_agents, 2), dtype=np.int64)
         self.epsilon_case = config.exploration.epsilon_case
@@ -176,7 +190,7 @@ class Learner:
     ) -> list[Choice | None]:
         """Fig. 2 for every active agent (``problems[i] is None`` ⇒ agent i is done).
 
-        ``views`` (N, 4, F, F) uint8 and ``positions`` (N, 2) feed one batched forward pass,
+        ``views`` (N, C, F, F) uint8 and ``positions`` (N, 2) feed one batched forward pass,
         made the first time an agent reaches the DQN leaf. ``explore=False`` sets
         ε1 = ε2 = 0 (evaluation).
         """
@@ -205,7 +219,7 @@ class Learner:
                         else None
                     ),
                     greedy=functools.partial(greedy_action, agent),
-                    n_actions=len(Action),
+                    n_actions=self.spec.n_actions,
                 )
             )
         return choices
@@ -313,9 +327,19 @@ class Learner:
         self.epsilon_dqn = float(state["epsilon_dqn"])
 
 
-def make_learner(config: TrainConfig, seeds: np.random.SeedSequence) -> Learner:
-    """The learner of ``config.algo`` with all its random streams spawned from ``seeds``."""
-    return Learner(config, seeds)
+def make_learner(
+    config: TrainConfig, seeds: np.random.SeedSequence, spec: EnvSpec | None = None
+) -> Learner:
+    """The learner of ``config.algo`` with all its random streams spawned from ``seeds``,
+    sized by ``spec`` (default: that of the environment ``config.env`` builds)."""
+    return Learner(config, seeds, spec)
 
 
-__all__ = ["Learner", "make_dqn", "make_learner", "problem_size", "uses_channel"]
+__all__ = [
+    "Learner",
+    "make_dqn",
+    "make_learner",
+    "problem_size",
+    "run_env_spec",
+    "uses_channel",
+]

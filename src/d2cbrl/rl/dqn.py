@@ -37,15 +37,18 @@ from torch import Tensor
 
 from d2cbrl.checks import as_int
 from d2cbrl.config import DQNConfig
-from d2cbrl.env.core import Action
+from d2cbrl.env.protocol import EnvSpec
 from d2cbrl.rl.device import resolve_device
 from d2cbrl.rl.im2col import Im2colPass
 from d2cbrl.rl.loss import cbr_weighted_td_loss, td_target
-from d2cbrl.rl.network import VIEW_CHANNELS, BatchedQNetwork, normalise_position
+from d2cbrl.rl.network import BatchedQNetwork, normalise_position
 from d2cbrl.rl.replay import BatchedReplay, ReplayBatch, Transition
 
 POSITION_DIM = 2  # (row, col) when global coordinates are observed
 STATE_FORMAT = "d2cbrl.rl.BatchedDQN/1"
+# Checkpoints written before the environment's sizes were read from its spaces were all of
+# ShiftGrid: 4 view channels, 4 actions, a square grid of side "grid_size".
+_LEGACY_CHANNELS = _LEGACY_ACTIONS = 4
 
 
 def eq10_gradients(
@@ -79,6 +82,9 @@ class BatchedDQN:
     """N agents' DQNs: act greedily for all agents in one forward, store one step for all
     agents, and make one Eq. 10 update for all agents at once.
 
+    ``spec`` gives the sizes, read from the environment's spaces (:func:`d2cbrl.env.env_spec`):
+    N agents, ``(C, F, F)`` views, A actions, and the coordinate ranges the positions are
+    normalised by (per axis; None: no coordinates observed).
     ``config`` is the run's validated :class:`~d2cbrl.config.DQNConfig`; ``device`` the run's
     ``device`` (``"auto"`` is resolved here too; a missing GPU is a ValueError naming
     ``device``, raised before anything is built). ``extra_inputs`` widens the position input
@@ -92,47 +98,49 @@ class BatchedDQN:
 
     def __init__(
         self,
-        n_agents: int,
-        view_size: int,
-        grid_size: int,
+        spec: EnvSpec,
         *,
-        global_coords: bool,
         config: DQNConfig,
         torch_generator: torch.Generator,
         rng: np.random.Generator,
         device: str = "cpu",
         extra_inputs: int = 0,
     ) -> None:
-        as_int(grid_size, "grid_size", minimum=2)
-        self.extra_inputs = as_int(
-            extra_inputs, "extra_inputs", minimum=0
-        )  # G − 1 > 0 normalises positions
+        if not isinstance(spec, EnvSpec):
+            raise ValueError(f"spec must be an EnvSpec, got {type(spec).__name__}")
+        if spec.position_high is not None and min(spec.position_high) < 1:
+            raise ValueError(f"spec.position_high must be ≥ 1 per axis, got {spec.position_high}")
+        self.extra_inputs = as_int(extra_inputs, "extra_inputs", minimum=0)
         self.device = resolve_device(device)
-        self.n_agents = n_agents
-        self.view_size = view_size
-        self.grid_size = int(grid_size)
-        self.global_coords = bool(global_coords)
+        self.spec = spec
+        self.n_agents = n_agents = spec.n_agents
+        self.view_size = view_size = spec.view_size
+        self.n_actions = spec.n_actions
+        self.position_high = spec.position_high
+        self.global_coords = spec.position_high is not None
         self.config = config
-        self.position_dim = (POSITION_DIM if global_coords else 0) + self.extra_inputs
+        self.position_dim = (POSITION_DIM if self.global_coords else 0) + self.extra_inputs
         self.online = BatchedQNetwork(
             n_agents,
             view_size,
+            view_channels=spec.view_channels,
             position_dim=self.position_dim,
-            n_actions=len(Action),
+            n_actions=spec.n_actions,
             generator=torch_generator,
         ).to(self.device)  # drawn on the CPU: the same initial weights on every device
         self.target = copy.deepcopy(self.online).requires_grad_(False)
         # fused: one kernel over all stacked tensors (about 2× the per-tensor loop on CPU).
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, fused=True)
-        view_shape = (VIEW_CHANNELS, view_size, view_size)
-        self.replay = BatchedReplay(n_agents, config.replay_capacity, view_shape, self.position_dim)
+        self.replay = BatchedReplay(
+            n_agents, config.replay_capacity, spec.view_shape, self.position_dim
+        )
         self._rng = rng  # draws the replay minibatches
         self._n_updates = 0
         # The update's forward and backward passes, on buffers allocated once.
         self._online_pass = Im2colPass(self.online, config.batch_size)
         self._target_pass = Im2colPass(self.target, config.batch_size)
         # ∂L/∂Q(s, ·), (N, B, n_actions)
-        self._grad_q = torch.zeros(n_agents, config.batch_size, len(Action), device=self.device)
+        self._grad_q = torch.zeros(n_agents, config.batch_size, spec.n_actions, device=self.device)
 
     @property
     def n_updates(self) -> int:
@@ -142,10 +150,12 @@ class BatchedDQN:
     # ----------------------------------------------------------------------------------- acting
     def _normalised(self, positions: np.ndarray | None) -> np.ndarray | None:
         """Raw (N, 2) grid coordinates → (N, 2) float32 in [0, 1]; None without coordinates."""
-        return None if positions is None else normalise_position(positions, self.grid_size)
+        if positions is None or self.position_high is None:
+            return None
+        return normalise_position(positions, self.position_high)
 
     def greedy_actions(self, views: np.ndarray, positions: np.ndarray | None) -> np.ndarray:
-        """argmax_a Q_online(s, a) for every agent: ``views`` (N, 4, F, F) uint8, ``positions``
+        """argmax_a Q_online(s, a) for every agent: ``views`` (N, C, F, F) uint8, ``positions``
         (N, 2) raw grid coordinates or None → (N,) int64. Ties go to the lowest action index."""
         view_in = torch.tensor(views, dtype=torch.float32).to(self.device)
         position = self._normalised(positions)
@@ -230,7 +240,9 @@ class BatchedDQN:
         return {
             "n_agents": self.n_agents,
             "view_size": self.view_size,
-            "grid_size": self.grid_size,
+            "view_channels": self.spec.view_channels,
+            "n_actions": self.n_actions,
+            "position_high": None if self.position_high is None else list(self.position_high),
             "global_coords": self.global_coords,
             # Only when used, so that checkpoints written before the field stay loadable.
             **({"extra_inputs": self.extra_inputs} if self.extra_inputs else {}),
@@ -275,11 +287,11 @@ class BatchedDQN:
         if not isinstance(state["config"], dict):
             raise ValueError("state config must be a dict")
         config = self._config()
+        saved = _with_legacy_sizes(state["config"])
         for key, value in config.items():
-            if state["config"].get(key) != value:
+            if saved.get(key) != value:
                 raise ValueError(
-                    f"state was saved with {key}={state['config'].get(key)!r}, "
-                    f"this DQN has {key}={value!r}"
+                    f"state was saved with {key}={saved.get(key)!r}, this DQN has {key}={value!r}"
                 )
         for name in ("online", "target"):
             _check_tensors(f"{name} weights", state[name], self.online.state_dict())
@@ -296,6 +308,18 @@ class BatchedDQN:
         self.optimizer.load_state_dict(state["optimizer"])
         self._n_updates = int(state["n_updates"])
         self._rng.bit_generator.state = rng_state
+
+
+def _with_legacy_sizes(saved: dict[str, Any]) -> dict[str, Any]:
+    """A saved DQN config with the sizes that checkpoints from before they were stored had:
+    ShiftGrid's 4 channels and 4 actions, coordinates normalised by its side − 1."""
+    if "view_channels" in saved:
+        return saved
+    side = saved.get("grid_size")
+    high = [side - 1, side - 1] if saved.get("global_coords") and isinstance(side, int) else None
+    legacy = {k: v for k, v in saved.items() if k != "grid_size"}
+    legacy.update(view_channels=_LEGACY_CHANNELS, n_actions=_LEGACY_ACTIONS, position_high=high)
+    return legacy
 
 
 def _cpu_copy(value: Any) -> Any:

@@ -26,7 +26,6 @@ from d2cbrl.rl.network import (
     CONV2_CHANNELS,
     HIDDEN_UNITS,
     KERNEL_SIZE,
-    VIEW_CHANNELS,
     BatchedQNetwork,
 )
 
@@ -55,14 +54,15 @@ class Im2colPass:
     def __init__(self, net: BatchedQNetwork, batch_size: int) -> None:
         self.net = net
         n, b, f, p = net.n_agents, batch_size, net.view_size, net.position_dim
+        c = net.view_channels
         o1, o2 = f - KERNEL_SIZE + 1, f - 2 * (KERNEL_SIZE - 1)
         self.shape = (n, b, f, o1, o2)
         # The buffers take the network's dtype (float32 in training; bfloat16 in the benchmark)
         # and its device.
         weight = net.fc1_weight
         empty = functools.partial(torch.empty, dtype=weight.dtype, device=weight.device)
-        self._view = empty(n, VIEW_CHANNELS, f * f, b)  # (N, 4, F², B) 0/1 floats
-        self._col1 = empty(n, VIEW_CHANNELS, _TAPS * o1 * o1, b)  # (N, 4·9, O1²·B)
+        self._view = empty(n, c, f * f, b)  # (N, C, F², B) 0/1 floats
+        self._col1 = empty(n, c, _TAPS * o1 * o1, b)  # (N, C·9, O1²·B)
         self._h1 = empty(n, CONV1_CHANNELS, o1 * o1 * b)  # (N, 16, O1²·B) after ReLU
         self._col2 = empty(n, CONV1_CHANNELS, _TAPS * o2 * o2, b)  # (N, 16·9, O2²·B)
         self._h2 = empty(n, CONV2_CHANNELS, o2 * o2 * b)  # (N, 32, O2²·B) before ReLU
@@ -78,17 +78,16 @@ class Im2colPass:
 
     @torch.no_grad()
     def forward(self, views: Tensor, positions: Tensor | None) -> Tensor:
-        """``views`` (N, B, 4, F, F) uint8 0/1, ``positions`` (N, B, P) normalised or None →
+        """``views`` (N, B, C, F, F) uint8 0/1, ``positions`` (N, B, P) normalised or None →
         Q-values (N, B, n_actions), a buffer that the next call overwrites."""
         net = self.net
         n, b, f, o1, o2 = self.shape
-        view = self._view.view(n, VIEW_CHANNELS, f, f, b)
+        c = net.view_channels
+        view = self._view.view(n, c, f, f, b)
         view.copy_(views.permute(0, 2, 3, 4, 1))  # to (N, C, H, W, B), as floats
-        self._col1.view(n, VIEW_CHANNELS, KERNEL_SIZE, KERNEL_SIZE, o1, o1, b).copy_(
-            _im2col_view(view)
-        )
-        col1 = self._col1.view(n, VIEW_CHANNELS * _TAPS, o1 * o1 * b)
-        w1 = net.conv1_weight.view(n, CONV1_CHANNELS, VIEW_CHANNELS * _TAPS)
+        self._col1.view(n, c, KERNEL_SIZE, KERNEL_SIZE, o1, o1, b).copy_(_im2col_view(view))
+        col1 = self._col1.view(n, c * _TAPS, o1 * o1 * b)
+        w1 = net.conv1_weight.view(n, CONV1_CHANNELS, c * _TAPS)
         b1 = net.conv1_bias.view(n, CONV1_CHANNELS, 1)
         torch.baddbmm(b1, w1, col1, out=self._h1).clamp_min_(0)  # conv1 + ReLU
 
@@ -149,7 +148,8 @@ class Im2colPass:
         grad_h1 = self._grad_h1.view(n, CONV1_CHANNELS, o1 * o1 * b)
         _relu_backward_(grad_h1, self._h1)
 
-        col1 = self._col1.view(n, VIEW_CHANNELS * _TAPS, o1 * o1 * b)
-        w1_grad = grads["conv1_weight"].view(n, CONV1_CHANNELS, VIEW_CHANNELS * _TAPS)
+        c = net.view_channels
+        col1 = self._col1.view(n, c * _TAPS, o1 * o1 * b)
+        w1_grad = grads["conv1_weight"].view(n, CONV1_CHANNELS, c * _TAPS)
         torch.bmm(grad_h1, col1.transpose(1, 2), out=w1_grad)
         torch.sum(grad_h1, dim=2, out=grads["conv1_bias"].view(n, CONV1_CHANNELS))

@@ -2,11 +2,14 @@
 
 One agent's network (:class:`QNetwork`, plain torch layers, applied in this order)::
 
-    view (4, F, F) 0/1 ─ conv 3×3 4→16 ─ ReLU ─ conv 3×3 16→32 ─ ReLU ─ flatten (32·(F−4)², C,H,W)
-                       ─ [concat position / (G−1)] ─ FC 256 ─ ReLU ─ FC n_actions → Q(s, ·)
+    view (C, F, F) 0/1 ─ conv 3×3 C→16 ─ ReLU ─ conv 3×3 16→32 ─ ReLU ─ flatten (32·(F−4)², C,H,W)
+                       ─ [concat normalised position] ─ FC 256 ─ ReLU ─ FC A → Q(s, ·)
+
+The view's channels C and the number of actions A are the environment's (read from its spaces,
+:func:`d2cbrl.env.env_spec`): C = 4 and A = 4 on ShiftGrid, the paper's world.
 
 :class:`BatchedQNetwork` holds the N agents' weights stacked along a leading agent dimension and
-evaluates all of them at once: grouped convolutions (``groups=N`` over an input of N·4 channels)
+evaluates all of them at once: grouped convolutions (``groups=N`` over an input of N·C channels)
 and batched matmuls (``torch.baddbmm``) for the fully connected layers. Agent ``i``'s weights only
 ever meet agent ``i``'s inputs, so each agent's outputs and gradients are exactly those of its own
 :class:`QNetwork` (``agent_module(i)`` returns that network; the tests hold the two equal).
@@ -23,9 +26,6 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from d2cbrl.env.core import Action
-
-VIEW_CHANNELS = 4  # obstacle, target, other agents, outside-grid (DESIGN §1)
 CONV1_CHANNELS = 16
 CONV2_CHANNELS = 32
 HIDDEN_UNITS = 256
@@ -38,9 +38,11 @@ def conv_features(view_size: int) -> int:
     return CONV2_CHANNELS * (view_size - 2 * (KERNEL_SIZE - 1)) ** 2
 
 
-def normalise_position(position: np.ndarray, grid_size: int) -> np.ndarray:
-    """Raw grid coordinates in [0, G−1] → the network's position input ``position / (G − 1)``."""
-    return np.asarray(position, dtype=np.float32) / np.float32(grid_size - 1)
+def normalise_position(position: np.ndarray, high: tuple[int, int]) -> np.ndarray:
+    """Raw ``(…, 2)`` grid coordinates → the network's position input in [0, 1], per axis:
+    ``(row / (rows − 1), col / (cols − 1))`` for ``high = (rows − 1, cols − 1)`` (on a square
+    G×G grid: ``position / (G − 1)``)."""
+    return np.asarray(position, dtype=np.float32) / np.asarray(high, dtype=np.float32)
 
 
 def default_init_(weight: Tensor, bias: Tensor, generator: torch.Generator) -> None:
@@ -56,10 +58,12 @@ def default_init_(weight: Tensor, bias: Tensor, generator: torch.Generator) -> N
         nn.init.uniform_(bias, -bound, bound, generator=generator)
 
 
-def _check_sizes(view_size: int, position_dim: int, n_actions: int) -> None:
+def _check_sizes(view_size: int, view_channels: int, position_dim: int, n_actions: int) -> None:
     """ValueError naming the first size the network cannot be built with."""
     if isinstance(view_size, bool) or not isinstance(view_size, int) or view_size < MIN_VIEW_SIZE:
         raise ValueError(f"view_size must be an integer >= {MIN_VIEW_SIZE}, got {view_size!r}")
+    if isinstance(view_channels, bool) or not isinstance(view_channels, int) or view_channels < 1:
+        raise ValueError(f"view_channels must be an integer >= 1, got {view_channels!r}")
     if isinstance(position_dim, bool) or not isinstance(position_dim, int) or position_dim < 0:
         raise ValueError(f"position_dim must be an integer >= 0, got {position_dim!r}")
     if isinstance(n_actions, bool) or not isinstance(n_actions, int) or n_actions < 1:
@@ -79,16 +83,18 @@ class QNetwork(nn.Module):
         self,
         view_size: int,
         *,
+        view_channels: int,
+        n_actions: int,
         position_dim: int = 0,
-        n_actions: int = len(Action),
         generator: torch.Generator | None = None,
     ) -> None:
         super().__init__()
-        _check_sizes(view_size, position_dim, n_actions)
+        _check_sizes(view_size, view_channels, position_dim, n_actions)
         self.view_size = view_size
+        self.view_channels = view_channels
         self.position_dim = position_dim
         # skip_init: build on the meta device, so no default init draws from the global RNG.
-        self.conv1 = nn.utils.skip_init(nn.Conv2d, VIEW_CHANNELS, CONV1_CHANNELS, KERNEL_SIZE)
+        self.conv1 = nn.utils.skip_init(nn.Conv2d, view_channels, CONV1_CHANNELS, KERNEL_SIZE)
         self.conv2 = nn.utils.skip_init(nn.Conv2d, CONV1_CHANNELS, CONV2_CHANNELS, KERNEL_SIZE)
         fc_in = conv_features(view_size) + position_dim
         self.fc1 = nn.utils.skip_init(nn.Linear, fc_in, HIDDEN_UNITS)
@@ -102,7 +108,7 @@ class QNetwork(nn.Module):
                 default_init_(layer.weight, layer.bias, generator)
 
     def forward(self, view: Tensor, position: Tensor | None = None) -> Tensor:
-        """``view`` (B, 4, F, F) float, ``position`` (B, 2) normalised or None → (B, n_actions)."""
+        """``view`` (B, C, F, F) float, ``position`` (B, 2) normalised or None → (B, n_actions)."""
         h = F.relu(self.conv1(view))  # (B, 16, F−2, F−2)
         h = F.relu(self.conv2(h))  # (B, 32, F−4, F−4)
         h = h.flatten(1)  # (B, 32·(F−4)²), C,H,W order
@@ -129,18 +135,20 @@ class BatchedQNetwork(nn.Module):
         n_agents: int,
         view_size: int,
         *,
+        view_channels: int,
+        n_actions: int,
         position_dim: int = 0,
-        n_actions: int = len(Action),
         generator: torch.Generator,
     ) -> None:
         super().__init__()
         if isinstance(n_agents, bool) or not isinstance(n_agents, int) or n_agents < 1:
             raise ValueError(f"n_agents must be an integer >= 1, got {n_agents!r}")
-        _check_sizes(view_size, position_dim, n_actions)
+        _check_sizes(view_size, view_channels, position_dim, n_actions)
         if not isinstance(generator, torch.Generator):
             raise ValueError(f"generator must be a torch.Generator, got {generator!r}")
         self.n_agents = n_agents
         self.view_size = view_size
+        self.view_channels = view_channels
         self.position_dim = position_dim
         self.n_actions = n_actions
         n, k, fc_in = n_agents, KERNEL_SIZE, conv_features(view_size) + position_dim
@@ -148,7 +156,7 @@ class BatchedQNetwork(nn.Module):
         def stacked(*shape: int) -> nn.Parameter:
             return nn.Parameter(torch.zeros(*shape))
 
-        self.conv1_weight = stacked(n * CONV1_CHANNELS, VIEW_CHANNELS, k, k)
+        self.conv1_weight = stacked(n * CONV1_CHANNELS, view_channels, k, k)
         self.conv1_bias = stacked(n * CONV1_CHANNELS)
         self.conv2_weight = stacked(n * CONV2_CHANNELS, CONV1_CHANNELS, k, k)
         self.conv2_bias = stacked(n * CONV2_CHANNELS)
@@ -165,6 +173,7 @@ class BatchedQNetwork(nn.Module):
     def _single(self, generator: torch.Generator | None) -> QNetwork:
         return QNetwork(
             self.view_size,
+            view_channels=self.view_channels,
             position_dim=self.position_dim,
             n_actions=self.n_actions,
             generator=generator,
@@ -196,11 +205,11 @@ class BatchedQNetwork(nn.Module):
         return single
 
     def forward(self, views: Tensor, positions: Tensor | None) -> Tensor:
-        """``views`` (N, B, 4, F, F) float, ``positions`` (N, B, 2) normalised or None
+        """``views`` (N, B, C, F, F) float, ``positions`` (N, B, 2) normalised or None
         → Q-values (N, B, n_actions)."""
         n, f = self.n_agents, self.view_size
         b = views.shape[1]
-        x = views.transpose(0, 1).reshape(b, n * VIEW_CHANNELS, f, f)  # (B, N·4, F, F)
+        x = views.transpose(0, 1).reshape(b, n * self.view_channels, f, f)  # (B, N·C, F, F)
         h = F.relu(F.conv2d(x, self.conv1_weight, self.conv1_bias, groups=n))  # (B, N·16, F−2, F−2)
         h = F.relu(F.conv2d(h, self.conv2_weight, self.conv2_bias, groups=n))  # (B, N·32, F−4, F−4)
         h = h.reshape(b, n, -1).transpose(0, 1)  # (N, B, 32·(F−4)²), each agent's in C,H,W order

@@ -33,7 +33,8 @@ from d2cbrl.rl.replay import ReplayBatch
 def pool_key(dqn: BatchedDQN) -> tuple[object, ...]:
     """What DQNs must share to be updated together: shapes, the Eq. 10 constants, device."""
     h = dqn.config
-    return (dqn.view_size, dqn.position_dim, h.batch_size, h.gamma, h.w_cbr, str(dqn.device))
+    shapes = (dqn.spec.view_shape, dqn.n_actions, dqn.position_dim)
+    return (*shapes, h.batch_size, h.gamma, h.w_cbr, str(dqn.device))
 
 
 def _bind(net: BatchedQNetwork, pooled: BatchedQNetwork, start: int, *, grads: bool) -> None:
@@ -73,6 +74,7 @@ class DQNPool:
             return BatchedQNetwork(
                 self.n_agents,
                 first.view_size,
+                view_channels=first.online.view_channels,
                 position_dim=first.position_dim,
                 n_actions=first.online.n_actions,
                 generator=torch.Generator(),

@@ -32,6 +32,7 @@ import torch
 
 from d2cbrl.checks import as_int
 from d2cbrl.config import DQNConfig
+from d2cbrl.env.protocol import EnvSpec
 from d2cbrl.rl.dqn import BatchedDQN
 from d2cbrl.rl.network import BatchedQNetwork, normalise_position
 from d2cbrl.rl.replay import Transition
@@ -52,14 +53,18 @@ def shared_dqn_config(config: DQNConfig, n_agents: int) -> DQNConfig:
 
 
 def agent_features(
-    positions: np.ndarray | None, grid_size: int, n_agents: int, *, agent_id: bool
+    positions: np.ndarray | None,
+    position_high: tuple[int, int] | None,
+    n_agents: int,
+    *,
+    agent_id: bool,
 ) -> np.ndarray | None:
     """The network's non-view input of each of the N agents, (N, P) float32, or None if P = 0:
-    the normalised coordinates (if ``positions`` is given), then the one-hot agent id (if
-    ``agent_id``)."""
+    the coordinates normalised per axis by ``position_high`` (if ``positions`` is given), then
+    the one-hot agent id (if ``agent_id``)."""
     parts = []
-    if positions is not None:
-        parts.append(normalise_position(positions, grid_size))
+    if positions is not None and position_high is not None:
+        parts.append(normalise_position(positions, position_high))
     if agent_id:
         parts.append(np.eye(n_agents, dtype=np.float32))
     if not parts:
@@ -78,26 +83,22 @@ class SharedDQN:
 
     def __init__(
         self,
-        n_agents: int,
-        view_size: int,
-        grid_size: int,
+        spec: EnvSpec,
         *,
-        global_coords: bool,
         agent_id: bool,
         config: DQNConfig,
         torch_generator: torch.Generator,
         rng: np.random.Generator,
         device: str = "cpu",
     ) -> None:
-        self.n_agents = as_int(n_agents, "n_agents", minimum=1)
+        if not isinstance(spec, EnvSpec):
+            raise ValueError(f"spec must be an EnvSpec, got {type(spec).__name__}")
+        self.n_agents = as_int(spec.n_agents, "n_agents", minimum=1)
         self.agent_id = bool(agent_id)
-        self.global_coords = bool(global_coords)
-        self.grid_size = int(grid_size)
+        self.position_high = spec.position_high
+        self.global_coords = spec.position_high is not None
         self.inner = BatchedDQN(
-            1,
-            view_size,
-            grid_size,
-            global_coords=global_coords,
+            spec._replace(n_agents=1),
             config=shared_dqn_config(config, self.n_agents),
             torch_generator=torch_generator,
             rng=rng,
@@ -118,11 +119,11 @@ class SharedDQN:
         return self.inner.n_updates
 
     def _features(self, positions: np.ndarray | None) -> np.ndarray | None:
-        return agent_features(positions, self.grid_size, self.n_agents, agent_id=self.agent_id)
+        return agent_features(positions, self.position_high, self.n_agents, agent_id=self.agent_id)
 
     def greedy_actions(self, views: np.ndarray, positions: np.ndarray | None) -> np.ndarray:
         """argmax_a Q(s_i, a) of the one network for each agent's view (N samples, one
-        forward): ``views`` (N, 4, F, F) uint8, ``positions`` (N, 2) raw or None → (N,)."""
+        forward): ``views`` (N, C, F, F) uint8, ``positions`` (N, 2) raw or None → (N,)."""
         view_in = torch.tensor(views, dtype=torch.float32).to(self.device).unsqueeze(0)
         features = self._features(positions)
         feature_in = None
