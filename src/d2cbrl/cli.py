@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, get_args, get_origin, get_type_hints
 
 from d2cbrl import kernels
-from d2cbrl.config import TrainConfig, leaf_fields
+from d2cbrl.config import TrainConfig, leaf_fields, section_type
 
 
 def _positive_int(text: str) -> int:
@@ -84,12 +84,11 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _owners() -> dict[str, type]:
-    hints = get_type_hints(TrainConfig)
     owners: dict[str, type] = {"run": TrainConfig}
     for dotted, _ in leaf_fields():
         section = dotted.rpartition(".")[0]
         if section:
-            owners[section] = hints[section]
+            owners[section] = section_type(section)
     return owners
 
 

@@ -25,6 +25,10 @@ ALGORITHMS = ("idqn", "dqn_sh_cbr", "d2cbrl", "shared_replay", "param_sharing")
 Algorithm = Literal["idqn", "dqn_sh_cbr", "d2cbrl", "shared_replay", "param_sharing"]
 #: What a shift changes (:data:`d2cbrl.env.layouts.SHIFT_SCHEDULES` builds each).
 SHIFT_SCHEDULES = ("full_resample", "target_only", "obstacles_only", "drift_obstacles")
+#: The environments a run can train on (``env.kind``): the paper's ShiftGrid, or POGEMA's maps.
+ENV_KINDS = ("shift_grid", "pogema")
+#: Fields of :class:`EnvConfig` that only ShiftGrid reads (POGEMA's map is ``env.pogema``).
+SHIFT_GRID_ONLY = ("grid_size", "n_obstacles", "collision", "shift_schedule")
 
 
 def _param(default: Any, flag: str, help: str, **extra: Any) -> Any:
@@ -36,14 +40,22 @@ def _param(default: Any, flag: str, help: str, **extra: Any) -> Any:
     return field(default=default, metadata={"flag": flag, "help": help, **extra})
 
 
+def _section(cls: type) -> Any:
+    """A nested config section added after runs were published: left out of the run id while
+    every field of it holds its default (see :func:`_param`'s ``added``)."""
+    return field(default_factory=cls, metadata={"added": True})
+
+
 def _id_data(cls: type, data: dict[str, Any]) -> dict[str, Any]:
     """``data`` (a :meth:`TrainConfig.to_dict` tree of ``cls``) without the ``added`` fields
-    that hold their default: what the run id hashes."""
+    and sections that hold their default: what the run id hashes."""
     hints = get_type_hints(cls)
     out: dict[str, Any] = {}
     for f in dataclasses.fields(cls):
         value = data[f.name]
         if dataclasses.is_dataclass(hints[f.name]):
+            if f.metadata.get("added") and value == dataclasses.asdict(hints[f.name]()):
+                continue
             value = _id_data(hints[f.name], value)
         elif f.metadata.get("added") and value == f.default:
             continue
@@ -112,15 +124,91 @@ def _check_type(path: str, value: Any, hint: Any) -> None:
         raise ValueError(f"{path} must be of type {hint.__name__}, got {value!r}")
 
 
+def _first_changed(section: Any, names: tuple[str, ...] | None = None) -> str | None:
+    """The first of ``names`` (default: all fields) of ``section`` not at its default."""
+    for f in dataclasses.fields(section):
+        if names is not None and f.name not in names:
+            continue
+        default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        if getattr(section, f.name) != default:
+            return f.name
+    return None
+
+
+@dataclass(frozen=True)
+class PogemaConfig(_Validated):
+    """POGEMA's maps and rules (``env.kind = "pogema"``; :mod:`d2cbrl.env.pogema`).
+
+    The view is ``env.view_size`` (POGEMA's ``obs_radius`` is ``(view_size − 1) / 2``), the
+    team ``env.n_agents``, the horizon ``env.max_steps``; the map and its starts and targets
+    are redrawn every ``env.shift_every`` episodes.
+    """
+
+    _prefix = "env.pogema."
+    targets: Literal["per_agent", "shared"] = _param(
+        "per_agent",
+        "--pogema-targets",
+        "each agent its own target (per_agent, POGEMA's MAPF task) or one target for the whole "
+        "team (shared, the paper's task)",
+        choices=("per_agent", "shared"),
+    )
+    height: int = _param(32, "--pogema-height", "rows of a random map")
+    width: int = _param(32, "--pogema-width", "columns of a random map")
+    density: float = _param(0.3, "--pogema-density", "obstacle density of a random map")
+    map: str | None = _param(
+        None,
+        "--pogema-map",
+        "a fixed map instead of random ones: rows of '.' (free) and '#' (obstacle) separated by "
+        "newlines or spaces; its starts and targets are redrawn at every shift",
+    )
+    collision_system: Literal["priority", "block_both", "soft"] = _param(
+        "priority",
+        "--pogema-collisions",
+        "POGEMA's rule for agents that want one cell: priority (lower index moves first), "
+        "block_both or soft",
+        choices=("priority", "block_both", "soft"),
+    )
+    reward: Literal["paper", "pogema"] = _param(
+        "paper",
+        "--pogema-reward",
+        "paper: −1 per step, +50 on the target, −50 for bumping into an obstacle (as ShiftGrid); "
+        "pogema: POGEMA's own (+1 on reaching the target, else 0)",
+        choices=("paper", "pogema"),
+    )
+
+    def _check(self) -> None:
+        if self.map is not None:
+            fixed = _first_changed(self, ("height", "width", "density"))
+            if fixed is not None:
+                raise ValueError(
+                    f"env.pogema.{fixed} applies to random maps only; env.pogema.map fixes the map"
+                )
+            return
+        self._require("height", self.height >= 2, "≥ 2")
+        self._require("width", self.width >= 2, "≥ 2")
+        self._require("density", 0 <= self.density < 1, "in [0, 1)")
+
+
 @dataclass(frozen=True)
 class EnvConfig(_Validated):
-    """ShiftGrid parameters (DESIGN §1)."""
+    """The environment: ``kind`` picks ShiftGrid (DESIGN §1; its own fields ``grid_size``,
+    ``n_obstacles``, ``collision``, ``shift_schedule``) or POGEMA (its own section ``pogema``);
+    the other fields are shared by both. A field of the other kind, set to anything but its
+    default, is an error naming it."""
 
     _prefix = "env."
-    grid_size: int = _param(30, "--grid", "grid side G (G×G cells)")
+    kind: Literal["shift_grid", "pogema"] = _param(
+        "shift_grid",
+        "--env-kind",
+        "the world: ShiftGrid, the paper's (shift_grid), or POGEMA's maps (pogema; needs the "
+        "pogema extra: pip install 'd2cbrl[pogema]')",
+        choices=ENV_KINDS,
+        added=True,
+    )
+    grid_size: int = _param(30, "--grid", "shift_grid: grid side G (G×G cells)")
     n_agents: int = _param(2, "--agents", "number of agents N")
     view_size: int = _param(9, "--view", "odd side F of the egocentric field of view")
-    n_obstacles: int = _param(20, "--obstacles", "obstacles per layout")
+    n_obstacles: int = _param(20, "--obstacles", "shift_grid: obstacles per layout")
     shift_every: int = _param(100, "--shift-every", "episodes per layout (n)")
     max_steps: int = _param(500, "--max-steps", "truncation horizon in steps")
     global_coords: bool = _param(
@@ -129,27 +217,42 @@ class EnvConfig(_Validated):
     collision: Literal["stay", "terminate"] = _param(
         "stay",
         "--collision",
-        "a collision: stay put and go on (stay) or end the agent's episode (terminate)",
+        "shift_grid: a collision stays put and goes on (stay) or ends the agent's episode "
+        "(terminate)",
         choices=("stay", "terminate"),
     )
     shift_schedule: Literal["full_resample", "target_only", "obstacles_only", "drift_obstacles"] = (
         _param(
             "full_resample",
             "--shift-schedule",
-            "what a shift changes: obstacles and target (full_resample, the paper's), the target "
+            "shift_grid: what a shift changes: obstacles and target (full_resample, the paper's), "
+            "the target "
             "only, the obstacles only, or 2 obstacles moved per shift (drift_obstacles)",
             choices=SHIFT_SCHEDULES,
             added=True,
         )
     )
 
+    pogema: PogemaConfig = _section(PogemaConfig)
+
     def _check(self) -> None:
+        if self.kind == "shift_grid":
+            changed = _first_changed(self.pogema)
+            if changed is not None:
+                raise ValueError(f"env.pogema.{changed} applies to env.kind=pogema only")
+        else:
+            changed = _first_changed(self, SHIFT_GRID_ONLY)
+            if changed is not None:
+                raise ValueError(
+                    f"env.{changed} applies to env.kind=shift_grid only (POGEMA's map is set "
+                    "in env.pogema)"
+                )
         # The environment owns its own rules (odd view, free cells, …): ask it, so the two
-        # never disagree. Constructing a ShiftGrid is cheap and draws nothing.
-        from d2cbrl.env import ShiftGrid
+        # never disagree. Building one is cheap and draws nothing.
+        from d2cbrl.env import make_env
 
         try:
-            ShiftGrid(**dataclasses.asdict(self))
+            make_env(self)
         except ValueError as error:
             raise ValueError(f"env: {error}") from None
 
@@ -355,20 +458,33 @@ class TrainConfig(_Validated):
         return hashlib.sha256(canonical.encode()).hexdigest()[:12]
 
     def replace(self, **changes: Any) -> TrainConfig:
-        """A copy with top-level or dotted (``"env.grid_size"``) fields changed, re-validated."""
-        nested: dict[str, dict[str, Any]] = {}
-        top: dict[str, Any] = {}
-        for key, value in changes.items():
-            section, _, name = key.partition(".")
-            if name:
-                nested.setdefault(section, {})[name] = value
-            else:
-                top[key] = value
-        for section, values in nested.items():
-            if not hasattr(self, section) or not dataclasses.is_dataclass(getattr(self, section)):
-                raise ValueError(f"unknown config section {section!r}")
-            top[section] = _replace_checked(getattr(self, section), values, f"{section}.")
-        return _replace_checked(self, top, "")
+        """A copy with top-level or dotted (``"env.grid_size"``, ``"env.pogema.density"``)
+        fields changed, re-validated."""
+        return _replace_nested(self, changes, "")
+
+
+def _replace_nested(obj: Any, changes: dict[str, Any], prefix: str) -> Any:
+    nested: dict[str, dict[str, Any]] = {}
+    top: dict[str, Any] = {}
+    for key, value in changes.items():
+        section, _, name = key.partition(".")
+        if name:
+            nested.setdefault(section, {})[name] = value
+        else:
+            top[key] = value
+    for section, values in nested.items():
+        if not hasattr(obj, section) or not dataclasses.is_dataclass(getattr(obj, section)):
+            raise ValueError(f"unknown config section {prefix + section!r}")
+        top[section] = _replace_nested(getattr(obj, section), values, f"{prefix}{section}.")
+    return _replace_checked(obj, top, prefix)
+
+
+def section_type(dotted: str) -> type:
+    """The dataclass of the config section ``dotted`` (``""`` the root, ``"env.pogema"``)."""
+    cls: type = TrainConfig
+    for name in filter(None, dotted.split(".")):
+        cls = get_type_hints(cls)[name]
+    return cls
 
 
 def _replace_checked(obj: Any, values: dict[str, Any], prefix: str) -> Any:

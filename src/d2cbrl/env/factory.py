@@ -13,7 +13,22 @@ if TYPE_CHECKING:  # the config tree imports this package lazily; no import cycl
 
 __all__ = ["make_env"]
 
+# EnvConfig fields that are not ShiftGrid arguments.
+_NOT_SHIFT_GRID = ("kind", "pogema")
+
 
 def make_env(config: EnvConfig, render_mode: str | None = None) -> EpisodicGridEnv:
-    """The environment of ``config`` (a run's ``config.env``), in ``render_mode``."""
-    return ShiftGrid(**dataclasses.asdict(config), render_mode=render_mode)
+    """The environment of ``config`` (a run's ``config.env``), in ``render_mode``: a
+    :class:`~d2cbrl.env.ShiftGrid`, or for ``kind="pogema"`` a
+    :class:`~d2cbrl.env.pogema.PogemaEnv` (needs the ``pogema`` extra; without it, a
+    ValueError that says how to install it)."""
+    if config.kind == "pogema":
+        from d2cbrl.env.pogema import PogemaEnv  # imports the pogema package, only here
+
+        return PogemaEnv.from_config(config, render_mode=render_mode)
+    arguments = {
+        f.name: getattr(config, f.name)
+        for f in dataclasses.fields(config)
+        if f.name not in _NOT_SHIFT_GRID
+    }
+    return ShiftGrid(**arguments, render_mode=render_mode)
