@@ -7,10 +7,10 @@ import json
 from pathlib import Path
 
 import pytest
-from tiny_configs import tiny
 
 from d2cbrl.cli import main
 from d2cbrl.config import PogemaConfig, TrainConfig
+from tiny_configs import tiny
 
 ROOT = Path(__file__).resolve().parents[1]
 HAS_POGEMA = importlib.util.find_spec("pogema") is not None
@@ -72,7 +72,7 @@ def test_a_field_of_the_other_kind_in_config_json_is_an_error_naming_it() -> Non
     data = tiny("idqn").to_dict()
     data["env"]["kind"] = "pogema"
     data["env"]["grid_size"] = 12
-    with pytest.raises(ValueError, match="env.grid_size applies to env.kind=shift_grid"):
+    with pytest.raises(ValueError, match=r"env\.grid_size applies to env\.kind=shift_grid"):
         TrainConfig.from_dict(data)
 
 
