@@ -158,8 +158,8 @@ class PogemaConfig(_Validated):
     map: str | None = _param(
         None,
         "--pogema-map",
-        "a fixed map instead of random ones: rows of '.' (free) and '#' (obstacle) separated by "
-        "newlines or spaces; its starts and targets are redrawn at every shift",
+        "a fixed map instead of random ones: rows of '.' (free) and '#' (obstacle), one per line "
+        "or separated by spaces on one line; its starts and targets are redrawn at every shift",
     )
     collision_system: Literal["priority", "block_both", "soft"] = _param(
         "priority",

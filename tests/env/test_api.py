@@ -7,6 +7,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
+import pettingzoo
 import pytest
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, render_test, seed_test
 from pettingzoo.utils.conversions import parallel_to_aec
@@ -58,6 +59,15 @@ def test_parallel_api(config: dict[str, Any]) -> None:
         parallel_api_test(ShiftGrid(**config), num_cycles=200)
 
 
+# PettingZoo < 1.25's api_test reads a Dict observation as {"observation", "action_mask"}
+# (KeyError 'observation'); that is the version the pogema extra's stack pins (1.24.3).
+OLD_AEC_CHECK = tuple(int(v) for v in pettingzoo.__version__.split(".")[:2]) < (1, 25)
+
+
+@pytest.mark.skipif(
+    OLD_AEC_CHECK,
+    reason="PettingZoo < 1.25 expects Dict observations to hold 'observation' and 'action_mask'",
+)
 @pytest.mark.parametrize("config", CONFIGS, ids=IDS)
 def test_aec_api_checks_observations_lie_in_space(config: dict[str, Any]) -> None:
     with contract_warnings_fail():

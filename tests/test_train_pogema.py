@@ -1,0 +1,105 @@
+"""Training on POGEMA maps end to end: the Python API and the CLI (needs the pogema extra)."""
+
+from __future__ import annotations
+
+import filecmp
+import json
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("pogema")
+
+from d2cbrl.cli import main  # after the importorskip
+from d2cbrl.config import TrainConfig
+from d2cbrl.training import train
+
+TINY_POGEMA = {
+    "episodes": 4,
+    "seed": 1,
+    "env.kind": "pogema",
+    "env.n_agents": 3,
+    "env.view_size": 5,
+    "env.shift_every": 2,
+    "env.max_steps": 30,
+    "env.pogema.height": 10,
+    "env.pogema.width": 12,
+    "env.pogema.density": 0.2,
+    "dqn.batch_size": 8,
+    "dqn.replay_capacity": 500,
+    "dqn.learning_starts": 16,
+    "dqn.target_update_every": 20,
+}
+
+
+def pogema_config(algo: str, **changes: object) -> TrainConfig:
+    return TrainConfig().replace(algo=algo, **{**TINY_POGEMA, **changes})
+
+
+@pytest.mark.parametrize(
+    ("algo", "targets"),
+    [
+        ("idqn", "per_agent"),
+        ("d2cbrl", "per_agent"),
+        ("d2cbrl", "shared"),
+        ("dqn_sh_cbr", "shared"),
+        ("param_sharing", "per_agent"),
+    ],
+)
+def test_training_on_pogema_is_a_pure_function_of_the_config(
+    algo: str, targets: str, tmp_path: Path
+) -> None:
+    config = pogema_config(algo, **{"env.pogema.targets": targets})
+    first = train(config, out_dir=tmp_path / "a")
+    second = train(config, out_dir=tmp_path / "b")
+    assert first.run_dir is not None and second.run_dir is not None
+    assert filecmp.cmp(first.run_dir / "episodes.csv", second.run_dir / "episodes.csv", False)
+    rows = first.episodes
+    assert len(rows) == 4 * 3
+    assert {r["layout"] for r in rows} == {0, 1}
+    assert all(r["shortest_path"] > 0 for r in rows)
+    assert any(r["n_dqn"] > 0 or r["n_case"] > 0 for r in rows[-3:])
+    stored = json.loads((first.run_dir / "config.json").read_text())["config"]
+    assert TrainConfig.from_dict(stored) == config
+    other = train(config.replace(seed=2))
+    assert [r["shortest_path"] for r in other.episodes] != [r["shortest_path"] for r in rows]
+
+
+def test_the_cli_trains_on_a_fixed_ascii_map(tmp_path: Path) -> None:
+    code = main(
+        [
+            "train",
+            "--env-kind",
+            "pogema",
+            "--algo",
+            "d2cbrl",
+            "--episodes",
+            "2",
+            "--agents",
+            "2",
+            "--view",
+            "5",
+            "--max-steps",
+            "20",
+            "--global-coords",
+            "--pogema-map",
+            "...... .##... ...... ...#..",
+            "--pogema-targets",
+            "shared",
+            "--out",
+            str(tmp_path),
+        ]
+    )
+    assert code == 0
+    (run_dir,) = tmp_path.iterdir()
+    config = json.loads((run_dir / "config.json").read_text())["config"]
+    assert config["env"]["kind"] == "pogema" and config["env"]["pogema"]["targets"] == "shared"
+    assert (run_dir / "summary.json").exists()
+
+
+def test_a_bad_pogema_map_is_a_cli_error_before_anything_is_written(tmp_path: Path, capsys) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--env-kind", "pogema", "--pogema-map", "..x", "--out", str(tmp_path)])
+    assert exit_info.value.code == 2
+    assert "env.pogema.map" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
