@@ -8,7 +8,7 @@ import pytest
 
 from d2cbrl.cbr import Case
 from d2cbrl.config import TrainConfig
-from d2cbrl.env import ShiftGrid
+from d2cbrl.env import ShiftGrid, shift_grid_arguments
 from d2cbrl.env.core import Action
 from d2cbrl.env.layouts import Layout
 from d2cbrl.learners import Branch, Choice, Learner, make_learner
@@ -44,7 +44,8 @@ def _hand_run(
             **changes,
         }
     )
-    env = ShiftGrid(**{**vars(config.env), "shift_schedule": Fixed(layout)})  # on the drawn layout
+    arguments = {**shift_grid_arguments(config.env), "shift_schedule": Fixed(layout)}
+    env = ShiftGrid(**arguments)  # on the drawn layout
     return env, make_learner(config, run_streams(config.seed)[1])
 
 

@@ -11,7 +11,7 @@ gridworld with episodic distributional shift.
 """
 
 from d2cbrl.env.core import Action, ViewChannel
-from d2cbrl.env.factory import make_env
+from d2cbrl.env.factory import make_env, shift_grid_arguments
 from d2cbrl.env.layouts import (
     DriftObstacles,
     FullResample,
@@ -43,5 +43,6 @@ __all__ = [
     "protocol_test",
     "random_policy",
     "rollout_frames",
+    "shift_grid_arguments",
     "write_gif",
 ]

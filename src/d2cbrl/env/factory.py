@@ -11,7 +11,7 @@ from d2cbrl.env.shift_grid import ShiftGrid
 if TYPE_CHECKING:  # the config tree imports this package lazily; no import cycle at run time
     from d2cbrl.config import EnvConfig
 
-__all__ = ["make_env"]
+__all__ = ["make_env", "shift_grid_arguments"]
 
 # EnvConfig fields that are not ShiftGrid arguments.
 _NOT_SHIFT_GRID = ("kind", "pogema")
@@ -26,9 +26,14 @@ def make_env(config: EnvConfig, render_mode: str | None = None) -> EpisodicGridE
         from d2cbrl.env.pogema import PogemaEnv  # imports the pogema package, only here
 
         return PogemaEnv.from_config(config, render_mode=render_mode)
-    arguments = {
+    return ShiftGrid(**shift_grid_arguments(config), render_mode=render_mode)
+
+
+def shift_grid_arguments(config: EnvConfig) -> dict[str, object]:
+    """The :class:`~d2cbrl.env.ShiftGrid` keyword arguments of a ``kind="shift_grid"``
+    config (every field but ``kind`` and the ``pogema`` section)."""
+    return {
         f.name: getattr(config, f.name)
         for f in dataclasses.fields(config)
         if f.name not in _NOT_SHIFT_GRID
     }
-    return ShiftGrid(**arguments, render_mode=render_mode)
