@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from d2cbrl.env.protocol import EpisodicGridEnv
 from d2cbrl.env.shift_grid import ShiftGrid
@@ -29,7 +29,7 @@ def make_env(config: EnvConfig, render_mode: str | None = None) -> EpisodicGridE
     return ShiftGrid(**shift_grid_arguments(config), render_mode=render_mode)
 
 
-def shift_grid_arguments(config: EnvConfig) -> dict[str, object]:
+def shift_grid_arguments(config: EnvConfig) -> dict[str, Any]:
     """The :class:`~d2cbrl.env.ShiftGrid` keyword arguments of a ``kind="shift_grid"``
     config (every field but ``kind`` and the ``pogema`` section)."""
     return {
