@@ -245,10 +245,12 @@ def test_a_map_too_dense_to_place_the_team_is_an_error_naming_the_density() -> N
 
 
 def test_bad_actions_are_refused_before_anything_moves() -> None:
-    env = make(n_agents=2)
-    env.reset(seed=0)
+    env = make(n_agents=2, global_coords=True)
+    first, _ = env.reset(seed=0)
     with pytest.raises(ValueError, match=r"\[0, 5\)"):
         env.step({"agent_0": 5, "agent_1": 0})
     with pytest.raises(ValueError, match="missing action"):
         env.step({"agent_0": 1})
-    assert env._positions.tolist() == np.array(env._layout.starts).tolist()  # type: ignore[union-attr]
+    observations, *_ = env.step({"agent_0": 0, "agent_1": 0})  # both wait: nothing moved
+    for agent in env.possible_agents:
+        assert np.array_equal(observations[agent]["position"], first[agent]["position"])

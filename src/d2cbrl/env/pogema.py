@@ -79,6 +79,7 @@ ACTION_NAMES = ("wait", "up", "down", "left", "right")
 # (5, 2): (d_row, d_col) of each action; checked against POGEMA's MOVES when a layout is built.
 MOVES = np.array([[0, 0], [-1, 0], [1, 0], [0, -1], [0, 1]], dtype=np.int64)
 MOVES.flags.writeable = False
+_MOVES = [tuple(move) for move in MOVES.tolist()]
 POGEMA_STREAM = 2  # spawn key of the POGEMA layouts under ENV_STREAM (ShiftGrid uses 0 and 1)
 MAX_LAYOUT_TRIES = 100  # placement redraws before a layout is declared impossible
 CACHED_LAYOUTS = 2  # layouts kept built: the current one and the one before a resume's jump
@@ -144,6 +145,7 @@ class _Layout:
     index: int
     env: Any  # pogema's PettingZoo ParallelEnv (its .pogema: the wrapped gymnasium env)
     obstacles: np.ndarray  # (H, W) bool, read-only
+    obstacle_rows: list[list[bool]]  # the same, as lists (read by every step)
     starts: np.ndarray  # (N, 2) int64
     targets: np.ndarray  # (N, 2) int64
     shortest_path: tuple[int, ...]
@@ -234,8 +236,9 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
         self._episode = -1
         self._layouts: OrderedDict[tuple[int, int], _Layout] = OrderedDict()
         self._layout: _Layout | None = None
-        self._positions = np.zeros((self.n_agents, 2), dtype=np.int64)  # (N, 2) on the map
-        self._on_grid = np.zeros(self.n_agents, dtype=bool)
+        self._grid: Any = None  # POGEMA's Grid of the episode
+        self._positions: list[tuple[int, int]] = []  # each agent's (row, col) on the map
+        self._on_grid = [False] * self.n_agents
         self._live_names: frozenset[str] = frozenset()
         self.episode_metrics: dict[str, float] = {}
 
@@ -292,14 +295,15 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
         layout = self._layout_for(run_seed, episode // self.shift_every)
         raw_obs, _ = layout.env.pogema.reset()
         self._seed, self._episode, self._layout = run_seed, episode, layout
-        self._positions = layout.starts.copy()
-        self._on_grid = np.ones(self.n_agents, dtype=bool)
+        self._grid = layout.env.pogema.unwrapped.grid
+        self._positions = [(int(r), int(c)) for r, c in layout.starts.tolist()]
+        self._on_grid = [True] * self.n_agents
         self.agents = self.possible_agents[:]
         self._live_names = frozenset(self.agents)
         self.episode_metrics = {}
-        everyone = np.arange(self.n_agents)
-        none = np.zeros(self.n_agents, dtype=bool)
-        return self._observe(raw_obs, everyone), self._infos(everyone, none, none, none)
+        everyone = list(range(self.n_agents))
+        no = [False] * self.n_agents
+        return self._observe(raw_obs, everyone), self._infos(everyone, no, no, no)
 
     def step(
         self, actions: Mapping[str, int | np.integer[Any]]
@@ -312,51 +316,49 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
     ]:
         """Every active agent moves at once (POGEMA's step); obs, rewards, terminations,
         truncations and infos of the agents that acted."""
-        chosen = self._parse_actions(actions)  # (N,) 0 = wait for agents not on the grid
+        chosen = self._parse_actions(actions)  # N ints; 0 (wait) for agents off the grid
         layout = self._layout
         assert layout is not None  # _parse_actions rejects a step before reset
-        acting = np.flatnonzero(self._on_grid)  # (M,)
-        before = self._positions.copy()
-        raw_obs, raw_rewards, terminated, truncated, raw_infos = layout.env.pogema.step(
-            chosen.tolist()
-        )
-        grid = layout.env.pogema.unwrapped.grid
+        acting = [i for i in range(self.n_agents) if self._on_grid[i]]
+        before = self._positions
+        raw_obs, raw_rewards, terminated, truncated, raw_infos = layout.env.pogema.step(chosen)
         r = self.obs_radius
-        after = np.array(grid.positions_xy, dtype=np.int64) - r  # (N, 2) on the map
+        after = [(x - r, y - r) for x, y in self._grid.positions_xy]  # on the map
         self._positions = after
 
-        wanted = before + MOVES[chosen]  # (N, 2)
-        inside = (
-            (wanted[:, 0] >= 0)
-            & (wanted[:, 0] < self.height)
-            & (wanted[:, 1] >= 0)
-            & (wanted[:, 1] < self.width)
-        )
-        probe = np.clip(wanted, 0, [self.height - 1, self.width - 1])
-        moving = chosen != 0
-        collided = moving & inside & layout.obstacles[probe[:, 0], probe[:, 1]]
-        stayed = (after == before).all(axis=1)
-        conflict = moving & inside & ~collided & stayed
-        reached = np.array(terminated, dtype=bool) & self._on_grid  # on its target this step
+        # Plain Python on purpose: for a handful of agents it is several times cheaper than
+        # the same few operations as numpy calls, and the step is what a benchmark times.
+        obstacles, height, width = layout.obstacle_rows, self.height, self.width
+        collided, conflict, reached = [False] * self.n_agents, [False] * self.n_agents, []
+        for i in acting:
+            action = chosen[i]
+            if action:
+                row, col = before[i]
+                d_row, d_col = _MOVES[action]
+                row, col = row + d_row, col + d_col
+                if 0 <= row < height and 0 <= col < width:  # off the map: a stay, no collision
+                    collided[i] = obstacles[row][col]
+                    conflict[i] = not collided[i] and after[i] == before[i]
+        reached = [bool(terminated[i]) and self._on_grid[i] for i in range(self.n_agents)]
         if self.reward == "paper":
-            rewards = STEP_REWARD + TARGET_REWARD * reached + COLLISION_REWARD * collided
+            rewards = [
+                STEP_REWARD + TARGET_REWARD * reached[i] + COLLISION_REWARD * collided[i]
+                for i in range(self.n_agents)
+            ]
         else:
-            rewards = np.array(raw_rewards, dtype=np.float64)
+            rewards = [float(v) for v in raw_rewards]
         if raw_infos and "metrics" in raw_infos[0]:
             self.episode_metrics = dict(raw_infos[0]["metrics"])
         horizon = bool(all(truncated))
 
-        names = [self.possible_agents[i] for i in acting.tolist()]
         observations = self._observe(raw_obs, acting)
         infos = self._infos(acting, collided, conflict, reached)
-        self._on_grid = self._on_grid & ~reached
-        terminations = {n: bool(reached[i]) for n, i in zip(names, acting.tolist(), strict=True)}
-        truncations = {
-            n: horizon and not reached[i] for n, i in zip(names, acting.tolist(), strict=True)
-        }
-        reward_dict = {n: float(rewards[i]) for n, i in zip(names, acting.tolist(), strict=True)}
-        live = np.flatnonzero(self._on_grid).tolist()
-        self.agents = [] if horizon else [self.possible_agents[i] for i in live]
+        names = self.possible_agents
+        terminations = {names[i]: reached[i] for i in acting}
+        truncations = {names[i]: horizon and not reached[i] for i in acting}
+        reward_dict = {names[i]: rewards[i] for i in acting}
+        self._on_grid = [on and not done for on, done in zip(self._on_grid, reached, strict=True)]
+        self.agents = [] if horizon else [names[i] for i in acting if not reached[i]]
         self._live_names = frozenset(self.agents)
         return observations, reward_dict, terminations, truncations, infos
 
@@ -463,7 +465,8 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
             distances = bfs_distances(obstacles, (int(target[0]), int(target[1])))
             shortest.append(int(distances[start[0], start[1]]))
         obstacles.flags.writeable = False
-        return _Layout(index, env, obstacles, starts, targets, tuple(shortest))
+        rows = obstacles.tolist()
+        return _Layout(index, env, obstacles, rows, starts, targets, tuple(shortest))
 
     def _place(
         self, grid_config_cls: Any, seed: int
@@ -510,7 +513,7 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
 
     # ------------------------------------------------------------------ internals
 
-    def _parse_actions(self, actions: object) -> np.ndarray:
+    def _parse_actions(self, actions: object) -> list[int]:
         if self._layout is None:
             raise ValueError("step() called before reset()")
         if not self.agents:
@@ -522,7 +525,7 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
                 if agent in self._agent_index:
                     raise ValueError(f"action for {agent!r}, which is no longer active")
                 raise ValueError(f"unknown agent id {agent!r}; agents are {self.possible_agents}")
-        chosen = np.zeros(self.n_agents, dtype=np.int64)
+        chosen = [0] * self.n_agents
         n_actions = len(ACTION_NAMES)
         for agent in self.agents:
             if agent not in actions:
@@ -535,32 +538,32 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
             chosen[self._agent_index[agent]] = int(action)
         return chosen
 
-    def _observe(self, raw: list[np.ndarray], indices: np.ndarray) -> dict[str, Observation]:
+    def _observe(self, raw: list[np.ndarray], indices: list[int]) -> dict[str, Observation]:
         observations: dict[str, Observation] = {}
-        for i in indices.tolist():
+        for i in indices:
             entry = {"view": raw[i].astype(np.uint8)}  # POGEMA's 0/1 floats as bytes
             if self.global_coords:
-                entry["position"] = self._positions[i].copy()
+                entry["position"] = np.array(self._positions[i], dtype=np.int64)
             observations[self.possible_agents[i]] = entry
         return observations
 
     def _infos(
         self,
-        indices: np.ndarray,
-        collided: np.ndarray,
-        conflict: np.ndarray,
-        reached: np.ndarray,
+        indices: list[int],
+        collided: list[bool],
+        conflict: list[bool],
+        reached: list[bool],
     ) -> dict[str, dict[str, Any]]:
         assert self._layout is not None
-        positions = self._positions.tolist()
+        index, shortest = self._layout.index, self._layout.shortest_path
         return {
             self.possible_agents[i]: {
-                "position": (positions[i][0], positions[i][1]),
-                "layout": self._layout.index,
-                "shortest_path": self._layout.shortest_path[i],
-                "collision": bool(collided[i]),
-                "conflict": bool(conflict[i]),
-                "reached_target": bool(reached[i]),
+                "position": self._positions[i],
+                "layout": index,
+                "shortest_path": shortest[i],
+                "collision": collided[i],
+                "conflict": conflict[i],
+                "reached_target": reached[i],
             }
-            for i in indices.tolist()
+            for i in indices
         }
