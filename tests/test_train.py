@@ -166,8 +166,9 @@ class _Killed(Exception):
         tiny(episodes=7),
         tiny("shared_replay", episodes=7),
         tiny("param_sharing", episodes=7, agent_id=True),
+        tiny(episodes=7, **{"dqn.train_frequency": 3}),
     ],
-    ids=["d2cbrl", "shared_replay", "param_sharing"],
+    ids=["d2cbrl", "shared_replay", "param_sharing", "train_frequency"],
 )
 def test_resume_in_process_matches_uninterrupted(
     tmp_path: Path, monkeypatch, config: TrainConfig

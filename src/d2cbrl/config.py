@@ -273,6 +273,13 @@ class DQNConfig(_Validated):
         500, "--target-update-every", "updates between hard target-network copies"
     )
     w_cbr: float = _param(2.0, "--w-cbr", "Eq. 10 weight of samples whose action came from a case")
+    train_frequency: int = _param(
+        1,
+        "--train-frequency",
+        "environment steps per gradient update (1: one update per step, Algorithm 1; k: every "
+        "k-th step, as SB3's train_freq / CleanRL's train_frequency)",
+        added=True,
+    )
 
     def _check(self) -> None:
         self._require("lr", self.lr > 0, "> 0")
@@ -290,6 +297,7 @@ class DQNConfig(_Validated):
         )
         self._require("target_update_every", self.target_update_every >= 1, "≥ 1")
         self._require("w_cbr", self.w_cbr >= 0, "≥ 0")
+        self._require("train_frequency", self.train_frequency >= 1, "≥ 1")
 
 
 @dataclass(frozen=True)

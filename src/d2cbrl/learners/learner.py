@@ -153,6 +153,7 @@ class Learner:
         self.epsilon_case = config.exploration.epsilon_case
         self.epsilon_dqn = config.exploration.epsilon_dqn
         self.episode = 0
+        self.env_steps = 0  # transitions stored so far (line 25): the train_frequency clock
 
     # -- Algorithm 1, line 5: a new episode ------------------------------------------------
 
@@ -247,18 +248,23 @@ class Learner:
         """Line 25: the step's transition of every agent in ``agent_mask`` enters its replay
         (and, for shared replay, the agent's record of this episode)."""
         self.dqn.store(transition, agent_mask)
+        self.env_steps += 1
         if self.sharing is not None:
             self.sharing.record(transition, agent_mask)
 
     def update(self) -> None:
-        """Line 26, Eq. 10: one gradient step for every agent, once every replay is ready."""
+        """Line 26, Eq. 10: one gradient step for every agent, once every replay is ready
+        (with ``dqn.train_frequency = k``: at every k-th environment step only)."""
         if self.update_due():
             self.dqn.update()
 
     def update_due(self) -> bool:
-        """Whether line 26 makes a gradient step now: every agent's replay is ready. A pooled
-        update (:func:`d2cbrl.training.train_many`) steps ``self.dqn`` exactly when this holds."""
-        return self.dqn.ready()
+        """Whether line 26 makes a gradient step now: every agent's replay is ready, and the
+        run's environment steps so far are a multiple of ``dqn.train_frequency`` (1, always:
+        Algorithm 1). A pooled update (:func:`d2cbrl.training.train_many`) steps ``self.dqn``
+        exactly when this holds."""
+        frequency = self.config.dqn.train_frequency
+        return (frequency == 1 or self.env_steps % frequency == 0) and self.dqn.ready()
 
     # -- Eq. 8: communication action ----------------------------------------------------------
 
@@ -305,7 +311,7 @@ class Learner:
 
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue bit-identically, at an episode boundary."""
-        return {
+        state = {
             "dqn": self.dqn.state_dict(),
             "memory": self.memory.state_dict(),
             "action_rng": _generator_state(self.rng),
@@ -313,10 +319,15 @@ class Learner:
             "epsilon_case": self.epsilon_case,
             "epsilon_dqn": self.epsilon_dqn,
         }
+        if self.config.dqn.train_frequency != 1:  # only then does the step clock matter
+            state["env_steps"] = self.env_steps
+        return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Inverse of :meth:`state_dict`; validates before changing anything it can."""
         expected = {"dqn", "memory", "action_rng", "channel_rng", "epsilon_case", "epsilon_dqn"}
+        if self.config.dqn.train_frequency != 1:
+            expected.add("env_steps")
         if set(state) != expected:
             raise ValueError(f"learner checkpoint keys {sorted(state)} != {sorted(expected)}")
         self.dqn.load_state_dict(state["dqn"])
@@ -325,6 +336,7 @@ class Learner:
         self._channel_rng.bit_generator.state = state["channel_rng"]
         self.epsilon_case = float(state["epsilon_case"])
         self.epsilon_dqn = float(state["epsilon_dqn"])
+        self.env_steps = int(state.get("env_steps", 0))
 
 
 def make_learner(

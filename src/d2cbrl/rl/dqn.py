@@ -49,6 +49,7 @@ STATE_FORMAT = "d2cbrl.rl.BatchedDQN/1"
 # Checkpoints written before the environment's sizes were read from its spaces were all of
 # ShiftGrid: 4 view channels, 4 actions, a square grid of side "grid_size".
 _LEGACY_CHANNELS = _LEGACY_ACTIONS = 4
+_ADDED_HYPER = {"train_frequency": 1}  # DQNConfig fields newer than some checkpoints
 
 
 def eq10_gradients(
@@ -311,8 +312,12 @@ class BatchedDQN:
 
 
 def _with_legacy_sizes(saved: dict[str, Any]) -> dict[str, Any]:
-    """A saved DQN config with the sizes that checkpoints from before they were stored had:
-    ShiftGrid's 4 channels and 4 actions, coordinates normalised by its side − 1."""
+    """A saved DQN config with what checkpoints from before it was stored had: ShiftGrid's 4
+    channels and 4 actions, coordinates normalised by its side − 1, and the defaults of
+    hyper-parameters added since."""
+    hyper = saved.get("hyper")
+    if isinstance(hyper, dict):  # fields added later held their defaults before
+        saved = {**saved, "hyper": {**_ADDED_HYPER, **hyper}}
     if "view_channels" in saved:
         return saved
     side = saved.get("grid_size")
