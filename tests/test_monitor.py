@@ -12,9 +12,9 @@ import pytest
 
 import d2cbrl.training as training
 from d2cbrl import train
+from d2cbrl.catalog import experiment_runs
 from d2cbrl.cli import main
 from d2cbrl.experiments.executors import SerialExecutor
-from d2cbrl.experiments.grids import experiment_runs
 from d2cbrl.experiments.sweep import run_sweep
 from d2cbrl.monitor import AGENT_COLUMNS, TEAM_SCALARS
 from tiny_configs import tiny

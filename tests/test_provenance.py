@@ -10,9 +10,9 @@ import pytest
 
 import d2cbrl.experiments.sweep as sweep_module
 import d2cbrl.provenance as provenance
+from d2cbrl.catalog import experiment_runs
 from d2cbrl.cli import main
 from d2cbrl.experiments.command import paper_profile_experiment
-from d2cbrl.experiments.grids import experiment_runs
 from test_cli import TINY
 
 DIRTY = "a" * 40 + "+dirty"

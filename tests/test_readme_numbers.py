@@ -20,8 +20,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from d2cbrl.report import build_report, pages, readme, tables
+from d2cbrl.report import build_report, page, pages, readme
 from d2cbrl.report.conditions import load_experiment
+from d2cbrl.report.readme_tables import readme_exp1_table
+from d2cbrl.report.table import render_markdown
 from report.synthetic_results import make_results
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -93,17 +95,18 @@ def test_readme_tables_md_holds_the_exp1_table_between_markers(tmp_path: Path) -
         "fig5-levels-smoke",
     ]
     exp2 = load_experiment(results / "exp2")
-    assert found["fig5-smoke"] == tables.render_markdown(tables.fig5_table(exp2), title=False)
-    assert found["fig5-claims-smoke"] == tables.render_markdown(
-        tables.fig5_claims(exp2), title=False
-    )
+    fig5, fig5_claims = page.table(exp2, "fig5_table"), page.table(exp2, "fig5_claims")
+    assert fig5 is not None and fig5_claims is not None
+    assert found["fig5-smoke"] == render_markdown(fig5, title=False)
+    assert found["fig5-claims-smoke"] == render_markdown(fig5_claims, title=False)
     assert "| Stored Cases (team)" in found["fig5-smoke"]
     body = found["exp1-smoke"]
     coords = load_experiment(results / "exp1-coords")
     nocoords = load_experiment(results / "exp1-nocoords")
-    assert body == tables.render_markdown(tables.readme_exp1_table(coords, nocoords), title=False)
-    claims = tables.claims_table(nocoords, "table2", "")
-    assert found["table2-claims-smoke"] == tables.render_markdown(claims, title=False)
+    assert body == render_markdown(readme_exp1_table(coords, nocoords), title=False)
+    claims = page.table(nocoords, "table2_claims")
+    assert claims is not None
+    assert found["table2-claims-smoke"] == render_markdown(claims, title=False)
     rows = [[c.strip() for c in line.strip("|").split("|")] for line in body.splitlines()[2:]]
     assert [r[0] for r in rows] == ["IDQN", "DQN_Sh(CBR)", "D²CBRL-DQN"]
     d2 = coords.conditions[-1]

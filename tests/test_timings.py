@@ -12,8 +12,8 @@ import d2cbrl.experiments.sweep as sweep
 import d2cbrl.provenance as provenance
 import d2cbrl.timings as timings
 import d2cbrl.training as training
+from d2cbrl.catalog import experiment_runs
 from d2cbrl.experiments.executors import SerialExecutor
-from d2cbrl.experiments.grids import experiment_runs
 from d2cbrl.experiments.sweep import run_sweep
 from d2cbrl.report.conditions import load_results
 from d2cbrl.report.timing import timing_table

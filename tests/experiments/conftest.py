@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from d2cbrl.catalog import experiment_runs
 from d2cbrl.experiments.executors import SerialExecutor
-from d2cbrl.experiments.grids import experiment_runs
 from d2cbrl.experiments.sweep import run_sweep
 
 

@@ -10,8 +10,8 @@ from typing import Any
 import pytest
 
 import d2cbrl.training as training
+from d2cbrl.catalog import experiment_runs
 from d2cbrl.cli import main
-from d2cbrl.experiments.grids import experiment_runs
 
 
 def _exit_code(argv: list[str]) -> int:

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from d2cbrl.catalog import experiment_runs
 from d2cbrl.experiments.executors import LocalExecutor, RayExecutor, SerialExecutor
-from d2cbrl.experiments.grids import experiment_runs
 from d2cbrl.experiments.sweep import run_sweep
 from experiments.helpers import assert_same_results
 

@@ -12,9 +12,9 @@ from typing import Any
 import pytest
 
 import d2cbrl.training as training
+from d2cbrl.catalog import experiment_runs
 from d2cbrl.episodes import EPISODE_COLUMNS
 from d2cbrl.experiments.executors import SerialExecutor
-from d2cbrl.experiments.grids import experiment_runs
 from d2cbrl.experiments.progress import EpisodeCounter, SweepProgress
 from d2cbrl.experiments.sweep import run_sweep
 

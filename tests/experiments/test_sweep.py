@@ -14,9 +14,9 @@ import pytest
 
 import d2cbrl.io
 import d2cbrl.training as training
+from d2cbrl.catalog import experiment_runs
 from d2cbrl.config import TrainConfig
 from d2cbrl.experiments.executors import Done, SerialExecutor
-from d2cbrl.experiments.grids import experiment_runs
 from d2cbrl.experiments.sweep import run_sweep
 from experiments.helpers import assert_same_results
 

@@ -15,8 +15,9 @@ from PIL import Image
 from d2cbrl import episodes, metrics
 from d2cbrl.config import TrainConfig
 from d2cbrl.io import atomic_write_json
-from d2cbrl.report import build_report, figures, tables
+from d2cbrl.report import build_report, figures
 from d2cbrl.report.conditions import load_experiment
+from d2cbrl.report.measures import METRICS
 from episode_rows import Row, make_row
 from report.synthetic_results import base_config, write_run
 
@@ -84,7 +85,7 @@ def test_adaptation_numbers_equal_the_runs_summaries(
                 continue
             assert float(row["mean"]) == pytest.approx(np.mean(values), abs=1e-12)
             assert float(row["std"]) == pytest.approx(np.std(values, ddof=1), abs=1e-12)
-            digits = tables.METRICS[key].digits
+            digits = METRICS[key].digits
             std_digits = max(digits - 1, 1)
             expected = f"{np.mean(values):.{digits}f} ± {np.std(values, ddof=1):.{std_digits}f}"
             assert md[condition.label][column] == expected

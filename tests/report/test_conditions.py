@@ -16,7 +16,7 @@ def test_finds_every_experiment_and_groups_seeds(results_dir: Path) -> None:
     experiments = {e.name: e for e in load_results(results_dir)}
     assert sorted(experiments) == ["exp1-coords", "exp1-nocoords", "exp2", "exp3"]
     exp1 = experiments["exp1-coords"]
-    assert [c.key.algo for c in exp1.conditions] == ["idqn", "dqn_sh_cbr", "d2cbrl"]  # paper order
+    assert [c.algo for c in exp1.conditions] == ["idqn", "dqn_sh_cbr", "d2cbrl"]  # paper order
     assert [c.label for c in exp1.conditions] == ["IDQN", "DQN_Sh(CBR)", "D²CBRL-DQN"]
     assert all(c.seeds == SEEDS for c in exp1.conditions)
     assert exp1.profile == "smoke"  # from sweep.json

@@ -8,11 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from d2cbrl.report import build_report, readme, tables
+from d2cbrl.report import build_report, page, readme
 from d2cbrl.report.conditions import load_experiment, load_results
+from d2cbrl.report.table import Table
 
 
-def _by_label(table: tables.Table) -> dict[str, list[str]]:
+def _by_label(table: Table) -> dict[str, list[str]]:
     rows: dict[str, list[str]] = {}
     metric = ""
     for row in table.rows:
@@ -25,7 +26,7 @@ def _by_label(table: tables.Table) -> dict[str, list[str]]:
 def test_exp1_nocoords_case_learners_join_as_delta_zero_0_1(results_dir: Path) -> None:
     found = load_results(results_dir)
     exp2 = next(e for e in found if e.name == "exp2")
-    table = tables.decay_levels_table(exp2, found)
+    table = page.table(exp2, "fig5_levels", found)
     assert table is not None
     labels = list(_by_label(table))
     assert labels == [
@@ -37,7 +38,7 @@ def test_exp1_nocoords_case_learners_join_as_delta_zero_0_1(results_dir: Path) -
         "D²CBRL-DQN, δ⁰=0.3 (exp2)",
     ]  # no IDQN (no case memory), nothing of exp1-coords (another setting), nor of exp3
     nocoords = load_experiment(results_dir / "exp1-nocoords")
-    d2 = next(c for c in nocoords.conditions if c.key.algo == "d2cbrl")
+    d2 = next(c for c in nocoords.conditions if c.algo == "d2cbrl")
     success = [100 * run.summary["success_rate"] for run in d2.runs]
     row = _by_label(table)["D²CBRL-DQN, δ⁰=0.1 (exp1-nocoords)"]
     assert row[2] == str(len(d2.runs))
@@ -46,7 +47,7 @@ def test_exp1_nocoords_case_learners_join_as_delta_zero_0_1(results_dir: Path) -
 
 def test_no_other_level_gives_no_table(results_dir: Path) -> None:
     exp2 = load_experiment(results_dir / "exp2")
-    assert tables.decay_levels_table(exp2, [exp2]) is None
+    assert page.table(exp2, "fig5_levels", [exp2]) is None
 
 
 @pytest.mark.parametrize("with_exp1", [True, False])

@@ -9,8 +9,9 @@ from pathlib import Path
 import pytest
 from scipy import stats
 
-from d2cbrl.report import build_report, readme, tables
+from d2cbrl.report import build_report, page, readme
 from d2cbrl.report.conditions import load_experiment
+from d2cbrl.report.table import Table
 from report.synthetic_results import base_config, exp3_config, write_run
 
 N_VALUES, G_VALUES = (2, 4, 6), (10, 15, 20)
@@ -38,13 +39,13 @@ def _write_exp3(folder: Path, seeds: tuple[int, ...] = (0, 1)) -> None:
                     (run / "summary.json").write_text(json.dumps(summary))
 
 
-def _rows(table: tables.Table) -> dict[str, tuple[str, ...]]:
+def _rows(table: Table | None) -> dict[str, tuple[str, ...]]:
     return {str(row[0]): tuple(str(cell) for cell in row) for row in table.rows}
 
 
 def test_gains_are_paired_by_seed_and_tested_across_cells(tmp_path: Path) -> None:
     _write_exp3(tmp_path / "exp3")
-    table = tables.fig6_claims(load_experiment(tmp_path / "exp3"))
+    table = page.table(load_experiment(tmp_path / "exp3"), "fig6_claims")
     rows = _rows(table)
     gains = [n + g / 10 + 0.5 for n in N_VALUES for g in G_VALUES]  # pp; seeds 0 and 1 averaged
     mean = sum(gains) / len(gains)  # 4 + 1.5 + 0.5 = 6 points
@@ -82,7 +83,7 @@ def test_one_seed_per_cell_is_enough_and_too_few_values_give_no_verdict(tmp_path
                 algo="d2cbrl", sharing=sharing, seed=0, **{"env.n_agents": n, "env.grid_size": 10}
             )
             write_run(tmp_path / "exp3", config)
-    rows = _rows(tables.fig6_claims(load_experiment(tmp_path / "exp3")))
+    rows = _rows(page.table(load_experiment(tmp_path / "exp3"), "fig6_claims"))
     assert rows["Success rate gain grows with G"][4] == "n/a (< 3 values of G)"
     assert not rows["Success rate gain grows with N"][4].startswith("n/a")
     assert "(3 cells)" in rows["Success rate gain from sharing, mean over (N, G) cells"][3]
@@ -93,7 +94,7 @@ def test_two_cells_give_no_verdict(tmp_path: Path) -> None:
         for sharing in (True, False):
             config = base_config(algo="d2cbrl", sharing=sharing, seed=0, **{"env.n_agents": n})
             write_run(tmp_path / "exp3", config)
-    rows = _rows(tables.fig6_claims(load_experiment(tmp_path / "exp3")))
+    rows = _rows(page.table(load_experiment(tmp_path / "exp3"), "fig6_claims"))
     assert {row[4] for row in rows.values()} == {"n/a (< 3 cells)"}
 
 
@@ -112,7 +113,7 @@ def test_cells_missing_one_side_are_left_out(tmp_path: Path, sharing: bool) -> N
     _write_exp3(tmp_path / "exp3", seeds=(0,))
     extra = base_config(algo="d2cbrl", sharing=sharing, seed=0, **{"env.n_agents": 8})
     write_run(tmp_path / "exp3", extra)  # N = 8 on one side only: not a cell
-    rows = _rows(tables.fig6_claims(load_experiment(tmp_path / "exp3")))
+    rows = _rows(page.table(load_experiment(tmp_path / "exp3"), "fig6_claims"))
     assert rows["Success rate: cells where sharing is better"][2] == "9 of 9"
 
 
@@ -122,17 +123,17 @@ def test_one_seed_per_cell_shows_its_value_without_a_spread(
 ) -> None:
     """One seed has no spread: Fig. 6's table and heatmaps show the value alone, not "± 0.0";
     two seeds show mean ± sample std."""
-    from d2cbrl.report import figures
+    from d2cbrl.report import paper_figures
 
     _write_exp3(tmp_path / "exp3", seeds)
     experiment = load_experiment(tmp_path / "exp3")
-    row = next(r for r in tables.fig6_table(experiment).rows if r[:2] == ("2", "10"))
+    row = next(r for r in page.table(experiment, "fig6_table").rows if r[:2] == ("2", "10"))
     # N = 2, G = 10, sharing: reward −120 (+ seed), success 40 + 2 + 1 (+ seed) %
     if seeds == (0,):
         assert row[2:] == ("1 / 1", "-120.00", "-100.00", "43.00", "40.00")
     else:
         assert row[2:] == ("2 / 2", "-119.50 ± 0.7", "-99.50 ± 0.7", "43.50 ± 0.7", "40.00 ± 0.0")
-    fig = figures.heatmap_figure(experiment, "average_reward", "Fig. 6a")
+    fig = paper_figures.heatmap_figure(experiment, "average_reward", "Fig. 6a")
     texts = [t.get_text() for ax in fig.axes[:2] for t in ax.texts]
     assert len(texts) == 2 * len(N_VALUES) * len(G_VALUES)
     assert ("-120.0" if seeds == (0,) else "-119.5\n± 0.7") in texts

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from d2cbrl import episodes
-from d2cbrl.report import figures
+from d2cbrl.report import figures, paper_figures
 from d2cbrl.report.conditions import load_experiment
 from report.synthetic_results import base_config, write_run
 
@@ -84,10 +84,10 @@ def test_the_team_curve_uses_only_runs_that_have_the_team_column(tmp_path: Path)
     (new_run,) = [r for r in condition.runs if r.path != old]
     _, per_agent, _ = figures.episode_means(new_run, "case_base_size")
     np.testing.assert_allclose(team.mean, 2 * per_agent)  # two agents: the sum of their bases
-    assert len(figures.fig5a_figure([condition], "t").axes) == 2  # per agent | team
+    assert len(paper_figures.fig5a_figure([condition], "t").axes) == 2  # per agent | team
     only_old = tmp_path / "old"
     write_run(only_old / "exp2", base_config(algo="d2cbrl", seed=0))
     (c,) = load_experiment(only_old / "exp2").conditions
     assert figures.condition_curve(c, "team_case_base_size") is None
-    texts = [t.get_text() for t in figures.fig5a_figure([c], "t").axes[1].texts]
+    texts = [t.get_text() for t in paper_figures.fig5a_figure([c], "t").axes[1].texts]
     assert any("predate team_case_base_size" in t for t in texts)

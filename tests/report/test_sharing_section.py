@@ -8,7 +8,7 @@ import pytest
 from d2cbrl.report import build_report
 from d2cbrl.report.conditions import ALGO_LABELS, load_experiment
 from d2cbrl.report.figures import ALGO_COLOURS
-from d2cbrl.report.tables import improvement_table
+from d2cbrl.report.study_tables import improvement_table
 from report.synthetic_results import base_config, write_run, write_sweep
 
 LEARNERS = {
@@ -93,7 +93,7 @@ def test_the_readme_blocks_of_a_study_are_its_conditions_and_the_reports_poi(
     import numpy as np
 
     from d2cbrl.report import readme
-    from d2cbrl.report.tables import render_markdown
+    from d2cbrl.report.table import render_markdown
 
     _exp_sharing(tmp_path / "results")
     build_report(tmp_path / "results", tmp_path / "out", figures_too=False)

@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from d2cbrl.report import build_report
+from d2cbrl.report import build_report, page
 from d2cbrl.report.conditions import load_experiment
-from d2cbrl.report.studies import comm_fault, fault_figure, memory_figure, memory_table
-from d2cbrl.report.tables import METRICS, aggregate
+from d2cbrl.report.measures import METRICS
+from d2cbrl.report.stats import aggregate
+from d2cbrl.report.studies import comm_fault, fault_figure, memory_figure
 from report.synthetic_results import SEEDS, base_config, write_run, write_sweep
 
 FAULTS = [{"channel.drop_prob": 1.0}, {"channel.range_limit": 4.0}, {"channel.case_budget": 3}]
@@ -47,7 +48,7 @@ def studies_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_comm_fault_reads_the_fault_from_the_config(studies_dir: Path) -> None:
     e = load_experiment(studies_dir / "exp-comm")
     found = sorted(
-        ((c.key.algo, *f) for c in e.conditions if (f := comm_fault(c)) is not None),
+        ((c.algo, *f) for c in e.conditions if (f := comm_fault(c)) is not None),
         key=str,
     )
     assert found == sorted(
@@ -58,7 +59,7 @@ def test_comm_fault_reads_the_fault_from_the_config(studies_dir: Path) -> None:
         key=str,
     )  # fmt: skip
     refs = [c for c in e.conditions if comm_fault(c) is None]
-    assert {(c.key.algo, c.key.sharing) for c in refs} == {
+    assert {(c.algo, c.sharing) for c in refs} == {
         ("d2cbrl", False),
         ("dqn_sh_cbr", True),
         ("idqn", True),
@@ -75,8 +76,8 @@ def test_fault_figure_plots_each_fault_against_the_references(studies_dir: Path)
     assert [t.get_text() for t in axes[1].get_xticklabels()] == ["0"]  # no delay run here
     assert [t.get_text() for t in axes[2].get_xticklabels()] == ["4", "∞"]  # unlimited last
     references = [line for line in drop.get_lines() if line.get_linestyle() == "--"]
-    no_sharing = next(c for c in e.conditions if not c.key.sharing)
-    expected = aggregate(no_sharing, METRICS["success_rate"])
+    no_sharing = next(c for c in e.conditions if not c.sharing)
+    expected = aggregate(no_sharing, "success_rate")
     assert expected is not None
     assert len(references) == 3  # no sharing, IDQN, DQN_Sh(CBR)
     assert any(np.allclose(r.get_ydata(), expected.mean) for r in references)
@@ -86,7 +87,7 @@ def test_fault_figure_plots_each_fault_against_the_references(studies_dir: Path)
     by_range = [line for line in axes[2].get_lines() if line.get_marker() == "o"]
     assert [list(line.get_xdata()) for line in by_range] == [[0, 1], [1]]  # shared: ∞ only
     shared = next(c for c in e.conditions if comm_fault(c) == ("perfect", None)
-                  and c.key.algo == "shared_replay")  # fmt: skip
+                  and c.algo == "shared_replay")  # fmt: skip
     assert np.allclose(by_range[1].get_ydata(), np.mean([
         METRICS["success_rate"].per_run(run) for run in shared.runs
     ]))  # fmt: skip
@@ -95,7 +96,7 @@ def test_fault_figure_plots_each_fault_against_the_references(studies_dir: Path)
 def test_sent_bytes_bound_and_stored_bytes_on_a_run(studies_dir: Path) -> None:
     e = load_experiment(studies_dir / "exp-comm")
     budget = next(
-        c for c in e.conditions if comm_fault(c) == ("case_budget", 3) and c.key.algo == "d2cbrl"
+        c for c in e.conditions if comm_fault(c) == ("case_budget", 3) and c.algo == "d2cbrl"
     )
     run = budget.runs[0]
     table = run.table
@@ -107,7 +108,7 @@ def test_sent_bytes_bound_and_stored_bytes_on_a_run(studies_dir: Path) -> None:
     assert stored == pytest.approx(run.value("stored_cases") * case_kib)
     # shared replay sends transitions: two views and five 8-byte fields each
     transitions = next(
-        c for c in e.conditions if comm_fault(c) == ("case_budget", 3) and c.key.algo != "d2cbrl"
+        c for c in e.conditions if comm_fault(c) == ("case_budget", 3) and c.algo != "d2cbrl"
     ).runs[0]
     table = transitions.table
     transition_kib = (2 * 4 * 9 * 9 + 40) / 1024
@@ -117,7 +118,8 @@ def test_sent_bytes_bound_and_stored_bytes_on_a_run(studies_dir: Path) -> None:
 
 def test_memory_table_and_figure(studies_dir: Path) -> None:
     e = load_experiment(studies_dir / "exp-memory")
-    table = memory_table(e, "m")
+    table = page.table(e, "exp_memory_table")
+    assert table is not None
     assert {row[0] for row in table.rows} >= {"Stored KiB (per agent)", "Success Rate (%)"}
     fig = memory_figure(e, "memory")
     lines = [line for line in fig.axes[0].get_lines() if line.get_marker() == "o"]
@@ -158,7 +160,7 @@ def test_the_fault_figure_shows_the_kib_sent_along_each_fault(studies_dir: Path)
     e = load_experiment(studies_dir / "exp-comm")
     budget_column = fault_figure(e, "faults").axes[3 * 4 + 3]  # last row, case budget
     d2 = next(line for line in budget_column.get_lines() if line.get_marker() == "o")
-    by_fault = {comm_fault(c): c for c in e.conditions if c.key.algo == "d2cbrl"}
+    by_fault = {comm_fault(c): c for c in e.conditions if c.algo == "d2cbrl"}
     sent = [
         np.mean([METRICS["sent_kib_bound"].per_run(run) for run in by_fault[fault].runs])
         for fault in (("case_budget", 3), ("perfect", None))  # budget 3 first, unlimited last

@@ -5,9 +5,9 @@ from pathlib import Path
 
 import pytest
 
-from d2cbrl.report import build_report, readme
+from d2cbrl.report import build_report, page, readme
 from d2cbrl.report.conditions import load_experiment
-from d2cbrl.report.tables import render_markdown, study_improvement_table
+from d2cbrl.report.table import render_markdown
 from report.synthetic_results import SEEDS, base_config, write_run, write_sweep
 
 ALGOS = {"idqn": 0.2, "dqn_sh_cbr": 0.5, "d2cbrl": 0.7}
@@ -31,8 +31,8 @@ def _study(root: Path, name: str, field: str, values: tuple[object, ...]) -> Pat
 
 def test_exp_shifts_compares_per_shift_schedule_then_over_all(tmp_path: Path) -> None:
     experiment = load_experiment(_study(tmp_path, "exp-shifts", "env.shift_schedule", SCHEDULES))
-    table = study_improvement_table(experiment)
-    assert table.name == "exp_shifts_poi"
+    table = page.table(experiment, "exp_shifts_poi")
+    assert table is not None and table.name == "exp_shifts_poi"
     settings = [row[0] for row in table.rows]
     assert settings == ["obstacles only"] * 2 + ["target only"] * 2 + ["all 2 settings"] * 2
     assert [row[1] for row in table.rows] == ["IDQN", "DQN_Sh(CBR)"] * 3
@@ -52,7 +52,8 @@ def test_exp_scale_poi_is_in_the_report_and_the_readme_blocks(tmp_path: Path) ->
     found = readme.blocks_in((tmp_path / "out" / "readme_tables.md").read_text("utf-8"))
     assert list(found) == ["exp-scale-smoke", "exp-scale-poi-smoke"]
     experiment = load_experiment(tmp_path / "results" / "exp-scale")
-    poi = study_improvement_table(experiment)
+    poi = page.table(experiment, "exp_scale_poi")
+    assert poi is not None
     assert found["exp-scale-poi-smoke"] == render_markdown(poi, title=False)
     assert {row[0] for row in poi.rows} == {"N=2", "N=3", "all 2 settings"}
 
@@ -61,7 +62,7 @@ def test_exp_shifts_curves_have_a_panel_per_schedule_and_a_line_per_learner(
     tmp_path: Path,
 ) -> None:
     from d2cbrl.report.figures import panels_figure
-    from d2cbrl.report.tables import setting_of
+    from d2cbrl.report.study_tables import setting_of
 
     experiment = load_experiment(_study(tmp_path, "exp-shifts", "env.shift_schedule", SCHEDULES))
     panels: dict[str, list] = {}
@@ -91,12 +92,12 @@ def test_exp_scale_report_draws_its_panels(tmp_path: Path) -> None:
 
 def test_recovery_panels_have_a_line_per_learner_in_each_setting(tmp_path: Path) -> None:
     from d2cbrl.report.figures import recovery_panels_figure
-    from d2cbrl.report.tables import setting_of
+    from d2cbrl.report.study_tables import setting_of
 
     experiment = load_experiment(_study(tmp_path, "exp-scale", "env.n_agents", (2, 3, 4)))
     panels: dict[str, list] = {}
     for c in experiment.conditions:
-        panels.setdefault(setting_of(c, ("n_agents",)), []).append(c)
+        panels.setdefault(setting_of(c, ("env.n_agents",)), []).append(c)
     fig = recovery_panels_figure(panels, "recovery")
     shown = [ax for ax in fig.axes if ax.get_visible()]
     assert [ax.get_title() for ax in shown] == ["N=2", "N=3", "N=4"]

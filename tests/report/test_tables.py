@@ -14,8 +14,12 @@ import numpy as np
 import pytest
 
 from d2cbrl import episodes, metrics
-from d2cbrl.report import build_report, paper, tables
+from d2cbrl.catalog import paper
+from d2cbrl.report import build_report, page, stats
+from d2cbrl.report.cells import CSV_COLUMNS
+from d2cbrl.report.claims import Evidence, verdict
 from d2cbrl.report.conditions import Condition, load_experiment
+from d2cbrl.report.table import Table, latex_escape, render_csv, render_latex, render_markdown
 from report.synthetic_results import EXP3_G, EXP3_N, base_config, write_run
 
 
@@ -44,7 +48,7 @@ def test_table1_values_are_mean_std_and_iqm_of_the_seeds(built: tuple[Path, list
             ("success_rate", 100.0),
         ):
             values = np.array(_summaries(condition, key)) * scale
-            (row,) = [r for r in rows if r["metric"] == key and r["algo"] == condition.key.algo]
+            (row,) = [r for r in rows if r["metric"] == key and r["algo"] == condition.algo]
             assert float(row["mean"]) == pytest.approx(np.mean(values), abs=1e-12)
             assert float(row["std"]) == pytest.approx(np.std(values, ddof=1), abs=1e-12)
             assert float(row["iqm"]) == pytest.approx(np.mean(values), abs=1e-12)  # n = 2
@@ -59,7 +63,7 @@ def test_table1_values_are_mean_std_and_iqm_of_the_seeds(built: tuple[Path, list
         (row,) = [
             r
             for r in rows
-            if r["metric"] == "average_episode_length" and r["algo"] == condition.key.algo
+            if r["metric"] == "average_episode_length" and r["algo"] == condition.algo
         ]
         assert float(row["mean"]) == pytest.approx(np.mean(lengths), abs=1e-12)
 
@@ -123,7 +127,7 @@ def test_fig5_table_puts_125_3_and_41_3_beside_our_stored_cases(
     assert float(by[("d2cbrl", 0.3)]["paper_mean"]) == 41.3
     assert by[("dqn_sh_cbr", 0.0)]["paper_mean"] == ""  # the paper prints none
     for condition in exp.conditions:
-        row = by[(condition.key.algo, condition.key.delta_zero)]
+        row = by[(condition.algo, condition.value("cbr.delta_zero"))]
         assert float(row["mean"]) == pytest.approx(np.mean(_summaries(condition, "stored_cases")))
     claims = {r["claim"]: r for r in _csv_rows(out / "fig5_claims.csv")}
     reduction = claims["Stored-case reduction, D²CBRL-DQN, δ⁰ = 0 → 0.3"]
@@ -148,9 +152,10 @@ def test_fig6_table_has_one_row_per_n_and_g(built: tuple[Path, list[Path]]) -> N
         (row,) = [
             r
             for r in rows
-            if (int(r[0]), int(r[1])) == (condition.key.n_agents, condition.key.grid_size)
+            if (int(r[0]), int(r[1]))
+            == (condition.value("env.n_agents"), condition.value("env.grid_size"))
         ]
-        cell = row[3] if condition.key.sharing else row[4]
+        cell = row[3] if condition.sharing else row[4]
         assert cell == f"{np.mean(reward):.2f} ± {np.std(reward, ddof=1):.1f}"
     data = _csv_rows(out / "fig6_table.csv")
     assert len(data) == 2 * len(exp.conditions)  # reward and success per condition
@@ -164,16 +169,16 @@ def test_iqm_of_five_seeds_trims_the_extremes(tmp_path: Path) -> None:
         )
     exp = load_experiment(tmp_path / "exp1-coords")
     (condition,) = exp.conditions
-    table = tables.paper_table(exp, "table1", "t")
+    table = page.table(exp, "table1")
     (row,) = [r for r in table.data if r[0] == "average_reward"]
     values = np.array(_summaries(condition, "average_reward"))
     iqm = np.mean(np.sort(values)[1:4])  # int(0.25 · 5) = 1 cut from each end
-    assert row[tables.CSV_COLUMNS.index("iqm")] == pytest.approx(iqm)
+    assert row[CSV_COLUMNS.index("iqm")] == pytest.approx(iqm)
     low, high = metrics.bootstrap_ci(
-        values, metrics.iqm, tables.bootstrap_rng("average_reward", condition.uid)
+        values, metrics.iqm, stats.bootstrap_rng("average_reward", condition.uid)
     )
-    assert row[tables.CSV_COLUMNS.index("iqm_ci_low")] == low
-    assert row[tables.CSV_COLUMNS.index("iqm_ci_high")] == high
+    assert row[CSV_COLUMNS.index("iqm_ci_low")] == low
+    assert row[CSV_COLUMNS.index("iqm_ci_high")] == high
     assert not math.isclose(low, high)
 
 
@@ -204,17 +209,17 @@ def test_latex_is_a_booktabs_tabular_with_one_line_per_row(built: tuple[Path, li
 
 
 def test_latex_escape() -> None:
-    assert tables.latex_escape("δ⁰ = 0.3") == "$\\delta^0$ = 0.3"
-    assert tables.latex_escape("a_b & 5% #1") == "a\\_b \\& 5\\% \\#1"
-    assert tables.latex_escape("-880.49 ± 2.5") == "$-$880.49 $\\pm$ 2.5"
-    assert tables.latex_escape("exp1-coords") == "exp1-coords"  # a hyphen stays a hyphen
+    assert latex_escape("δ⁰ = 0.3") == "$\\delta^0$ = 0.3"
+    assert latex_escape("a_b & 5% #1") == "a\\_b \\& 5\\% \\#1"
+    assert latex_escape("-880.49 ± 2.5") == "$-$880.49 $\\pm$ 2.5"
+    assert latex_escape("exp1-coords") == "exp1-coords"  # a hyphen stays a hyphen
 
 
 def test_csv_columns_and_markdown_shape(built: tuple[Path, list[Path]]) -> None:
     out, _ = built
     for name in ("table1", "table2", "fig5_table", "fig6_table"):
         rows = _csv_rows(out / f"{name}.csv")
-        assert rows and list(rows[0]) == list(tables.CSV_COLUMNS)
+        assert rows and list(rows[0]) == list(CSV_COLUMNS)
         for row in rows:
             if row["metric"] == "stored_cases_team":  # the 17-column synthetic files: no value
                 assert row["mean"] == ""
@@ -235,7 +240,7 @@ def test_csv_columns_and_markdown_shape(built: tuple[Path, list[Path]]) -> None:
 def test_tables_are_byte_identical_when_built_twice(results_dir: Path, tmp_path: Path) -> None:
     outputs = []
     for attempt in ("a", "b"):
-        tables._aggregate.cache_clear()  # recompute every bootstrap
+        stats._aggregate.cache_clear()  # recompute every bootstrap
         build_report(results_dir, tmp_path / attempt, figures_too=False)
         outputs.append({p.name: p.read_bytes() for p in sorted((tmp_path / attempt).iterdir())})
     assert outputs[0] == outputs[1]
@@ -263,7 +268,7 @@ def test_a_missing_algorithm_leaves_its_cells_empty(tmp_path: Path) -> None:
         tmp_path / "exp1-coords", base_config(algo="d2cbrl", seed=0, **{"env.global_coords": True})
     )
     exp = load_experiment(tmp_path / "exp1-coords")
-    claims = tables.claims_table(exp, "table1", "t")
+    claims = page.table(exp, "table1_claims")
     ours = {row[0]: row[4] for row in claims.data}
     assert ours.pop("Avg Reward of D²CBRL-DQN (“… to”)") is not None
     assert set(ours.values()) == {None}  # no IDQN: nothing to compare with
@@ -272,7 +277,7 @@ def test_a_missing_algorithm_leaves_its_cells_empty(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
-    ("claimed", "low", "high", "n", "null", "verdict"),
+    ("claimed", "low", "high", "n", "null", "expected"),
     [
         (60.5, 40.0, 70.0, 5, 0.0, "yes (paper's value in CI)"),
         (60.5, 10.0, 30.0, 5, 0.0, "direction only"),
@@ -290,21 +295,22 @@ def test_a_missing_algorithm_leaves_its_cells_empty(tmp_path: Path) -> None:
         (60.5, 40.0, 70.0, 2, 0.0, "n/a (< 3 seeds)"),  # two seeds: the CI is their range
     ],
 )
-def test_claim_verdict(claimed, low, high, n, null, verdict) -> None:
-    assert tables.claim_verdict(claimed, low, high, n, null) == verdict
+def test_claim_verdict(claimed, low, high, n, null, expected) -> None:
+    assert verdict(Evidence(n, "seeds", low, high), claimed=claimed, null=null) == expected
 
 
 @pytest.mark.parametrize(
-    ("low", "high", "verdict"),
+    ("low", "high", "expected"),
     [
         (-30.0, -10.0, "yes"),
         (10.0, 30.0, "no: the opposite holds"),
         (-5.0, 30.0, "not shown (CI includes no effect)"),
     ],
 )
-def test_a_claimed_decrease_in_words_holds_below_no_effect(low, high, verdict) -> None:
+def test_a_claimed_decrease_in_words_holds_below_no_effect(low, high, expected) -> None:
     """ "slightly reduces": no number, the claimed side is below zero."""
-    assert tables.claim_verdict(None, low, high, 5, 0.0, direction=-1.0) == verdict
+    evidence = Evidence(5, "seeds", low, high)
+    assert verdict(evidence, claimed=None, null=0.0, direction=-1.0) == expected
 
 
 def test_fig5_claims_test_the_decay_cost_on_its_claimed_side(tmp_path: Path) -> None:
@@ -320,7 +326,7 @@ def test_fig5_claims_test_the_decay_cost_on_its_claimed_side(tmp_path: Path) -> 
             summary["success_rate"] = 0.5 + (gain / 100 if delta_zero else 0.0)
             summary["stored_cases"] = 40.0 if delta_zero else 120.0 + seed
             (run / "summary.json").write_text(json.dumps(summary))
-    claims = tables.fig5_claims(load_experiment(tmp_path / "exp2"))
+    claims = page.table(load_experiment(tmp_path / "exp2"), "fig5_claims")
     holds = {row[0]: row[-1] for row in claims.data}
     ours = {row[0]: row[4] for row in claims.data}
     assert ours["Avg Reward change, D²CBRL-DQN, δ⁰ = 0 → 0.3 < 0"] == pytest.approx(20.0)
@@ -344,7 +350,7 @@ def test_claims_carry_paired_cis_over_common_seeds(tmp_path: Path) -> None:
                 summary = json.loads((run_dir / "summary.json").read_text())
                 summary["success_rate"] = success  # the value the tables read
                 (run_dir / "summary.json").write_text(json.dumps(summary))
-    claims = tables.claims_table(load_experiment(tmp_path / "exp1-nocoords"), "table2", "t")
+    claims = page.table(load_experiment(tmp_path / "exp1-nocoords"), "table2_claims")
     row = next(r for r in claims.data if r[0] == "Success rate gain, D²CBRL-DQN − IDQN")
     ci_low, ci_high, n_seeds, holds = row[5:]
     assert n_seeds == 3 and 10.0 - 1e-9 <= ci_low <= ci_high <= 30.0 + 1e-9 and ci_low > 0
@@ -368,17 +374,18 @@ def test_team_stored_cases_are_the_mean_of_the_team_column(tmp_path: Path) -> No
     for seed in (0, 1):
         write_run(tmp_path / "exp2", base_config(algo="d2cbrl", seed=seed), team=True)
     exp = load_experiment(tmp_path / "exp2")
-    table = tables.fig5_table(exp)
+    table = page.table(exp, "fig5_table")
+    assert table is not None
     (row,) = [r for r in table.data if r[0] == "stored_cases_team"]
     (condition,) = exp.conditions
     team = [np.mean(run.table["team_case_base_size"]) for run in condition.runs]
     per_agent = _summaries(condition, "stored_cases")
-    assert row[tables.CSV_COLUMNS.index("mean")] == pytest.approx(np.mean(team))
+    assert row[CSV_COLUMNS.index("mean")] == pytest.approx(np.mean(team))
     assert np.mean(team) == pytest.approx(2 * np.mean(per_agent))  # two agents' own bases
 
 
 def test_renderers_escape_and_align() -> None:
-    table = tables.Table(
+    table = Table(
         name="t",
         title="T",
         header=("a|b", "n"),
@@ -388,11 +395,11 @@ def test_renderers_escape_and_align() -> None:
         data=(("x", True, 0.1), ("y", None, 1e-300)),
         group_starts=(0, 1),
     )
-    md = tables.render_markdown(table, title=False)
+    md = render_markdown(table, title=False)
     assert md.splitlines()[1].startswith("|:") and md.splitlines()[1].endswith(":|")
     assert "y\\|z" in md and "a\\|b" in md
-    assert tables.render_csv(table) == "a,flag,v\nx,true,0.1\ny,,1e-300\n"
-    tex = tables.render_latex(table).splitlines()
+    assert render_csv(table) == "a,flag,v\nx,true,0.1\ny,,1e-300\n"
+    tex = render_latex(table).splitlines()
     assert tex[tex.index("x & 1 \\\\") + 1] == "\\midrule"  # a rule between the two blocks
 
 
@@ -408,7 +415,7 @@ def test_a_claim_is_computed_over_the_seeds_both_settings_hold(tmp_path: Path) -
             summary = json.loads((run / "summary.json").read_text())
             summary["stored_cases"] = 40.0 if delta_zero else cases
             (run / "summary.json").write_text(json.dumps(summary))
-    claims = tables.fig5_claims(load_experiment(tmp_path / "exp2"))
+    claims = page.table(load_experiment(tmp_path / "exp2"), "fig5_claims")
     (row,) = [r for r in claims.data if r[0] == "Stored-case reduction, D²CBRL-DQN, δ⁰ = 0 → 0.3"]
     assert row[4] == pytest.approx(100 / 40)  # (120 + 80) / 2 over 40, not (120 + 80 + 400) / 3
     assert row[5] <= row[4] <= row[6] and row[7] == 2

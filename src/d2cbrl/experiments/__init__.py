@@ -1,13 +1,15 @@
-"""The experiment layer: the paper's experiments as data, and resumable sweeps over them.
+"""The experiment layer: resumable sweeps over the experiments of :mod:`d2cbrl.catalog`.
 
 >>> from d2cbrl.experiments import LocalExecutor, experiment_runs, run_sweep
 >>> runs = experiment_runs("exp1-coords", profile="quick")              # doctest: +SKIP
 >>> result = run_sweep(runs, "results", executor=LocalExecutor(2))      # doctest: +SKIP
 
-Modules: :mod:`~d2cbrl.experiments.grids` (the experiments, profiles and their runs),
-:mod:`~d2cbrl.experiments.sweep` (``run_sweep``), :mod:`~d2cbrl.experiments.executors`
-(serial, local processes, Ray) and the CLI in :mod:`~d2cbrl.experiments.command`. Names are
-loaded lazily, so registering ``d2cbrl sweep`` with the CLI does not import torch.
+The experiments themselves — grids, profiles, report pages — are declared in
+:mod:`d2cbrl.catalog` (re-exported here). Modules: :mod:`~d2cbrl.experiments.sweep`
+(``run_sweep``), :mod:`~d2cbrl.experiments.outcomes` (what it returns),
+:mod:`~d2cbrl.experiments.progress`, :mod:`~d2cbrl.experiments.executors` (serial, local
+processes, Ray) and the CLI in :mod:`~d2cbrl.experiments.command`. Names are loaded lazily, so
+registering ``d2cbrl sweep`` with the CLI does not import torch.
 """
 
 from __future__ import annotations
@@ -31,8 +33,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from d2cbrl.experiments.executors import LocalExecutor, RayExecutor, SerialExecutor
-    from d2cbrl.experiments.grids import (
+    from d2cbrl.catalog import (
         ALL_EXPERIMENTS,
         PAPER_EXPERIMENTS,
         PROFILES,
@@ -41,16 +42,17 @@ if TYPE_CHECKING:
         experiment_configs,
         experiment_runs,
     )
+    from d2cbrl.experiments.executors import LocalExecutor, RayExecutor, SerialExecutor
     from d2cbrl.experiments.sweep import SweepResult, run_sweep
 
 _LAZY = {
-    "ALL_EXPERIMENTS": "grids",
-    "PAPER_EXPERIMENTS": "grids",
-    "PROFILES": "grids",
-    "Experiment": "grids",
-    "RunSpec": "grids",
-    "experiment_configs": "grids",
-    "experiment_runs": "grids",
+    "ALL_EXPERIMENTS": "catalog",
+    "PAPER_EXPERIMENTS": "catalog",
+    "PROFILES": "catalog",
+    "Experiment": "catalog",
+    "RunSpec": "catalog",
+    "experiment_configs": "catalog",
+    "experiment_runs": "catalog",
     "LocalExecutor": "executors",
     "RayExecutor": "executors",
     "SerialExecutor": "executors",
@@ -61,6 +63,9 @@ _LAZY = {
 
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
-        module = importlib.import_module(f"d2cbrl.experiments.{_LAZY[name]}")
+        where = _LAZY[name]
+        module = importlib.import_module(
+            "d2cbrl.catalog" if where == "catalog" else f"d2cbrl.experiments.{where}"
+        )
         return getattr(module, name)
     raise AttributeError(f"module 'd2cbrl.experiments' has no attribute {name!r}")

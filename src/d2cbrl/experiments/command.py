@@ -26,19 +26,17 @@ import signal
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from d2cbrl.config import TrainConfig
-from d2cbrl.experiments.grids import (
+from d2cbrl.catalog import (
     ALL_EXPERIMENTS,
     PAPER_EXPERIMENTS,
     PROFILES,
     RunSpec,
     experiment_runs,
 )
-
-if TYPE_CHECKING:  # imported when a sweep runs: it pulls in torch
-    from d2cbrl.experiments.sweep import RunOutcome, SweepResult
+from d2cbrl.config import TrainConfig
+from d2cbrl.experiments.outcomes import RunOutcome, SweepResult
 
 EXECUTORS = ("local", "ray", "serial")
 DEFAULT_CHECKPOINT_EVERY = 25

@@ -19,12 +19,10 @@ import threading
 import time
 from collections.abc import Collection, Sequence
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any
+from typing import IO, Any
 
-from d2cbrl.experiments.grids import RunSpec
-
-if TYPE_CHECKING:
-    from d2cbrl.experiments.sweep import RunOutcome
+from d2cbrl.catalog import RunSpec
+from d2cbrl.experiments.outcomes import RunOutcome
 
 __all__ = ["EpisodeCounter", "SweepProgress", "run_line"]
 

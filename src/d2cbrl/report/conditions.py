@@ -1,10 +1,9 @@
 """A results folder's runs (read by :func:`d2cbrl.results.scan`), grouped into conditions,
 grouped into experiments.
 
-The layout (docs/design.md#run-folder); run folders are found at any depth, and an experiment is the
-folder
-that holds run folders, so ``<results>`` may also be one experiment folder itself (e.g. the
-``--out`` folder of several ``d2cbrl train`` runs)::
+The layout (docs/design.md#run-folder); run folders are found at any depth, and an experiment
+is the folder that holds run folders, so ``<results>`` may also be one experiment folder itself
+(e.g. the ``--out`` folder of several ``d2cbrl train`` runs)::
 
     <results>/<experiment>/sweep.json            optional: {"experiment", "profile", "runs"}
     <results>/<experiment>/<run_id>/config.json  {"run_id", "config", "versions"}
@@ -16,44 +15,50 @@ finished or hand-made folder reports too. A *condition* is every setting of the 
 the seed: its runs are the seeds that the tables and figures aggregate over. A run folder
 without ``summary.json`` is unfinished and skipped (and counted); a finished run whose files
 cannot be read is skipped with the file and the reason.
+
+Reading a folder measures every run once (:func:`~d2cbrl.report.measures.measure_run`): the
+report's one tidy table, a row per (condition, seed, metric) with its value
+(:meth:`ExperimentResults.long_table`, with a column per field the experiment's axes set).
+Every table, figure and claim reads its numbers from it (:meth:`Condition.values`) and picks
+conditions by their config fields (:meth:`Condition.value`, :func:`find`, :func:`matches`),
+grouped by the fields the experiment declares (:mod:`d2cbrl.catalog`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
+import pandas as pd
+
+from d2cbrl.catalog import get_experiment
+from d2cbrl.catalog.page import ALGO_LABELS, Match
 from d2cbrl.config import ALGORITHMS, TrainConfig
 from d2cbrl.io import read_json
+from d2cbrl.report.measures import measure_run
 from d2cbrl.results import RunFolder as Run
-from d2cbrl.results import flatten, scan
+from d2cbrl.results import config_fields, flatten, scan
 
 __all__ = [
     "ALGO_LABELS",
     "Condition",
-    "ConditionKey",
     "ExperimentResults",
     "Run",
     "algo_label",
+    "config_value",
+    "find",
     "load_experiment",
     "load_results",
+    "matches",
+    "paper_order",
 ]
 
 # Run = d2cbrl.results.RunFolder: one finished run (config, summary.json, episode table).
-
-#: Display names of the algorithms, as the paper writes them (and of the two sharing
-#: baselines beyond the paper, docs/design.md#other-sharing-learners).
-ALGO_LABELS: dict[str, str] = {
-    "idqn": "IDQN",
-    "dqn_sh_cbr": "DQN_Sh(CBR)",
-    "d2cbrl": "D²CBRL-DQN",
-    "shared_replay": "Shared replay",
-    "param_sharing": "Parameter sharing",
-}
 
 
 def algo_label(algo: str, sharing: bool = True) -> str:
@@ -62,47 +67,27 @@ def algo_label(algo: str, sharing: bool = True) -> str:
     return label if sharing else f"{label} (no sharing)"
 
 
-class ConditionKey(NamedTuple):
-    """The config fields that the paper's experiments vary (and the report sorts by)."""
-
-    algo: str
-    sharing: bool
-    global_coords: bool
-    n_agents: int
-    grid_size: int
-    delta_zero: float
-
-    @classmethod
-    def of(cls, config: TrainConfig) -> ConditionKey:
-        """The key of one run's config."""
-        return cls(
-            algo=config.algo,
-            sharing=config.sharing,
-            global_coords=config.env.global_coords,
-            n_agents=config.env.n_agents,
-            grid_size=config.env.grid_size,
-            delta_zero=config.cbr.delta_zero,
-        )
-
-    def sort_key(self) -> tuple[Any, ...]:
-        """Paper order: IDQN, DQN_Sh(CBR), D²CBRL-DQN; sharing before no sharing; then by value."""
-        rank = ALGORITHMS.index(self.algo) if self.algo in ALGORITHMS else len(ALGORITHMS)
-        return (
-            rank,
-            not self.sharing,
-            self.global_coords,
-            self.n_agents,
-            self.grid_size,
-            self.delta_zero,
-        )
+def config_value(config: TrainConfig, field: str) -> Any:
+    """The value of a dotted config field (``"algo"``, ``"env.n_agents"``)."""
+    value: Any = config
+    for part in field.split("."):
+        value = getattr(value, part)
+    return value
 
 
-# How each varying key field is written in a label.
-_KEY_FIELD_LABELS = {
-    "global_coords": lambda v: "coords" if v else "no coords",
-    "n_agents": lambda v: f"N={v}",
-    "grid_size": lambda v: f"G={v}",
-    "delta_zero": lambda v: f"δ⁰={v:g}",
+def paper_order(config: TrainConfig) -> tuple[Any, ...]:
+    """The report's order of conditions: the paper's (IDQN, DQN_Sh(CBR), D²CBRL-DQN, then the
+    other learners), sharing before none, then by :data:`_LABEL_FIELDS`' values."""
+    rank = ALGORITHMS.index(config.algo) if config.algo in ALGORITHMS else len(ALGORITHMS)
+    return (rank, not config.sharing, *(config_value(config, f) for f in _LABEL_FIELDS))
+
+
+# The fields a label names first (in this order, where they vary), and how.
+_LABEL_FIELDS: dict[str, Callable[[Any], str]] = {
+    "env.global_coords": lambda v: "coords" if v else "no coords",
+    "env.n_agents": lambda v: f"N={v}",
+    "env.grid_size": lambda v: f"G={v}",
+    "cbr.delta_zero": lambda v: f"δ⁰={v:g}",
 }
 
 
@@ -111,9 +96,11 @@ class Condition:
     """All seeds of one setting: the runs whose configs differ only in ``seed``."""
 
     uid: str  # canonical JSON of the config without its seed: stable across folders
-    key: ConditionKey
     label: str
     runs: tuple[Run, ...]  # sorted by seed
+    # metric id → (seed, value) of each run with a value, in run order: the condition's rows
+    # of the tidy table
+    measured: Mapping[str, tuple[tuple[int, float], ...]]
 
     @property
     def seeds(self) -> tuple[int, ...]:
@@ -125,6 +112,48 @@ class Condition:
         """The shared config (that of the first seed)."""
         return self.runs[0].config
 
+    @property
+    def algo(self) -> str:
+        """The learner (``config.algo``)."""
+        return self.config.algo
+
+    @property
+    def sharing(self) -> bool:
+        """Whether the learner shares (``config.sharing``)."""
+        return self.config.sharing
+
+    def value(self, field: str) -> Any:
+        """The condition's value of a dotted config field (``"env.n_agents"``)."""
+        return config_value(self.config, field)
+
+    def values(self, metric: str) -> tuple[float, ...]:
+        """``metric`` of each run that has a value, in seed order."""
+        return tuple(value for _, value in self.measured.get(metric, ()))
+
+    def seeds_with(self, metric: str) -> tuple[int, ...]:
+        """The seeds of the runs with a value of ``metric``, in seed order."""
+        return tuple(seed for seed, _ in self.measured.get(metric, ()))
+
+    def per_seed(self, metric: str) -> dict[int, float]:
+        """Seed → ``metric`` of that seed's run, for the runs that have a value."""
+        return dict(self.measured.get(metric, ()))
+
+
+def matches(condition: Condition, match: Match) -> bool:
+    """Whether ``condition`` holds every value of ``match`` (floats within :func:`math.isclose`)."""
+    return all(
+        math.isclose(condition.value(f), v) if isinstance(v, float) else condition.value(f) == v
+        for f, v in match.items()
+    )
+
+
+def find(conditions: Sequence[Condition], match: Match | None) -> Condition | None:
+    """The one condition that matches ``match``; None when none or several do (or no match)."""
+    if match is None:
+        return None
+    found = [c for c in conditions if matches(c, match)]
+    return found[0] if len(found) == 1 else None
+
 
 @dataclasses.dataclass(frozen=True)
 class ExperimentResults:
@@ -133,7 +162,7 @@ class ExperimentResults:
     name: str  # the experiment id ("exp1-coords", …): sweep.json's, else the folder's name
     path: Path
     profile: str | None  # from sweep.json, when there is one
-    conditions: tuple[Condition, ...]  # in ConditionKey.sort_key order
+    conditions: tuple[Condition, ...]  # in the paper's order (paper_order)
     unfinished: tuple[str, ...]  # run folders without summary.json
     unreadable: tuple[tuple[str, str], ...]  # (run folder, why) for finished runs not readable
     not_started: int  # runs listed in sweep.json without a folder (0 without sweep.json)
@@ -148,6 +177,29 @@ class ExperimentResults:
         """Every seed that appears in a finished run, ascending."""
         return tuple(sorted({seed for c in self.conditions for seed in c.seeds}))
 
+    @property
+    def axes(self) -> tuple[str, ...]:
+        """The dotted config fields the experiment varies: those its declaration's axes set
+        (:mod:`d2cbrl.catalog`), else those in which its conditions differ."""
+        try:
+            return get_experiment(self.name).fields
+        except ValueError:
+            return tuple(config_fields([c.config for c in self.conditions]))
+
+    def long_table(self) -> pd.DataFrame:
+        """The tidy table: one row per (condition, seed, metric) with a value — columns
+        ``condition`` (its label), a column per field of :attr:`axes`, ``seed``, ``metric``,
+        ``value``; conditions in the report's order, then metrics in
+        :data:`~d2cbrl.report.measures.METRICS` order, then seeds."""
+        axes = self.axes
+        rows = [
+            (c.label, *(c.value(f) for f in axes), seed, metric, value)
+            for c in self.conditions
+            for metric, values in c.measured.items()
+            for seed, value in values
+        ]
+        return pd.DataFrame(rows, columns=["condition", *axes, "seed", "metric", "value"])
+
 
 def _condition_uid(config: TrainConfig) -> str:
     data = config.to_dict()
@@ -157,14 +209,15 @@ def _condition_uid(config: TrainConfig) -> str:
     return json.dumps(data, sort_keys=True, separators=(",", ":"))
 
 
-def _labels(keys: list[ConditionKey], uids: list[str]) -> list[str]:
-    """Algorithm name, plus the key fields that vary across the experiment, plus (only where
-    two conditions would still read the same) the other config fields in which they differ."""
-    varying = [name for name in _KEY_FIELD_LABELS if len({getattr(k, name) for k in keys}) > 1]
+def _labels(configs: list[TrainConfig], uids: list[str]) -> list[str]:
+    """Algorithm name, plus the :data:`_LABEL_FIELDS` that vary across the experiment, plus
+    (only where two conditions would still read the same) the other config fields in which
+    they differ."""
+    varying = [f for f in _LABEL_FIELDS if len({config_value(c, f) for c in configs}) > 1]
     labels = []
-    for key in keys:
-        parts = [algo_label(key.algo, key.sharing)]
-        parts += [_KEY_FIELD_LABELS[name](getattr(key, name)) for name in varying]
+    for config in configs:
+        parts = [algo_label(config.algo, config.sharing)]
+        parts += [_LABEL_FIELDS[f](config_value(config, f)) for f in varying]
         labels.append(", ".join(parts))
     for label in sorted(set(labels)):
         same = [i for i, other in enumerate(labels) if other == label]
@@ -210,24 +263,28 @@ def _value_order(uid: str) -> tuple[tuple[int, Any], ...]:
     return tuple(order)
 
 
+def _measured(runs: Sequence[Run]) -> dict[str, tuple[tuple[int, float], ...]]:
+    """The tidy rows of one condition: metric → (seed, value) per run with a value."""
+    rows: dict[str, list[tuple[int, float]]] = {}
+    for run in runs:
+        for metric, value in measure_run(run).items():
+            rows.setdefault(metric, []).append((run.seed, value))
+    return {metric: tuple(values) for metric, values in rows.items()}
+
+
 def _group(runs: Iterable[Run]) -> tuple[Condition, ...]:
     by_uid: dict[str, list[Run]] = {}
     for run in runs:
         by_uid.setdefault(_condition_uid(run.config), []).append(run)
-    uids = sorted(
-        by_uid, key=lambda u: (ConditionKey.of(by_uid[u][0].config).sort_key(), _value_order(u), u)
-    )
-    keys = [ConditionKey.of(by_uid[u][0].config) for u in uids]
-    labels = _labels(keys, uids)
-    return tuple(
-        Condition(
-            uid=uid,
-            key=key,
-            label=label,
-            runs=tuple(sorted(by_uid[uid], key=lambda r: (r.seed, r.run_id))),
+    uids = sorted(by_uid, key=lambda u: (paper_order(by_uid[u][0].config), _value_order(u), u))
+    labels = _labels([by_uid[u][0].config for u in uids], uids)
+    conditions = []
+    for uid, label in zip(uids, labels, strict=True):
+        ordered = tuple(sorted(by_uid[uid], key=lambda r: (r.seed, r.run_id)))
+        conditions.append(
+            Condition(uid=uid, label=label, runs=ordered, measured=_measured(ordered))
         )
-        for uid, key, label in zip(uids, keys, labels, strict=True)
-    )
+    return tuple(conditions)
 
 
 def _experiment(

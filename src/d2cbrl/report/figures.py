@@ -7,7 +7,8 @@ Style settings apply inside :func:`write_figure` only (``matplotlib.rc_context``
 Per-episode curves (Figs. 3, 4, 5a): within a run, the mean over agents per episode; then a
 centred moving average of :data:`SMOOTH_WINDOW` episodes (at most a tenth of a layout) that
 never crosses a layout shift, so the drop at a shift stays sharp; then the mean over seeds,
-shaded ± one sample std over seeds. Fig. 5a shows stored cases per agent and for the team.
+shaded ± one sample std over seeds; one figure, or a panel per setting. Figs. 5 and 6 are in
+:mod:`.paper_figures`.
 Recovery per shift (every experiment, beyond the paper): per run the team's mean recovery at
 each shift, then mean ± std over seeds, one line per condition.
 Every algorithm has one colour in every figure (:data:`ALGO_COLOURS`, Okabe–Ito palette, safe
@@ -28,31 +29,31 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 from matplotlib.axes import Axes
-from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
-from matplotlib.patches import Patch
 
 from d2cbrl import metrics
 from d2cbrl.episodes import NON_NEGATIVE_COLUMNS
 from d2cbrl.io import atomic_write_bytes
-from d2cbrl.report import paper
-from d2cbrl.report.conditions import Condition, ExperimentResults, Run, algo_label
-from d2cbrl.report.tables import METRICS, aggregate
+from d2cbrl.report.conditions import Condition, Run, algo_label
 
 __all__ = [
     "ALGO_COLOURS",
     "DPI",
+    "NOTE_COLOUR",
+    "OTHER_COLOUR",
     "SMOOTH_WINDOW",
     "Curve",
     "ShiftCurve",
     "condition_curve",
+    "corner_note",
     "curves_figure",
+    "curves_subtitle",
+    "draw_curves",
     "episode_means",
-    "fig5a_figure",
-    "fig5a_note",
-    "fig5b_figure",
-    "heatmap_figure",
+    "legend",
+    "panels_figure",
     "recovery_figure",
+    "recovery_panels_figure",
     "recovery_per_shift",
     "smooth_within_layouts",
     "smoothing_window",
@@ -74,7 +75,7 @@ ALGO_COLOURS: dict[tuple[str, bool], str] = {
     ("shared_replay", True): "#CC79A7",  # reddish purple
     ("param_sharing", True): "#56B4E9",  # sky blue
 }
-_OTHER_COLOUR = "#555555"
+OTHER_COLOUR = "#555555"
 _LINE_STYLES = ("-", "--", ":", "-.")
 _SHIFT_COLOUR = "#8c8c8c"
 # Dashed reference lines (shifts, recovery ceilings): one style for every figure.
@@ -84,7 +85,7 @@ _REFERENCE_LINE: dict[str, Any] = {
     "lw": 0.9,
     "zorder": 1,
 }
-_NOTE_COLOUR = "#555555"
+NOTE_COLOUR = "#555555"
 
 # dict[Any, Any]: matplotlib types the keys as a Literal of every rc name.
 _STYLE: dict[Any, Any] = {
@@ -180,7 +181,7 @@ def condition_curve(condition: Condition, column: str, window: int = SMOOTH_WIND
 
 
 def _colour(condition: Condition) -> str:
-    return ALGO_COLOURS.get((condition.key.algo, condition.key.sharing), _OTHER_COLOUR)
+    return ALGO_COLOURS.get((condition.algo, condition.sharing), OTHER_COLOUR)
 
 
 def _line_styles(conditions: Sequence[Condition]) -> list[str]:
@@ -216,7 +217,7 @@ def _legend_label(condition: Condition, seed_counts: set[int]) -> str:
 
 def _titles(fig: Figure, ax: Axes, title: str, subtitle: str) -> None:
     fig.suptitle(title, fontsize=12, fontweight="bold")
-    ax.set_title(subtitle, fontsize=8.5, color=_NOTE_COLOUR)
+    ax.set_title(subtitle, fontsize=8.5, color=NOTE_COLOUR)
 
 
 def _legend_below(fig: Figure, handles: list[Any], labels: list[str], per_row: int) -> None:
@@ -236,7 +237,7 @@ def _legend_below(fig: Figure, handles: list[Any], labels: list[str], per_row: i
     )
 
 
-def _draw_curves(
+def draw_curves(
     ax: Axes,
     conditions: Sequence[Condition],
     column: str,
@@ -292,7 +293,7 @@ def _draw_curves(
     return last
 
 
-def _subtitle(conditions: Sequence[Condition], window: int) -> str:
+def curves_subtitle(conditions: Sequence[Condition], window: int) -> str:
     seed_counts = {len(c.runs) for c in conditions}
     seeds = _seeds_text(seed_counts.pop()) if len(seed_counts) == 1 else "seeds"
     subtitle = f"Mean over agents and {seeds}; shaded: ± 1 std over seeds"
@@ -301,13 +302,13 @@ def _subtitle(conditions: Sequence[Condition], window: int) -> str:
     return subtitle
 
 
-def _legend(fig: Figure, ax: Axes, conditions: Sequence[Condition]) -> None:
+def legend(fig: Figure, ax: Axes, conditions: Sequence[Condition]) -> None:
     # Several conditions per colour (Fig. 5a: δ⁰ variants): one algorithm per legend row.
     per_colour = max(Counter(_colour(c) for c in conditions).values())
     _legend_below(fig, *ax.get_legend_handles_labels(), per_row=min(max(per_colour, 2), 4))
 
 
-def _note(ax: Axes, note: str) -> None:
+def corner_note(ax: Axes, note: str) -> None:
     ax.text(
         0.99,
         0.02,
@@ -316,7 +317,7 @@ def _note(ax: Axes, note: str) -> None:
         ha="right",
         va="bottom",
         fontsize=8,
-        color=_NOTE_COLOUR,
+        color=NOTE_COLOUR,
         bbox={"boxstyle": "round,pad=0.35", "fc": "white", "ec": "#cccccc", "lw": 0.6},
         zorder=4,
     )
@@ -338,12 +339,12 @@ def curves_figure(
         window = smoothing_window(min(c.config.env.shift_every for c in conditions))
     fig = Figure(figsize=(7.5, 4.6), layout="constrained")
     ax = fig.add_subplot()
-    _draw_curves(ax, conditions, column, window, labelled=True)
+    draw_curves(ax, conditions, column, window, labelled=True)
     ax.set_ylabel(ylabel)
-    _titles(fig, ax, title, _subtitle(conditions, window))
-    _legend(fig, ax, conditions)
+    _titles(fig, ax, title, curves_subtitle(conditions, window))
+    legend(fig, ax, conditions)
     if note:
-        _note(ax, note)
+        corner_note(ax, note)
     return fig
 
 
@@ -361,7 +362,7 @@ def _panel_grid(
     fig = Figure(figsize=(5.2 * ncols, panel_height * nrows + 1.0), layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False, sharey=True).ravel()
     for i, (ax, (setting, conditions)) in enumerate(zip(axes, panels.items(), strict=False)):
-        draw(ax, conditions, i == 0, lambda c: algo_label(c.key.algo, c.key.sharing))
+        draw(ax, conditions, i == 0, lambda c: algo_label(c.algo, c.sharing))
         ax.set_title(setting, fontsize=10)
         if i % ncols == 0:
             ax.set_ylabel(ylabel)
@@ -387,227 +388,13 @@ def panels_figure(
     window = smoothing_window(min(c.config.env.shift_every for c in every))
     return _panel_grid(
         panels,
-        lambda ax, conditions, labelled, label_of: _draw_curves(
+        lambda ax, conditions, labelled, label_of: draw_curves(
             ax, conditions, column, window, labelled, label_of
         ),
         ylabel,
-        f"{title}\n{_subtitle(every, window)}",
+        f"{title}\n{curves_subtitle(every, window)}",
         panel_height=3.2,
     )
-
-
-def fig5a_figure(conditions: Sequence[Condition], title: str) -> Figure:
-    """Fig. 5a: stored cases per agent (left) and for the whole team (right) over episodes."""
-    window = smoothing_window(min(c.config.env.shift_every for c in conditions))
-    fig = Figure(figsize=(11.0, 4.6), layout="constrained")
-    left, right = fig.subplots(1, 2)
-    _draw_curves(left, conditions, "case_base_size", window, labelled=True)
-    drawn = _draw_curves(right, conditions, "team_case_base_size", window, labelled=False)
-    left.set_title("per agent (the case base it uses)", fontsize=10)
-    right.set_title("team (all cases the team holds)", fontsize=10)
-    left.set_ylabel("Stored cases")
-    if not drawn:
-        right.text(
-            0.5,
-            0.5,
-            "— no team counts: these runs' files predate team_case_base_size",
-            transform=right.transAxes,
-            ha="center",
-            va="center",
-            fontsize=9,
-            color=_NOTE_COLOUR,
-        )
-    fig.suptitle(title, fontsize=12, fontweight="bold")
-    fig.supxlabel(_subtitle(conditions, window), fontsize=8.5, color=_NOTE_COLOUR)
-    _legend(fig, left, conditions)
-    _note(left, fig5a_note())
-    return fig
-
-
-def fig5a_note() -> str:
-    """The paper's stored-case averages, for a corner of Fig. 5a."""
-    values = paper.FIG5_STORED_CASES
-    active = paper.FIG5_DELTA_ZERO_ACTIVE
-    return (
-        f"Paper, D²CBRL-DQN, mean over the run:\n"
-        f"δ⁰ = 0: {values[('d2cbrl', 0.0)]:g}   δ⁰ = {active:g}: {values[('d2cbrl', active)]:g}"
-    )
-
-
-# ---------------------------------------------------------------------------------------------
-# Fig. 5b: grouped bars
-# ---------------------------------------------------------------------------------------------
-
-
-def _bar_panel(ax: Axes, experiment: ExperimentResults, metric_id: str) -> list[float]:
-    """Bars per algorithm (groups) × δ⁰ (bars), ± std, with the seeds as dots; the δ⁰ values."""
-    metric = METRICS[metric_id]
-    algos = list(dict.fromkeys((c.key.algo, c.key.sharing) for c in experiment.conditions))
-    deltas = sorted({c.key.delta_zero for c in experiment.conditions})
-    width = 0.8 / len(deltas)
-    for g, (algo, sharing) in enumerate(algos):
-        colour = ALGO_COLOURS.get((algo, sharing), _OTHER_COLOUR)
-        for b, delta_zero in enumerate(deltas):
-            found = [
-                c
-                for c in experiment.conditions
-                if (c.key.algo, c.key.sharing) == (algo, sharing)
-                and math.isclose(c.key.delta_zero, delta_zero)
-            ]
-            agg = aggregate(found[0], metric) if found else None
-            if agg is None:
-                continue
-            x = g - 0.4 + width * (b + 0.5)
-            decays = delta_zero > 0
-            ax.bar(
-                x,
-                agg.mean,
-                width * 0.9,
-                color=colour if decays else "white",
-                edgecolor=colour,
-                hatch=None if decays else "////",
-                lw=1.4,
-                zorder=2,
-            )
-            ax.errorbar(x, agg.mean, yerr=agg.std, color="#222222", capsize=4, lw=1.1, zorder=3)
-            values = [v for run in found[0].runs if (v := metric.per_run(run)) is not None]
-            offsets = np.linspace(-0.22, 0.22, len(values)) * width if len(values) > 1 else [0.0]
-            ax.scatter(
-                x + np.asarray(offsets),
-                values,
-                s=9,
-                color="#222222",
-                alpha=0.55,
-                lw=0,
-                zorder=4,
-            )
-    ax.set_xticks(range(len(algos)), [algo_label(a, s) for a, s in algos])
-    ax.set_xlim(-0.6, len(algos) - 0.4)
-    ax.axhline(0.0, color="#444444", lw=0.8, zorder=1)
-    ax.grid(axis="x", visible=False)
-    ax.set_ylabel(metric.label)
-    return deltas
-
-
-def fig5b_figure(experiment: ExperimentResults, title: str) -> Figure:
-    """Fig. 5b: average reward (left) and success rate (right) per algorithm × δ⁰."""
-    fig = Figure(figsize=(9.0, 4.2), layout="constrained")
-    left, right = fig.subplots(1, 2)
-    deltas = _bar_panel(left, experiment, "average_reward")
-    _bar_panel(right, experiment, "success_rate")
-    right.set_ylim(0, 105)
-    left.set_title("Average reward", fontsize=10)
-    right.set_title("Success rate", fontsize=10)
-    handles = [
-        Patch(
-            facecolor="#777777" if d > 0 else "white",
-            edgecolor="#777777",
-            hatch=None if d > 0 else "////",
-            label=f"δ⁰ = {d:g}" + (" (no decay)" if d == 0 else ""),
-        )
-        for d in deltas
-    ]
-    counts = sorted({len(c.runs) for c in experiment.conditions})
-    seeds = "/".join(map(str, counts)) + " seed" + ("" if counts == [1] else "s")
-    legend = fig.legend(
-        handles=handles,
-        loc="outside lower center",
-        ncols=len(handles),
-        title=f"bars: mean over {seeds}; whiskers: ± 1 std; dots: one per seed",
-        title_fontsize=8.5,
-    )
-    legend.get_title().set_color(_NOTE_COLOUR)
-    fig.suptitle(title, fontsize=12, fontweight="bold")
-    return fig
-
-
-# ---------------------------------------------------------------------------------------------
-# Fig. 6: heatmaps
-# ---------------------------------------------------------------------------------------------
-
-
-def _heat_grid(
-    conditions: Sequence[Condition], metric_id: str, sharing: bool, ns: list[int], gs: list[int]
-) -> tuple[FloatArray, FloatArray]:
-    """(mean, std) over seeds per (N, G) cell; NaN where there is no finished run (both) or
-    one seed only (the std: no spread from one value)."""
-    mean = np.full((len(ns), len(gs)), np.nan)  # (n_N, n_G)
-    std = np.full((len(ns), len(gs)), np.nan)
-    for c in conditions:
-        if c.key.sharing != sharing:
-            continue
-        agg = aggregate(c, METRICS[metric_id])
-        if agg is not None:
-            i, j = ns.index(c.key.n_agents), gs.index(c.key.grid_size)
-            mean[i, j] = agg.mean
-            std[i, j] = agg.std if agg.n > 1 else np.nan
-    return mean, std
-
-
-def heatmap_figure(experiment: ExperimentResults, metric_id: str, title: str) -> Figure:
-    """Two heatmaps, with sharing (left) and without (right): rows N, columns G, one shared
-    colour scale, every cell annotated with mean ± std over seeds (D²CBRL-DQN runs only)."""
-    conditions = [c for c in experiment.conditions if c.key.algo == "d2cbrl"]
-    ns = sorted({c.key.n_agents for c in conditions})
-    gs = sorted({c.key.grid_size for c in conditions})
-    grids = {s: _heat_grid(conditions, metric_id, s, ns, gs) for s in (True, False)}
-    metric = METRICS[metric_id]
-    if metric_id == "success_rate":
-        norm = Normalize(0.0, 100.0)
-    else:
-        finite = np.concatenate([g[0][np.isfinite(g[0])] for g in grids.values()])
-        low, high = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
-        norm = Normalize(low, high) if high > low else Normalize(low - 1.0, high + 1.0)
-    cmap = mpl.colormaps["viridis"].with_extremes(bad="#ececec")
-    fig = Figure(figsize=(2.6 + 1.9 * len(gs), 1.5 + 0.72 * len(ns)), layout="constrained")
-    axes = fig.subplots(1, 2, sharey=True)
-    image = None
-    for ax, sharing in zip(axes, (True, False), strict=True):
-        mean, std = grids[sharing]
-        image = ax.imshow(np.ma.masked_invalid(mean), cmap=cmap, norm=norm, aspect="auto")
-        for i in range(len(ns)):
-            for j in range(len(gs)):
-                if not np.isfinite(mean[i, j]):
-                    ax.text(j, i, "—", ha="center", va="center", color="#888888", fontsize=9)
-                    continue
-                r, g, b, _ = cmap(norm(mean[i, j]))
-                dark = 0.299 * r + 0.587 * g + 0.114 * b < 0.5
-                unit = "%" if metric_id == "success_rate" else ""
-                ax.text(
-                    j,
-                    i,
-                    f"{mean[i, j]:.1f}{unit}"
-                    + (f"\n± {std[i, j]:.1f}" if np.isfinite(std[i, j]) else ""),
-                    ha="center",
-                    va="center",
-                    fontsize=8.5,
-                    color="white" if dark else "#111111",
-                )
-        ax.set_xticks(range(len(gs)), [f"{g}×{g}" for g in gs])
-        ax.set_yticks(range(len(ns)), [str(n) for n in ns])
-        ax.set_xlabel("Grid size G")
-        ax.grid(False)
-        for spine in ax.spines.values():
-            spine.set_visible(False)
-        ax.tick_params(length=0)
-        ax.set_title("with experience sharing" if sharing else "without experience sharing")
-    axes[0].set_ylabel("Agents N")
-    assert image is not None
-    fig.colorbar(image, ax=list(axes), label=metric.label, shrink=0.95, pad=0.02)
-    counts = sorted({len(c.runs) for c in conditions})
-    if counts == [1]:
-        cells = "each cell: one seed's value"
-    else:
-        cells = (
-            f"each cell: mean ± std over {'/'.join(map(str, counts))} seeds (one seed: its value)"
-        )
-    fig.supxlabel(
-        f"D²CBRL-DQN; {cells}; — : no finished run",
-        fontsize=8.5,
-        color=_NOTE_COLOUR,
-    )
-    fig.suptitle(title, fontsize=12, fontweight="bold")
-    return fig
 
 
 # ---------------------------------------------------------------------------------------------
@@ -708,7 +495,7 @@ def recovery_figure(conditions: Sequence[Condition], title: str) -> Figure:
     _draw_recovery(ax, conditions, labelled=True)
     ax.set_ylabel("Recovery (episodes)")
     _titles(fig, ax, title, _recovery_subtitle(conditions))
-    _legend(fig, ax, conditions)
+    legend(fig, ax, conditions)
     return fig
 
 

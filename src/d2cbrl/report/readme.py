@@ -10,30 +10,35 @@ table, ``table1-claims-<profile>`` / ``table2-claims-<profile>`` for the claims 
 ``fig5-levels-<profile>`` for its δ⁰ beside Experiment 1's (where the folder has both),
 ``fig6-<profile>`` / ``fig6-claims-<profile>`` for Experiment 3's (Fig. 6),
 ``<study>-<profile>`` for each study beyond the paper (:data:`STUDIES`; one row per condition)
-and ``exp-sharing-poi-<profile>`` for its probabilities of improvement, and
+and ``<study>-poi-<profile>`` for its probabilities of improvement where it has them, and
 ``timings-<profile>`` for the training times (:mod:`.timing`) where the folder has them.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
-from d2cbrl.report import tables, timing
+from d2cbrl.catalog import ALL_EXPERIMENTS, page_of
+from d2cbrl.report import page, timing
 from d2cbrl.report.conditions import ExperimentResults
-from d2cbrl.report.tables import Table
+from d2cbrl.report.readme_tables import readme_exp1_table, readme_study_table
+from d2cbrl.report.table import Table, render_markdown
 
 __all__ = ["blocks", "blocks_in", "render", "replace_blocks"]
 
-#: The studies beyond the paper that the README shows, in its order.
-STUDIES = ("exp-sharing", "exp-comm", "exp-memory", "exp-scale", "exp-shifts")
+#: The studies beyond the paper that the README shows (those whose page declares a README
+#: table), in the catalog's order.
+STUDIES = tuple(
+    name
+    for name, e in ALL_EXPERIMENTS.items()
+    if e.page is not None and e.page.readme_metrics is not None
+)
 
-#: Experiments 2 and 3: the README key of their figure, and the table and claims behind it.
-_FIGURE_TABLES: tuple[
-    tuple[str, str, tuple[tuple[str, Callable[[ExperimentResults], Table]], ...]], ...
-] = (
-    ("exp2", "fig5", (("fig5_table", tables.fig5_table), ("fig5_claims", tables.fig5_claims))),
-    ("exp3", "fig6", (("fig6_table", tables.fig6_table), ("fig6_claims", tables.fig6_claims))),
+#: Experiments 2 and 3: the README key of their figure, and the tables behind it.
+_FIGURE_TABLES: tuple[tuple[str, str, tuple[str, str]], ...] = (
+    ("exp2", "fig5", ("fig5_table", "fig5_claims")),
+    ("exp3", "fig6", ("fig6_table", "fig6_claims")),
 )
 
 _BLOCK = re.compile(
@@ -56,45 +61,44 @@ def blocks(
     coords, nocoords = by_name.get("exp1-coords"), by_name.get("exp1-nocoords")
     if coords is not None or nocoords is not None:
         suffix = _suffix([e for e in (coords, nocoords) if e is not None])
-        table = tables.readme_exp1_table(coords, nocoords)
-        found[f"exp1{suffix}"] = tables.render_markdown(table, title=False)
+        table = readme_exp1_table(coords, nocoords)
+        found[f"exp1{suffix}"] = render_markdown(table, title=False)
         for experiment, name in ((coords, "table1"), (nocoords, "table2")):
             if experiment is not None:  # the paper's claims about Table I / II, with our CIs
-                claims = tables.claims_table(experiment, name, "")
-                found[f"{name}-claims{suffix}"] = tables.render_markdown(claims, title=False)
+                claims = page.table(experiment, f"{name}_claims")
+                assert claims is not None  # a claims table always has its rows
+                found[f"{name}-claims{suffix}"] = render_markdown(claims, title=False)
     for name, figure, made_by in _FIGURE_TABLES:  # Figs. 5–6 as numbers, and their claims
         shown = by_name.get(name)
         if shown is not None:
             suffix = _suffix([shown])
-            for key, (table_name, make) in zip((figure, f"{figure}-claims"), made_by, strict=True):
-                made = built.get(table_name)
-                found[f"{key}{suffix}"] = tables.render_markdown(
-                    make(shown) if made is None else made, title=False
-                )
+            for key, table_name in zip((figure, f"{figure}-claims"), made_by, strict=True):
+                made = built.get(table_name) or page.table(shown, table_name)
+                assert made is not None  # Figs. 5–6's tables always have their rows
+                found[f"{key}{suffix}"] = render_markdown(made, title=False)
     exp2 = by_name.get("exp2")
     if exp2 is not None:  # Fig. 5 beside the other δ⁰ of its setting (exp1-nocoords' 0.1)
         levels = built.get("fig5_levels")
         if levels is None:
-            levels = tables.decay_levels_table(exp2, experiments)
+            levels = page.table(exp2, "fig5_levels", experiments)
         if levels is not None:
-            found[f"fig5-levels{_suffix([exp2])}"] = tables.render_markdown(levels, title=False)
+            found[f"fig5-levels{_suffix([exp2])}"] = render_markdown(levels, title=False)
     for name in STUDIES:  # the studies beyond the paper
-        study = by_name.get(name)
-        if study is not None:
+        study, declared = by_name.get(name), page_of(name)
+        if study is not None and declared is not None:
             key = f"{name}{_suffix([study])}"
-            found[key] = tables.render_markdown(tables.readme_study_table(study), title=False)
-            if name in tables.IMPROVEMENT_STUDIES:
-                poi = built.get(tables.study_improvement_name(name))
-                if poi is None:
-                    poi = tables.study_improvement_table(study)
-                found[f"{name}-poi{_suffix([study])}"] = tables.render_markdown(poi, title=False)
+            table = readme_study_table(study, declared.readme_metrics or ())
+            found[key] = render_markdown(table, title=False)
+            improvement = page.improvement_entry(declared)
+            if improvement is not None:
+                poi = built.get(improvement.name) or page.table(study, improvement.name)
+                assert poi is not None  # a probability-of-improvement table always has rows
+                found[f"{name}-poi{_suffix([study])}"] = render_markdown(poi, title=False)
     timed = built.get("timings")
     if timed is None and timing.has_timings(experiments):
         timed = timing.timing_table(experiments)
     if timed is not None:
-        found[f"timings{_suffix(list(by_name.values()))}"] = tables.render_markdown(
-            timed, title=False
-        )
+        found[f"timings{_suffix(list(by_name.values()))}"] = render_markdown(timed, title=False)
     return found
 
 

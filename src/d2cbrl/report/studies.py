@@ -1,21 +1,21 @@
-"""Report sections of the studies beyond the paper: ``exp-comm`` and ``exp-memory``.
+"""The figures of two studies beyond the paper: ``exp-comm`` and ``exp-memory``.
 
 ``exp-comm``: D²CBRL-DQN (cases) and shared replay (transitions) under each channel fault
 alone. :func:`comm_fault` reads a condition's fault from its config (never from a sweep label,
 so hand-made folders report too); :func:`fault_figure` plots success, reward and recovery
 against each fault's level, one line per sharing learner, with the learners without sharing
 (D²CBRL-DQN's own case bases, IDQN) and DQN_Sh(CBR) as horizontal reference lines, and
-:func:`comm_table` adds the bytes broadcast per episode (an upper bound, see
-``sent_kib_bound`` in :mod:`.tables`).
+its table (declared in :mod:`d2cbrl.catalog.studies`) adds the bytes broadcast per episode
+(an upper bound, ``sent_kib_bound`` of :mod:`.measures`).
 
 ``exp-memory``: :func:`memory_figure` plots success and reward against the memory held —
 per agent, in KiB (cases × :func:`d2cbrl.cbr.case_bytes`) — one line per learner through its
-caps K; :func:`memory_table` gives cases and bytes beside success and reward.
+caps K; its table gives cases and bytes beside success and reward.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -23,17 +23,14 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from d2cbrl.config import CBRConfig, ChannelConfig
-from d2cbrl.report import figures, tables
+from d2cbrl.report import figures
 from d2cbrl.report.conditions import Condition, ExperimentResults, algo_label
-from d2cbrl.report.tables import METRICS, Table
 
 __all__ = [
     "FAULTS",
     "comm_fault",
-    "comm_table",
     "fault_figure",
     "memory_figure",
-    "memory_table",
 ]
 
 #: The channel's faults, in the order of the figure's columns: field → axis label.
@@ -55,8 +52,7 @@ class _Point(NamedTuple):
 
 def _over_seeds(condition: Condition, metric_id: str) -> _Point | None:
     """Mean ± sample std over seeds of one metric (no bootstrap: the figures show no IQM)."""
-    per_run = METRICS[metric_id].per_run
-    values = [v for v in (per_run(run) for run in condition.runs) if v is not None]
+    values = condition.values(metric_id)
     if not values:
         return None
     std = float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
@@ -86,9 +82,9 @@ def comm_fault(condition: Condition) -> tuple[str, Any] | None:
 def _references(experiment: ExperimentResults) -> list[Condition]:
     """D²CBRL-DQN without sharing, IDQN (shared replay without it), then DQN_Sh(CBR): the
     reference lines."""
-    no_sharing = [c for c in experiment.conditions if c.key.algo == "d2cbrl" and not c.key.sharing]
-    independent = [c for c in experiment.conditions if c.key.algo == "idqn"]
-    central = [c for c in experiment.conditions if c.key.algo == "dqn_sh_cbr"]
+    no_sharing = [c for c in experiment.conditions if c.algo == "d2cbrl" and not c.sharing]
+    independent = [c for c in experiment.conditions if c.algo == "idqn"]
+    central = [c for c in experiment.conditions if c.algo == "dqn_sh_cbr"]
     return no_sharing + independent + central
 
 
@@ -104,7 +100,7 @@ def _sweep(experiment: ExperimentResults, fault: str, algo: str) -> list[tuple[s
     points = []
     for condition in experiment.conditions:
         found = comm_fault(condition)
-        if found is not None and condition.key.algo == algo and found[0] in ("perfect", fault):
+        if found is not None and condition.algo == algo and found[0] in ("perfect", fault):
             points.append((found[1], condition))
     points.sort(key=lambda p: (p[0] is not None, p[0] if p[0] is not None else 0))
     if fault in ("range_limit", "case_budget"):  # unlimited is the loosest: last
@@ -151,7 +147,7 @@ def fault_figure(experiment: ExperimentResults, title: str) -> Figure:
                 agg = _over_seeds(reference, metric_id)
                 if agg is not None:
                     colour = figures.ALGO_COLOURS.get(
-                        (reference.key.algo, reference.key.sharing), "#555555"
+                        (reference.algo, reference.sharing), figures.OTHER_COLOUR
                     )
                     ax.axhline(agg.mean, color=colour, ls="--", lw=1.2, label=reference.label)
             ax.set_xticks(range(len(levels)), levels)
@@ -163,24 +159,6 @@ def fault_figure(experiment: ExperimentResults, title: str) -> Figure:
     fig.legend(handles, labels, loc="outside lower center", ncols=max(1, len(labels)))
     fig.suptitle(title, fontsize=12, fontweight="bold")
     return fig
-
-
-def comm_table(experiment: ExperimentResults, name: str) -> Table:
-    """Success, reward, recovery and bytes sent per condition of ``exp-comm``."""
-    return tables._long_table(  # the report's one long-table layout
-        name,
-        f"`{experiment.name}`: D²CBRL-DQN and shared replay under each channel fault (beyond "
-        "the paper)",
-        experiment.conditions,
-        ("success_rate", "average_reward", "recovery_after_shift", "sent_kib_bound"),
-        notes=(
-            "Sent KiB / episode (≤): an upper bound from the episode table — each broadcast "
-            "counted at min(the sender's episode length, the case budget) items. A case is its "
-            "problem (4·F·F bytes, + 16 with coordinates) plus five 8-byte fields; exact when "
-            "the trajectory has no loop. Shared replay sends transitions: two views (and "
-            "positions) plus five 8-byte fields each, exact.",
-        ),
-    )
 
 
 class _MemoryLine(NamedTuple):
@@ -209,9 +187,9 @@ def _memory_lines(experiment: ExperimentResults) -> list[_MemoryLine]:
     caps: dict[str, list[Condition]] = {}
     decay: dict[str, list[Condition]] = {}
     for condition in experiment.conditions:
-        if condition.key.algo not in ("dqn_sh_cbr", "d2cbrl"):
+        if condition.algo not in ("dqn_sh_cbr", "d2cbrl"):
             continue
-        name = algo_label(condition.key.algo, condition.key.sharing)
+        name = algo_label(condition.algo, condition.sharing)
         if condition.config.cbr.delta_zero == default:
             caps.setdefault(name, []).append(condition)
         if condition.config.cbr.max_cases is None:
@@ -243,8 +221,8 @@ def memory_figure(experiment: ExperimentResults, title: str) -> Figure:
                     points.append((memory.mean, value.mean, value.std, condition))
             if not points:
                 continue
-            first = line.conditions[0].key
-            colour = figures.ALGO_COLOURS.get((first.algo, first.sharing), "#555555")
+            first = line.conditions[0]
+            colour = figures.ALGO_COLOURS.get((first.algo, first.sharing), figures.OTHER_COLOUR)
             x, y, err = (np.array([p[i] for p in points]) for i in range(3))
             style = {"marker": "s", "linestyle": "--"} if line.dashed else {"marker": "o"}
             ax.errorbar(x, y, yerr=err, color=colour, ms=4, capsize=3, label=line.label, **style)
@@ -265,26 +243,3 @@ def memory_figure(experiment: ExperimentResults, title: str) -> Figure:
         fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 4))
     fig.suptitle(title, fontsize=12, fontweight="bold")
     return fig
-
-
-def memory_table(experiment: ExperimentResults, name: str) -> Table:
-    """Memory in cases and KiB beside success and reward, per condition of ``exp-memory``."""
-    metric_ids: Sequence[str] = (
-        "stored_cases",
-        "stored_kib",
-        "stored_cases_team",
-        "stored_kib_team",
-        "success_rate",
-        "average_reward",
-    )
-    return tables._long_table(  # the report's one long-table layout
-        name,
-        f"`{experiment.name}`: bounded memories, cases and bytes (beyond the paper)",
-        experiment.conditions,
-        metric_ids,
-        notes=(
-            "KiB = cases × (problem bytes + 40): the problem is the 4·F·F view (+ 16 bytes "
-            "with coordinates), plus five 8-byte fields (action, trust, steps to go, source, "
-            "episode).",
-        ),
-    )

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from d2cbrl.report.conditions import ExperimentResults
-from d2cbrl.report.tables import Table
+from d2cbrl.report.table import Table
 from d2cbrl.timings import TIMINGS_FILE, empty_timings, read_timings
 
 __all__ = ["has_timings", "timing_table"]

@@ -7,13 +7,13 @@ import math
 
 import pytest
 
-from d2cbrl.config import TrainConfig
-from d2cbrl.experiments.grids import (
+from d2cbrl.catalog import (
     PAPER_EXPERIMENTS,
     PROFILES,
     experiment_configs,
     experiment_runs,
 )
+from d2cbrl.config import TrainConfig
 from d2cbrl.training import make_env, run_streams
 
 # docs/design.md#experiments: axis values, seeds, and the fields every run of the experiment sets
@@ -200,7 +200,7 @@ def test_bad_names_profiles_and_seeds_are_value_errors(kwargs: dict, message: st
 
 
 def test_the_readings_studies_are_experiment_1_with_more_axes() -> None:
-    from d2cbrl.experiments.grids import ALL_EXPERIMENTS, STUDIES
+    from d2cbrl.catalog import ALL_EXPERIMENTS, STUDIES
 
     assert list(STUDIES)[:3] == ["readings-coords", "readings-nocoords", "readings-nocoords-cbr"]
     assert list(ALL_EXPERIMENTS) == [*PAPER_EXPERIMENTS, *STUDIES]
@@ -241,7 +241,7 @@ def _flat(config: TrainConfig) -> dict[str, object]:
 @pytest.mark.parametrize("profile", PROFILES)
 @pytest.mark.parametrize("name", list(ISSUE10))
 def test_issue10_studies_are_experiment_1_nocoords_with_their_axes(name: str, profile: str) -> None:
-    from d2cbrl.experiments.grids import STUDIES
+    from d2cbrl.catalog import STUDIES
 
     experiment = STUDIES[name]
     runs = experiment_runs(name, profile)
@@ -371,7 +371,7 @@ def test_exp_sharing_is_six_learners_by_coords_by_team_size(profile: str) -> Non
 
 
 def test_variants_set_every_field_of_their_bundle() -> None:
-    from d2cbrl.experiments.grids import Axis, Variant, Variants
+    from d2cbrl.catalog import Axis, Variant, Variants
 
     axis = Variants("learner", (Variant("a", {"algo": "idqn"}), Variant("b", {"sharing": 0})))
     assert axis.fields == ("algo", "sharing")

@@ -1,7 +1,7 @@
 """The paper's published numbers, as data (Section VI of the paper).
 
-Every value is copied verbatim from the paper's text (``/work/shared/paper``, Section VI); the
-comment beside each names where. Success rates are in percent, as the paper prints them.
+Every value is copied verbatim from the paper's Section VI; the comment beside each names
+where. Success rates are in percent, as the paper prints them.
 
 The paper's prose quotes some numbers that differ slightly from its own tables (e.g. Table I
 gives IDQN's reward as −880.49, the text says −880.6; Table II's steps give a 60.7 % reduction,

@@ -1,0 +1,333 @@
+"""The studies beyond the paper: each grid, its profiles and its report page.
+
+==========================  ==============================================  ==================
+study                       grid (paper profile)                            report section
+==========================  ==============================================  ==================
+``readings-coords``,        Experiment 1 under both collision rules (and,   generic
+``readings-nocoords``,      without coordinates, ε_d ∈ {0.5, 1.5, 2.5} for
+``readings-nocoords-cbr``   the case-based learners): the readings of the
+                            paper the comparison hinges on
+``exp-sharing``             learner ∈ {idqn, param_sharing, shared_replay,  Tables I/II style,
+                            dqn_sh_cbr, d2cbrl, d2cbrl_no_sharing} ×        P(better), curves
+                            coords ∈ {on, off} × N ∈ {2, 4}; 500 ep × 5     per setting
+                            seeds = 120 runs
+``exp-comm``                D²CBRL-DQN and shared replay under each         success, reward,
+                            channel fault alone (drop, delay, range,        recovery, bytes vs
+                            budget: one-factor sweeps from the perfect      fault
+                            channel) + no sharing, IDQN and DQN_Sh(CBR);
+                            500 ep × 5 seeds = 100 runs
+``exp-memory``              {dqn_sh_cbr, d2cbrl} × (max_cases ∈ {∞, 100,    cases, bytes vs
+                            50, 20} + δ⁰ ∈ {0, 0.3} unbounded); 500 ep × 5  success, reward
+                            seeds = 60 runs
+``exp-scale``               the three learners × N ∈ {2, 3, 4, 5}; 60 runs  P(better), a panel
+                                                                            per N
+``exp-shifts``              the three learners × the four shift schedules;  P(better), a panel
+                            60 runs                                         per schedule
+==========================  ==============================================  ==================
+
+All but ``readings-coords`` and ``exp-sharing`` run on Experiment 1's no-coordinates profiles
+(the paper's harder setting, and Experiment 2's). The readings' (collision=stay, ε_d=1.5) is
+Experiment 1 itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from d2cbrl.catalog.grid import Axis, Experiment, Scale, Variant, Variants
+from d2cbrl.catalog.page import (
+    MAX_CURVES,
+    SUMMARY_METRICS,
+    TABLE_METRICS,
+    CurvesPerSetting,
+    FaultFigure,
+    ImprovementTable,
+    MemoryFigure,
+    MetricsTable,
+    Page,
+    SettingPanels,
+)
+from d2cbrl.catalog.paper_experiments import PAPER_EXPERIMENTS
+from d2cbrl.catalog.profiles import PAPER_LEARNERS, QUICK_EXP12, SMOKE_EXP12
+from d2cbrl.config import SHIFT_SCHEDULES
+
+__all__ = ["IMPROVEMENT_TITLE", "STUDIES"]
+
+# The readings of the paper the comparison hinges on (docs/design.md#collisions,
+# docs/design.md#retrieval): Experiment 1 again, with the collision rule and (without
+# coordinates, for the case-based learners, the only ones it touches) the retrieval radius ε_d
+# as axes. Same profiles as Experiment 1.
+_COLLISION = Axis("collision", "env.collision", ("stay", "terminate"))
+STUDIES: dict[str, Experiment] = {}
+STUDIES["readings-coords"] = Experiment(
+    name="readings-coords",
+    description="Experiment 1 with coordinates under both collision rules (stay, terminate)",
+    axes=(PAPER_LEARNERS, _COLLISION),
+    profiles=PAPER_EXPERIMENTS["exp1-coords"].profiles,
+)
+STUDIES["readings-nocoords"] = Experiment(
+    name="readings-nocoords",
+    description="Experiment 1 without coordinates: IDQN under both collision rules (ε_d "
+    "does not touch it)",
+    axes=(Axis("algo", "algo", ("idqn",)), _COLLISION),
+    profiles=PAPER_EXPERIMENTS["exp1-nocoords"].profiles,
+)
+STUDIES["readings-nocoords-cbr"] = Experiment(
+    name="readings-nocoords-cbr",
+    description="Experiment 1 without coordinates: the two case-based learners under both "
+    "collision rules and ε_d ∈ {0.5 (exact match), 1.5, 2.5}",
+    axes=(
+        Axis("algo", "algo", ("dqn_sh_cbr", "d2cbrl")),
+        _COLLISION,
+        Axis("epsilon_d", "cbr.epsilon_d", (0.5, 1.5, 2.5)),
+    ),
+    profiles=PAPER_EXPERIMENTS["exp1-nocoords"].profiles,
+)
+
+
+_NOCOORDS = PAPER_EXPERIMENTS["exp1-nocoords"].profiles
+
+
+IMPROVEMENT_TITLE = "Probability of improvement of D²CBRL-DQN over each learner, per setting"
+
+
+def _per_setting_page(name: str, title: str, settings: tuple[str, ...]) -> Page:
+    """A study compared per setting: its summary table, the probability of improvement of
+    D²CBRL-DQN over each learner of a setting, and success and reward curves a panel per
+    setting."""
+    slug = name.replace("-", "_")
+    return Page(
+        title=title,
+        settings=settings,
+        tables=(
+            MetricsTable(f"{slug}_table", f"Summary of `{name}`", SUMMARY_METRICS),
+            ImprovementTable(f"{slug}_poi", IMPROVEMENT_TITLE),
+        ),
+        figures=tuple(
+            SettingPanels(
+                f"{slug}_{stem}",
+                column,
+                caption=f"{name}: {what} per episode, a panel per setting",
+                title=f"{name} — {what} per episode",
+                ylabel=ylabel,
+            )
+            for stem, column, what, ylabel in (
+                ("success", "success", "success rate", "Success rate"),
+                ("reward", "return", "average reward", "Average reward"),
+            )
+        ),
+        readme_metrics=(),
+    )
+
+
+# Which kind of sharing helps — none (IDQN; D²CBRL-DQN without its channel),
+# parameters (one network), transitions (shared replay), cases (a central base; broadcast).
+# One experiment over coordinates on/off and N ∈ {2, 4}, so all settings share one profile:
+# Experiment 1 without coordinates' (500 episodes at paper size, the longer of the two, so
+# that the harder reading converges too; quick 150 episodes of 30 per layout), with N set by
+# the axis.
+_SHARING_LEARNERS = Variants(
+    "learner",
+    (
+        Variant("idqn", {"algo": "idqn"}),
+        Variant("param_sharing", {"algo": "param_sharing"}),
+        Variant("shared_replay", {"algo": "shared_replay"}),
+        Variant("dqn_sh_cbr", {"algo": "dqn_sh_cbr"}),
+        Variant("d2cbrl", {"algo": "d2cbrl"}),
+        Variant("d2cbrl_no_sharing", {"algo": "d2cbrl", "sharing": False}),
+    ),
+)
+STUDIES["exp-sharing"] = Experiment(
+    name="exp-sharing",
+    description="which sharing helps: none, parameters, transitions or cases; with and "
+    "without coordinates; N ∈ {2, 4}; 500 episodes",
+    axes=(
+        _SHARING_LEARNERS,
+        Axis("global_coords", "env.global_coords", (True, False)),
+        Axis("n_agents", "env.n_agents", (2, 4)),
+    ),
+    profiles={
+        "paper": Scale(5, {"episodes": 500}),
+        "quick": Scale(2, QUICK_EXP12),
+        "smoke": Scale(1, SMOKE_EXP12),
+    },
+    page=Page(
+        title="Which sharing helps — cases vs transitions vs parameters (beyond the paper)",
+        settings=("env.global_coords", "env.n_agents"),
+        tables=(
+            *(
+                MetricsTable(
+                    f"exp_sharing_{'coords' if coords else 'nocoords'}",
+                    f"Table {style} style — which sharing helps, "
+                    f"{'with' if coords else 'without'} global coordinates",
+                    TABLE_METRICS,
+                    first_column="Algorithm",
+                    where={"env.global_coords": coords},
+                    unconverged_note=True,
+                )
+                for coords, style in ((True, "I"), (False, "II"))
+            ),
+            ImprovementTable("exp_sharing_poi", IMPROVEMENT_TITLE),
+        ),
+        figures=(CurvesPerSetting("exp_sharing", "exp-sharing", max_conditions=MAX_CURVES),),
+        readme_metrics=(),
+    ),
+)
+
+
+def _comm_variants(radius: float, budget: int) -> tuple[Variant, ...]:
+    """Each fault of the channel alone, from the perfect channel, for D²CBRL-DQN (cases) and
+    shared replay (transitions; the budget then counts transitions), and the references: each
+    learner without sharing (D²CBRL-DQN's own case bases; IDQN) and DQN_Sh(CBR). ``radius``
+    and ``budget`` are a third of the profile's grid side (cells, cases)."""
+    faults: tuple[tuple[str, dict[str, Any]], ...] = (
+        ("drop_prob=0.25", {"channel.drop_prob": 0.25}),
+        ("drop_prob=0.5", {"channel.drop_prob": 0.5}),
+        ("drop_prob=0.75", {"channel.drop_prob": 0.75}),
+        ("drop_prob=1.0", {"channel.drop_prob": 1.0}),
+        ("delay=5", {"channel.delay": 5}),
+        ("delay=20", {"channel.delay": 20}),
+        (f"range_limit={radius:g}", {"channel.range_limit": radius}),
+        (f"case_budget={budget}", {"channel.case_budget": budget}),
+    )
+    cases = (
+        Variant("no sharing", {"algo": "d2cbrl", "sharing": False}),
+        Variant("dqn_sh_cbr", {"algo": "dqn_sh_cbr"}),
+        Variant("perfect", {"algo": "d2cbrl"}),  # drop 0, delay 0, unlimited range and budget
+        *(Variant(name, {"algo": "d2cbrl", **fault}) for name, fault in faults),
+    )
+    transitions = (
+        Variant("idqn", {"algo": "idqn"}),  # shared replay without sharing
+        Variant("shared_replay perfect", {"algo": "shared_replay"}),
+        *(
+            Variant(f"shared_replay {name}", {"algo": "shared_replay", **fault})
+            for name, fault in faults
+        ),
+    )
+    return cases + transitions
+
+
+def _with_axis_values(
+    profiles: Mapping[str, Scale], values: Mapping[str, Mapping[str, tuple[Any, ...]]]
+) -> dict[str, Scale]:
+    """``profiles`` with per-profile ``axis_values`` (profile → axis name → values)."""
+    return {
+        name: Scale(scale.seeds, scale.overrides, {**scale.axis_values, **values.get(name, {})})
+        for name, scale in profiles.items()
+    }
+
+
+STUDIES["exp-comm"] = Experiment(
+    name="exp-comm",
+    description="D²CBRL-DQN and shared replay over an unreliable radio: each fault of the "
+    "channel alone (drop probability, delay, range limit, case budget — in transitions for "
+    "shared replay), beside no sharing, IDQN and DQN_Sh(CBR); no coordinates",
+    axes=(Variants("channel", _comm_variants(10.0, 10)),),  # paper: G = 30
+    profiles=_with_axis_values(
+        _NOCOORDS,
+        {
+            "quick": {"channel": _comm_variants(5.0, 5)},  # G = 15
+            "smoke": {"channel": _comm_variants(3.0, 3)},  # G = 8
+        },
+    ),
+    page=Page(
+        title="Unreliable radios (issue 10)",
+        tables=(
+            MetricsTable(
+                "exp_comm_table",
+                "`exp-comm`: D²CBRL-DQN and shared replay under each channel fault (beyond the "
+                "paper)",
+                ("success_rate", "average_reward", "recovery_after_shift", "sent_kib_bound"),
+                notes=(
+                    "Sent KiB / episode (≤): an upper bound from the episode table — each "
+                    "broadcast counted at min(the sender's episode length, the case budget) "
+                    "items. A case is its problem (4·F·F bytes, + 16 with coordinates) plus five "
+                    "8-byte fields; exact when the trajectory has no loop. Shared replay sends "
+                    "transitions: two views (and positions) plus five 8-byte fields each, exact.",
+                ),
+            ),
+        ),
+        figures=(
+            FaultFigure(
+                "exp_comm_faults",
+                caption="exp-comm: success, reward, recovery after shift and KiB sent against "
+                "each channel fault",
+                title="exp-comm — D²CBRL-DQN and shared replay under each channel fault",
+            ),
+        ),
+        readme_metrics=("sent_kib_bound",),
+    ),
+)
+
+
+def _memory_variants(caps: tuple[int, ...]) -> tuple[Variant, ...]:
+    """Unbounded memory, each cap K (lowest trust evicted first), then Experiment 2's other way
+    to bound a memory beside them: the decay rule δ⁰ ∈ {0, 0.3} (unbounded; the default 0.1 is
+    the first variant)."""
+    return (
+        Variant("K=∞", {}),
+        *(Variant(f"K={k}", {"cbr.max_cases": k}) for k in caps),
+        Variant("δ⁰=0", {"cbr.delta_zero": 0.0}),
+        Variant("δ⁰=0.3", {"cbr.delta_zero": 0.3}),
+    )
+
+
+STUDIES["exp-memory"] = Experiment(
+    name="exp-memory",
+    description="bounded memories: DQN_Sh(CBR) and D²CBRL-DQN with at most K cases per case "
+    "base, K ∈ {unbounded, 100, 50, 20}, beside Experiment 2's decay rule δ⁰ ∈ {0, 0.3}; no "
+    "coordinates",
+    axes=(
+        Axis("algo", "algo", ("dqn_sh_cbr", "d2cbrl")),
+        Variants("memory", _memory_variants((100, 50, 20))),
+    ),
+    # The smoke runs' bases hold tens of cases: smaller caps, so that eviction runs there.
+    profiles=_with_axis_values(_NOCOORDS, {"smoke": {"memory": _memory_variants((20, 10, 5))}}),
+    page=Page(
+        title="Bounded memories (issue 10)",
+        tables=(
+            MetricsTable(
+                "exp_memory_table",
+                "`exp-memory`: bounded memories, cases and bytes (beyond the paper)",
+                (
+                    "stored_cases",
+                    "stored_kib",
+                    "stored_cases_team",
+                    "stored_kib_team",
+                    "success_rate",
+                    "average_reward",
+                ),
+                notes=(
+                    "KiB = cases × (problem bytes + 40): the problem is the 4·F·F view (+ 16 "
+                    "bytes with coordinates), plus five 8-byte fields (action, trust, steps to "
+                    "go, source, episode).",
+                ),
+            ),
+        ),
+        figures=(
+            MemoryFigure(
+                "exp_memory_memory",
+                caption="exp-memory: success and reward against the memory held",
+                title="exp-memory — success and reward vs memory",
+            ),
+        ),
+        readme_metrics=("stored_kib", "stored_kib_team"),
+    ),
+)
+STUDIES["exp-scale"] = Experiment(
+    name="exp-scale",
+    description="team size: the three learners with N ∈ {2, 3, 4, 5} agents (the paper's "
+    "Section VI-A sizes); no coordinates",
+    axes=(PAPER_LEARNERS, Axis("n_agents", "env.n_agents", (2, 3, 4, 5))),
+    profiles=_NOCOORDS,
+    page=_per_setting_page("exp-scale", "Team size (issue 10)", ("env.n_agents",)),
+)
+STUDIES["exp-shifts"] = Experiment(
+    name="exp-shifts",
+    description="kinds of shift: the three learners under each shift schedule (full resample, "
+    "target only, obstacles only, drifting obstacles); no coordinates",
+    axes=(PAPER_LEARNERS, Axis("shift_schedule", "env.shift_schedule", SHIFT_SCHEDULES)),
+    profiles=_NOCOORDS,
+    page=_per_setting_page("exp-shifts", "Kinds of shift (issue 10)", ("env.shift_schedule",)),
+)

@@ -1,0 +1,135 @@
+"""Tables of the paper's figures beyond the long-table layout: Fig. 6 per (N, G) cell, and
+Fig. 5's δ⁰ levels beside the other experiments' runs of the same setting."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Sequence
+
+from d2cbrl.catalog.page import DecayLevelsTable, Fig6Table
+from d2cbrl.report.cells import CSV_COLUMNS, data_row, mean_std_text, seed_count
+from d2cbrl.report.conditions import Condition, ExperimentResults, algo_label, paper_order
+from d2cbrl.report.measures import METRICS
+from d2cbrl.report.metric_tables import metrics_table
+from d2cbrl.report.stats import aggregate
+from d2cbrl.report.table import Cell, Table
+
+__all__ = ["CASE_LEARNERS", "decay_levels_table", "fig6_table"]
+
+#: The learners with a case memory.
+CASE_LEARNERS = ("dqn_sh_cbr", "d2cbrl")
+
+
+def _without_delta_zero(condition: Condition) -> str:
+    data = json.loads(condition.uid)
+    del data["cbr"]["delta_zero"]
+    return json.dumps(data, sort_keys=True)
+
+
+def decay_levels_table(
+    entry: DecayLevelsTable, experiment: ExperimentResults, others: Sequence[ExperimentResults]
+) -> Table | None:
+    """Experiment 2's δ⁰ levels beside those of the same setting in ``others``: a condition of
+    another experiment joins when its config differs from one of ``experiment``'s only in
+    ``cbr.delta_zero`` (Experiment 1 without coordinates runs exp2's setting at the default
+    δ⁰ = 0.1, with the same seeds and so the same layouts). Rows per learner in δ⁰ order; None
+    when no other experiment holds such a condition (the table would repeat Fig. 5's)."""
+    settings = {_without_delta_zero(c) for c in experiment.conditions}
+    levels = [(c, experiment.name) for c in experiment.conditions]
+    for other in others:
+        if other.name == experiment.name:
+            continue
+        levels += [
+            (c, other.name)
+            for c in other.conditions
+            if c.algo in CASE_LEARNERS and _without_delta_zero(c) in settings
+        ]
+    if len(levels) == len(experiment.conditions):
+        return None
+    levels.sort(key=lambda item: (paper_order(item[0].config), item[1]))
+    conditions = [
+        dataclasses.replace(
+            c,
+            label=f"{algo_label(c.algo, c.sharing)}, δ⁰={c.value('cbr.delta_zero'):g} ({name})",
+        )
+        for c, name in levels
+    ]
+    return metrics_table(entry.name, entry.title, conditions, entry.metrics, notes=entry.notes)
+
+
+def _sharing_cells(experiment: ExperimentResults) -> dict[tuple[int, int, bool], Condition]:
+    """Fig. 6's cells: D²CBRL-DQN's conditions by (N, G, sharing), the first of any two."""
+    cells: dict[tuple[int, int, bool], Condition] = {}
+    for c in experiment.conditions:
+        if c.algo == "d2cbrl":
+            cells.setdefault((c.value("env.n_agents"), c.value("env.grid_size"), c.sharing), c)
+    return cells
+
+
+def fig6_table(entry: Fig6Table, experiment: ExperimentResults) -> Table:
+    """Fig. 6 as numbers: reward and success rate (mean ± std over seeds) per N × G, with and
+    without case sharing (D²CBRL-DQN runs only). The paper prints no numbers for Fig. 6."""
+    cells = _sharing_cells(experiment)
+    reward, success = METRICS["average_reward"], METRICS["success_rate"]
+    rows: list[tuple[str, ...]] = []
+    data: list[tuple[Cell, ...]] = []
+    wins = {"average_reward": [0, 0], "success_rate": [0, 0]}  # [sharing better, compared]
+    for n, g in sorted({(n, g) for n, g, _ in cells}):
+        on, off = cells.get((n, g, True)), cells.get((n, g, False))
+        aggs = {
+            (m.id, sharing): (None if c is None else aggregate(c, m.id))
+            for m in (reward, success)
+            for sharing, c in ((True, on), (False, off))
+        }
+        for m in (reward, success):
+            a, b = aggs[(m.id, True)], aggs[(m.id, False)]
+            if a is not None and b is not None:
+                wins[m.id][0] += a.mean > b.mean
+                wins[m.id][1] += 1
+        seeds = " / ".join(seed_count([aggs[("average_reward", s)]]) for s in (True, False))
+        rows.append(
+            (
+                str(n),
+                str(g),
+                seeds,
+                *(
+                    mean_std_text(aggs[(m.id, s)], m.digits)
+                    for m in (reward, success)
+                    for s in (True, False)
+                ),
+            )
+        )
+        for m in (reward, success):
+            for cell in (on, off):
+                if cell is not None:
+                    data.append(data_row(cell, m.id, aggs[(m.id, cell.sharing)]))
+    ignored = sum(c.algo != "d2cbrl" for c in experiment.conditions)
+    notes = [
+        "Ours: mean ± sample std over seeds (as the paper's Fig. 6; one seed: its value); IQM "
+        "and 95 % CIs in the CSV. The paper prints no numbers for Fig. 6.",
+        "Sharing better than no sharing (mean): "
+        f"reward in {wins['average_reward'][0]}/{wins['average_reward'][1]} (N, G) cells, "
+        f"success rate in {wins['success_rate'][0]}/{wins['success_rate'][1]} "
+        "(the paper: “consistent performance gains in both metrics”).",
+    ]
+    if ignored:
+        notes.append(f"{ignored} condition(s) of other algorithms in this folder are left out.")
+    return Table(
+        name=entry.name,
+        title=entry.title,
+        header=(
+            "N",
+            "G",
+            "Seeds (with / without)",
+            "Avg Reward, sharing",
+            "Avg Reward, no sharing",
+            "Success (%), sharing",
+            "Success (%), no sharing",
+        ),
+        align="rrrllll",
+        rows=tuple(rows),
+        data_header=CSV_COLUMNS,
+        data=tuple(data),
+        notes=tuple(notes),
+    )
