@@ -141,3 +141,40 @@ def test_conditions_that_share_a_key_are_ordered_by_value_with_no_cap_last(
         "D²CBRL-DQN, cbr.max_cases=100",
         "D²CBRL-DQN, cbr.max_cases=None",
     ]
+
+
+# The config fields a condition's uid held when the committed reports were built: the uid
+# seeds every bootstrap, so a field added since must stay out of it at its default.
+PUBLISHED_UID_FIELDS = {
+    *("agent_id", "algo", "device", "episodes", "sharing"),
+    *(f"cbr.{f}" for f in ("delta_minus", "delta_plus", "delta_zero", "epsilon_d")),
+    *(f"cbr.{f}" for f in ("loop_erasure", "max_cases", "retrieval_ties", "t_init")),
+    "cbr.theta_min",
+    *(f"channel.{f}" for f in ("case_budget", "delay", "drop_prob", "in_flight_at_end")),
+    "channel.range_limit",
+    *(f"dqn.{f}" for f in ("batch_size", "gamma", "learning_starts", "lr", "replay_capacity")),
+    *("dqn.target_update_every", "dqn.w_cbr"),
+    *(f"env.{f}" for f in ("collision", "global_coords", "grid_size", "max_steps")),
+    *(f"env.{f}" for f in ("n_agents", "n_obstacles", "shift_every", "shift_schedule")),
+    "env.view_size",
+    *(f"exploration.{f}" for f in ("decay", "epsilon_case", "epsilon_dqn", "floor")),
+}
+
+
+def test_a_condition_uid_holds_the_published_fields_only(tmp_path: Path) -> None:
+    """A new config field at its default leaves every uid (and CI) of the committed reports
+    as it was: list it in conditions.LATER_FIELDS."""
+    from d2cbrl.report.conditions import LATER_FIELDS
+    from d2cbrl.results import flatten
+
+    write_run(tmp_path / "runs", base_config(algo="d2cbrl", seed=0))
+    (condition,) = load_experiment(tmp_path / "runs").conditions
+    fields = set(flatten(json.loads(condition.uid)))
+    assert fields == PUBLISHED_UID_FIELDS, (
+        f"{sorted(fields - PUBLISHED_UID_FIELDS)} joined the condition uid: add them to "
+        f"LATER_FIELDS ({LATER_FIELDS})"
+    )
+    changed = base_config(algo="d2cbrl", seed=0, **{"dqn.train_frequency": 4})
+    write_run(tmp_path / "other", changed)
+    (other,) = load_experiment(tmp_path / "other").conditions
+    assert json.loads(other.uid)["dqn"]["train_frequency"] == 4  # away from its default: in it

@@ -46,6 +46,7 @@ from d2cbrl.results import config_fields, flatten, scan
 
 __all__ = [
     "ALGO_LABELS",
+    "LATER_FIELDS",
     "Condition",
     "ExperimentResults",
     "Run",
@@ -201,11 +202,23 @@ class ExperimentResults:
         return pd.DataFrame(rows, columns=["condition", *axes, "seed", "metric", "value"])
 
 
+#: Config fields (or sections) that joined the config after the committed reports were built:
+#: at their default they stay out of a condition's uid, so that every earlier condition keeps
+#: its uid and so its bootstrap. A field added to the config joins this list.
+LATER_FIELDS: tuple[str, ...] = ("native_kernels", "env.kind", "env.pogema", "dqn.train_frequency")
+_DEFAULTS = TrainConfig().to_dict()
+
+
 def _condition_uid(config: TrainConfig) -> str:
     data = config.to_dict()
     del data["seed"]
-    if not data["native_kernels"]:  # joined the config after the reports were published: at
-        del data["native_kernels"]  # its default it keeps every condition's uid (and bootstrap)
+    for dotted in LATER_FIELDS:
+        *path, name = dotted.split(".")
+        section, default = data, _DEFAULTS
+        for part in path:
+            section, default = section[part], default[part]
+        if section[name] == default[name]:
+            del section[name]
     return json.dumps(data, sort_keys=True, separators=(",", ":"))
 
 
