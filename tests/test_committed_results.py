@@ -33,3 +33,55 @@ def test_rerunning_a_committed_run_gives_its_files_byte_for_byte(
     assert result.run_dir is not None
     for name in ("episodes.csv", "summary.json"):
         assert (result.run_dir / name).read_bytes() == (run_dir / name).read_bytes(), name
+
+
+# A quick run whose kernels matter: runs made with other kernels (AVX-512 against AVX2, or
+# SSE) part from these bytes at episodes 36 and 42; smoke runs are too short to ever part.
+DRIFT_RUN = ROOT / "results" / "quick" / "exp1-nocoords" / "d5282bebe1a3"  # D²CBRL-DQN, seed 0
+DRIFT_EPISODES = 50
+
+
+def test_a_committed_quick_run_reruns_byte_for_byte_past_where_other_kernels_part(
+    tmp_path: Path,
+) -> None:
+    """The drift check, on whatever CPU runs the tests: the first 50 episodes of a committed
+    quick run, rerun with the pinned kernels, give its episode rows byte for byte. It fails on
+    a CPU (or torch build) whose pinned kernels still round differently, naming the first
+    episode that differs and both machines."""
+    from d2cbrl.runs import machine
+
+    stored = json.loads((DRIFT_RUN / "config.json").read_text())
+    assert stored["kernels"]["native"] is False  # made with the pinned kernels
+    config = TrainConfig.from_dict(stored["config"]).replace(episodes=DRIFT_EPISODES)
+    result = train(config, out_dir=tmp_path, threads=1)
+    assert result.run_dir is not None
+    n_agents = config.env.n_agents
+    committed = (DRIFT_RUN / "episodes.csv").read_text().splitlines()
+    rerun = (result.run_dir / "episodes.csv").read_text().splitlines()
+    assert len(rerun) == 1 + DRIFT_EPISODES * n_agents and rerun[0] == committed[0]
+    differing = [i for i, (a, b) in enumerate(zip(rerun, committed, strict=False)) if a != b]
+    assert not differing, (
+        f"episode {(differing[0] - 1) // n_agents} differs from the committed run made on "
+        f"{stored['machine']} with {stored['kernels']}; this machine: {machine()}"
+    )
+
+
+def test_every_copy_of_a_run_id_holds_the_same_rows() -> None:
+    """One run id, one content: where a run is committed in several experiments' folders
+    (a study reuses Experiment 1's runs), the copies agree on every column both have (a file
+    written before a column existed lacks it), so results.load sees one run, not two."""
+    from d2cbrl.episodes import episodes_file, read_episodes
+
+    folders: dict[str, list[Path]] = {}
+    for config in sorted((ROOT / "results").glob("**/config.json")):
+        folders.setdefault(config.parent.name, []).append(config.parent)
+    copies = {run_id: dirs for run_id, dirs in folders.items() if len(dirs) > 1}
+    assert copies, "results/ holds no run in two folders: this test checks nothing"
+    for run_id, dirs in copies.items():
+        first = read_episodes(episodes_file(dirs[0]))
+        for other_dir in dirs[1:]:
+            other = read_episodes(episodes_file(other_dir))
+            common = [c for c in first.columns if c in other.columns]
+            assert first[common].equals(other[common]), (
+                f"{run_id}: {other_dir.relative_to(ROOT)} differs from {dirs[0].relative_to(ROOT)}"
+            )

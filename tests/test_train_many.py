@@ -1,6 +1,7 @@
 """Many runs in lockstep with one batched update (``train_many``): each run is byte-identical
 to training it alone, whatever runs it shares its updates with, and resumes on its own."""
 
+import json
 from pathlib import Path
 
 import pytest
@@ -36,9 +37,19 @@ def _learner_state(run_dir: Path) -> dict[str, object]:
     return _flat("dqn", learner.dqn.state_dict())
 
 
+def _unsegmented(path: Path) -> dict:
+    """config.json but for the segments a resume adds (each start's commit, machine, kernels)."""
+    stored = json.loads(path.read_text())
+    del stored["segments"]
+    return stored
+
+
 def _assert_same_run(a: Path, b: Path) -> None:
     for name in RUN_FILES:
-        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+        if name == "config.json":
+            assert _unsegmented(a / name) == _unsegmented(b / name), name
+        else:
+            assert (a / name).read_bytes() == (b / name).read_bytes(), name
     sa, sb = _learner_state(a), _learner_state(b)
     assert sa.keys() == sb.keys()
     assert any(isinstance(v, torch.Tensor) for v in sa.values())
