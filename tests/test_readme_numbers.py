@@ -37,9 +37,10 @@ TEMPLATED = sorted(
 )  # (profile, page)
 
 
-def test_the_readme_marks_its_results_table_at_the_papers_sizes() -> None:
-    assert list(README_BLOCKS) == ["exp1-paper"]
-    assert README_BLOCKS["exp1-paper"].startswith("| algorithm")
+def test_the_readme_marks_its_results_tables() -> None:
+    """What the first command makes (quick Experiment 1) and the paper-size verdict."""
+    assert list(README_BLOCKS) == ["exp1-quick", "exp1-paper"]
+    assert all(block.startswith("| algorithm") for block in README_BLOCKS.values())
 
 
 @pytest.fixture(scope="module")

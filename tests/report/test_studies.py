@@ -141,8 +141,8 @@ def test_build_report_writes_the_study_sections(studies_dir: Path, tmp_path: Pat
     assert {"exp_comm_table.md", "exp_comm_faults.png", "exp_memory_table.md"} <= written
     assert "exp_memory_memory.png" in written
     report = (tmp_path / "report.md").read_text()
-    assert "## Unreliable radios (issue 10) (`exp-comm`)" in report
-    assert "## Bounded memories (issue 10) (`exp-memory`)" in report
+    assert "## Unreliable radios (`exp-comm`)" in report
+    assert "## Bounded memories (`exp-memory`)" in report
 
 
 def test_the_readme_block_of_exp_comm_adds_the_bytes_sent(studies_dir: Path) -> None:

@@ -48,7 +48,7 @@ def test_exp_scale_poi_is_in_the_report_and_the_readme_blocks(tmp_path: Path) ->
     written = {p.name for p in build_report(tmp_path / "results", tmp_path / "out")}
     assert {"exp_scale_table.md", "exp_scale_poi.md", "exp_scale_poi.csv"} <= written
     report = (tmp_path / "out" / "report.md").read_text()
-    assert "## Team size (issue 10) (`exp-scale`)" in report
+    assert "## Team size (`exp-scale`)" in report
     found = readme.blocks_in((tmp_path / "out" / "readme_tables.md").read_text("utf-8"))
     assert list(found) == ["exp-scale-smoke", "exp-scale-poi-smoke"]
     experiment = load_experiment(tmp_path / "results" / "exp-scale")

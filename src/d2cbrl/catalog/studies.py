@@ -232,7 +232,7 @@ STUDIES["exp-comm"] = Experiment(
         },
     ),
     page=Page(
-        title="Unreliable radios (issue 10)",
+        title="Unreliable radios",
         tables=(
             MetricsTable(
                 "exp_comm_table",
@@ -285,7 +285,7 @@ STUDIES["exp-memory"] = Experiment(
     # The smoke runs' bases hold tens of cases: smaller caps, so that eviction runs there.
     profiles=_with_axis_values(_NOCOORDS, {"smoke": {"memory": _memory_variants((20, 10, 5))}}),
     page=Page(
-        title="Bounded memories (issue 10)",
+        title="Bounded memories",
         tables=(
             MetricsTable(
                 "exp_memory_table",
@@ -321,7 +321,7 @@ STUDIES["exp-scale"] = Experiment(
     "Section VI-A sizes); no coordinates",
     axes=(PAPER_LEARNERS, Axis("n_agents", "env.n_agents", (2, 3, 4, 5))),
     profiles=_NOCOORDS,
-    page=_per_setting_page("exp-scale", "Team size (issue 10)", ("env.n_agents",)),
+    page=_per_setting_page("exp-scale", "Team size", ("env.n_agents",)),
 )
 STUDIES["exp-shifts"] = Experiment(
     name="exp-shifts",
@@ -329,5 +329,5 @@ STUDIES["exp-shifts"] = Experiment(
     "target only, obstacles only, drifting obstacles); no coordinates",
     axes=(PAPER_LEARNERS, Axis("shift_schedule", "env.shift_schedule", SHIFT_SCHEDULES)),
     profiles=_NOCOORDS,
-    page=_per_setting_page("exp-shifts", "Kinds of shift (issue 10)", ("env.shift_schedule",)),
+    page=_per_setting_page("exp-shifts", "Kinds of shift", ("env.shift_schedule",)),
 )

@@ -65,7 +65,10 @@ def _natural(text: str) -> tuple[int, float | str]:
 
 def _profile_note(e: ExperimentResults) -> str:
     if e.profile == "paper":
-        return "Profile `paper`: the paper's settings (DESIGN §4), so its numbers compare directly."
+        return (
+            "Profile `paper`: the paper's settings (docs/design.md#experiments), so its "
+            "numbers compare directly."
+        )
     if e.profile:
         return (
             f"Profile `{e.profile}`: fewer seeds and episodes and/or a smaller grid than the "
