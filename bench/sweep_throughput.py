@@ -48,7 +48,8 @@ def _work(job: tuple[int, int, int, int]) -> tuple[int, float]:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import torch
 
-    from d2cbrl.training import train, train_many
+    from d2cbrl.lockstep import train_many
+    from d2cbrl.training import train
 
     torch.set_num_threads(1)
     configs = _configs(runs, episodes, first_seed)

@@ -140,17 +140,17 @@ def test_train_resume_with_a_corrupt_checkpoint_says_so_and_keeps_the_rows(
 
     flags = ["--grid", "8", "--view", "5", "--obstacles", "4", "--episodes", "6"]
     flags += ["--max-steps", "20", "--out", str(tmp_path), "--no-progress"]
-    real = training._episode_steps
+    real = training.Episode
 
     def interrupted(env, learner, episode, **kwargs):  # type: ignore[no-untyped-def]
         if episode == 4:
             raise KeyboardInterrupt
         return real(env, learner, episode, **kwargs)
 
-    monkeypatch.setattr(training, "_episode_steps", interrupted)
+    monkeypatch.setattr(training, "Episode", interrupted)
     with pytest.raises(KeyboardInterrupt):
         main(["train", *flags, "--checkpoint-every", "2"])
-    monkeypatch.setattr(training, "_episode_steps", real)
+    monkeypatch.setattr(training, "Episode", real)
     (run_dir,) = tmp_path.iterdir()
     rows = (run_dir / "episodes.csv").read_bytes()
     (run_dir / "checkpoint.pt").write_bytes(b"not a checkpoint")

@@ -86,7 +86,7 @@ def test_scalars_equal_the_episode_rows_and_change_nothing(tmp_path: Path) -> No
 
 def test_a_resumed_run_appends_each_episode_once(tmp_path: Path, monkeypatch) -> None:
     config = tiny(episodes=7)
-    real = training._episode_steps
+    real = training.Episode
 
     class Killed(Exception):
         pass
@@ -96,10 +96,10 @@ def test_a_resumed_run_appends_each_episode_once(tmp_path: Path, monkeypatch) ->
             raise Killed
         return real(env, learner, episode, **kwargs)
 
-    monkeypatch.setattr(training, "_episode_steps", dies_at_episode_5)
+    monkeypatch.setattr(training, "Episode", dies_at_episode_5)
     with pytest.raises(Killed):  # logged episodes 0-4; its last checkpoint is at episode 4
         train(config, out_dir=tmp_path / "runs", checkpoint_every=2, tensorboard=tmp_path / "tb")
-    monkeypatch.setattr(training, "_episode_steps", real)
+    monkeypatch.setattr(training, "Episode", real)
     result = train(
         config,
         out_dir=tmp_path / "runs",

@@ -30,11 +30,11 @@ SLOW_TRAIN = """
 import json, sys, time
 import d2cbrl.training as training
 from d2cbrl.config import TrainConfig
-real = training._episode_steps
+real = training.Episode
 def slow(*args, **kwargs):
     time.sleep(0.3)
     return real(*args, **kwargs)
-training._episode_steps = slow
+training.Episode = slow
 training.train(TrainConfig.from_dict(json.loads(sys.argv[1])), out_dir=sys.argv[2])
 """
 
@@ -126,7 +126,7 @@ def test_train_waits_for_another_writer_of_its_run_folder_and_does_not_redo_the_
         def must_not_train(*args: Any, **kwargs: Any) -> Any:
             raise AssertionError("a second writer trained in a run folder being written")
 
-        monkeypatch.setattr(training, "_episode_steps", must_not_train)
+        monkeypatch.setattr(training, "Episode", must_not_train)
         result = training.train(config, out_dir=out)  # waits, then finds the finished run
         first.wait(timeout=60)
     finally:

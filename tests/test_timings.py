@@ -74,14 +74,14 @@ def test_a_sweep_times_each_run_it_trains_once_and_from_its_resume(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     runs = experiment_runs(SMOKE, "smoke")
-    real = training._episode_steps
+    real = training.Episode
 
     def killed_at_5(env: Any, learner: Any, episode: int, **kwargs: Any) -> Any:
         if learner.config.algo == "dqn_sh_cbr" and episode == 5:
             raise _Killed()
         return real(env, learner, episode, **kwargs)
 
-    monkeypatch.setattr(training, "_episode_steps", killed_at_5)
+    monkeypatch.setattr(training, "Episode", killed_at_5)
     with pytest.raises(_Killed):
         _sweep(tmp_path, checkpoint_every=2)
     frame = read_timings(tmp_path / SMOKE)

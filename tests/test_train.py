@@ -176,19 +176,19 @@ def test_resume_in_process_matches_uninterrupted(
     import d2cbrl.training as train_module
 
     full = train(config, out_dir=tmp_path / "full")
-    real = train_module._episode_steps
+    real = train_module.Episode
 
     def dies_at_episode_5(env, learner, episode, **kwargs):
         if episode == 5:
             raise _Killed
         return real(env, learner, episode, **kwargs)
 
-    monkeypatch.setattr(train_module, "_episode_steps", dies_at_episode_5)
+    monkeypatch.setattr(train_module, "Episode", dies_at_episode_5)
     with pytest.raises(_Killed):
         train(config, out_dir=tmp_path / "cut", checkpoint_every=2)
     run_dir = tmp_path / "cut" / config.run_id()
     assert (run_dir / "checkpoint.pt").exists() and not (run_dir / "summary.json").exists()
-    monkeypatch.setattr(train_module, "_episode_steps", real)
+    monkeypatch.setattr(train_module, "Episode", real)
     resumed = train(config, out_dir=tmp_path / "cut", checkpoint_every=2, resume=True)
     assert resumed.episodes == full.episodes and resumed.summary == full.summary
     for name in ("episodes.csv", "summary.json"):

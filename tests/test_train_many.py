@@ -7,10 +7,12 @@ from pathlib import Path
 import pytest
 import torch
 
+import d2cbrl.lockstep as lockstep
 import d2cbrl.training as training
+from d2cbrl.lockstep import train_many
 from d2cbrl.rl import BatchedDQN
 from d2cbrl.runs import load_learner
-from d2cbrl.training import train, train_many
+from d2cbrl.training import train
 from tiny_configs import tiny
 
 RUN_FILES = ("episodes.csv", "summary.json", "config.json")
@@ -100,13 +102,13 @@ def test_each_run_is_byte_identical_to_running_it_alone(
 def test_updates_really_are_pooled(monkeypatch, tmp_path: Path) -> None:
     """Three runs of one shape: one pool of all their agents, no update of a run's own."""
     sizes: list[int] = []
-    real_init = training.DQNPool.__init__
+    real_init = lockstep.DQNPool.__init__
 
     def recording_init(self, dqns):
         real_init(self, dqns)
         sizes.append(self.n_agents)
 
-    monkeypatch.setattr(training.DQNPool, "__init__", recording_init)
+    monkeypatch.setattr(lockstep.DQNPool, "__init__", recording_init)
     monkeypatch.setattr(
         BatchedDQN, "update", lambda self: pytest.fail("a run updated alone inside train_many")
     )
@@ -118,7 +120,7 @@ def test_updates_really_are_pooled(monkeypatch, tmp_path: Path) -> None:
 def test_a_failing_run_is_reported_and_the_others_finish(
     monkeypatch, tmp_path: Path, alone: Path
 ) -> None:
-    real = training._episode_steps
+    real = training.Episode
     bad = MIXED[1]
 
     def fails_for_one_run(env, learner, episode, **kwargs):
@@ -126,7 +128,7 @@ def test_a_failing_run_is_reported_and_the_others_finish(
             raise RuntimeError("boom")
         return real(env, learner, episode, **kwargs)
 
-    monkeypatch.setattr(training, "_episode_steps", fails_for_one_run)
+    monkeypatch.setattr(training, "Episode", fails_for_one_run)
     errors: list[tuple[int, str]] = []
     results = train_many(
         MIXED[:3], out_dir=tmp_path, on_error=lambda i, e: errors.append((i, str(e)))
@@ -141,7 +143,7 @@ def test_a_failing_run_is_reported_and_the_others_finish(
 def test_interrupted_runs_resume_each_from_its_checkpoint(
     monkeypatch, tmp_path: Path, alone: Path
 ) -> None:
-    real = training._episode_steps
+    real = training.Episode
     configs = MIXED[:3]
 
     def interrupted(env, learner, episode, **kwargs):
@@ -149,12 +151,12 @@ def test_interrupted_runs_resume_each_from_its_checkpoint(
             raise KeyboardInterrupt  # the whole process stops, every run mid-way
         return real(env, learner, episode, **kwargs)
 
-    monkeypatch.setattr(training, "_episode_steps", interrupted)
+    monkeypatch.setattr(training, "Episode", interrupted)
     with pytest.raises(KeyboardInterrupt):
         train_many(configs, out_dir=tmp_path, checkpoint_every=2)
     assert (tmp_path / configs[1].run_id() / "checkpoint.pt").exists()
     assert (tmp_path / configs[0].run_id() / "summary.json").exists()  # 5 episodes: done
-    monkeypatch.setattr(training, "_episode_steps", real)
+    monkeypatch.setattr(training, "Episode", real)
     train_many(configs, out_dir=tmp_path, checkpoint_every=2, resume=True)
     for config in configs:
         _assert_same_run(tmp_path / config.run_id(), alone / config.run_id())

@@ -8,6 +8,7 @@ import numpy as np
 
 from d2cbrl.env import ShiftGrid
 from d2cbrl.env.render import random_policy, rollout_frames, write_gif
+from d2cbrl.recording import Frames
 from d2cbrl.runs import load_learner, run_streams
 from d2cbrl.training import make_env, run_episode
 
@@ -39,7 +40,7 @@ def render_run(run_dir: Path | None, out: Path, *, episodes: int = 1, fps: int =
     env = make_env(config, render_mode="rgb_array")
     env_seed, _ = run_streams(config.seed)
     first = max(0, config.episodes - episodes)
-    frames: list[np.ndarray] = []
+    frames = Frames()
     for episode in range(first, config.episodes):
         run_episode(
             env,
@@ -48,6 +49,6 @@ def render_run(run_dir: Path | None, out: Path, *, episodes: int = 1, fps: int =
             learn=False,
             explore=True,
             reset_seed=env_seed if episode == first else None,
-            frames=frames,
+            observers=[frames],
         )
-    write_gif(frames, out, fps=fps)
+    write_gif(frames.frames, out, fps=fps)

@@ -4,7 +4,8 @@
 column of ``episodes.csv`` (``agent{i}/<column>``, :data:`AGENT_COLUMNS`) and a few team
 scalars (``team/<name>``, :data:`TEAM_SCALARS`), with the episode as global step, into
 ``<log_dir>/<run_label>/``. It only reads the episode rows: a run's files are the same with
-and without it.
+and without it. :class:`TensorBoard` is the observer (:mod:`d2cbrl.observers`) that gives a
+run of training its monitor, in ``<log_dir>/<run_id>/``.
 
 The writer is ``torch.utils.tensorboard.SummaryWriter``, which needs the optional
 ``tensorboard`` package (``pip install 'd2cbrl[tensorboard]'``); it is imported only when a
@@ -17,11 +18,22 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from d2cbrl.episodes import EPISODE_COLUMNS
+from d2cbrl.observers import Observer
 
-__all__ = ["AGENT_COLUMNS", "MISSING_TENSORBOARD", "TEAM_SCALARS", "TensorBoardMonitor"]
+if TYPE_CHECKING:
+    from d2cbrl.config import TrainConfig
+    from d2cbrl.runs import EpisodeRows
+
+__all__ = [
+    "AGENT_COLUMNS",
+    "MISSING_TENSORBOARD",
+    "TEAM_SCALARS",
+    "TensorBoard",
+    "TensorBoardMonitor",
+]
 
 MISSING_TENSORBOARD = (
     "--tensorboard needs the tensorboard package: pip install 'd2cbrl[tensorboard]'"
@@ -110,3 +122,24 @@ class TensorBoardMonitor:
         traceback: TracebackType | None,
     ) -> None:
         self.close()
+
+
+class TensorBoard(Observer):
+    """A run's :class:`TensorBoardMonitor` in ``<log_dir>/<run_id>/``, from the episode the
+    run starts at (a resumed run's checkpoint) until the run ends, fails or is stopped."""
+
+    def __init__(self, log_dir: Path | str) -> None:
+        self.log_dir = log_dir
+        self.monitor: TensorBoardMonitor | None = None
+
+    def run_started(self, config: TrainConfig, start: int) -> None:
+        self.monitor = TensorBoardMonitor(self.log_dir, config.run_id(), start=start)
+
+    def episode_finished(self, episode: int, rows: EpisodeRows) -> None:
+        if self.monitor is not None:
+            self.monitor.episode(episode, rows)
+
+    def close(self) -> None:
+        if self.monitor is not None:
+            self.monitor.close()
+            self.monitor = None

@@ -11,6 +11,9 @@ listed episode while the run trains it and writes, into ``<run_dir>/recordings/`
 Rendering reads the environment and draws nothing from any random stream, so a recorded run's
 ``episodes.csv`` is byte-identical to the same run unrecorded (tested). This is how to look at
 one episode of a run — a typical failure after a shift, say — without changing it.
+
+Both are observers of the run (:mod:`d2cbrl.observers`): :class:`Recorder` writes the listed
+episodes, :class:`Frames` collects the pictures of every episode it watches (for a GIF).
 """
 
 from __future__ import annotations
@@ -23,11 +26,24 @@ from typing import NamedTuple
 
 import numpy as np
 
+from d2cbrl.env import EpisodicGridEnv
 from d2cbrl.env.core import Action
 from d2cbrl.env.render import write_gif
 from d2cbrl.io import atomic_write_bytes
+from d2cbrl.observers import Observer
+from d2cbrl.runs import EpisodeRows
+from d2cbrl.steps import StepOutcome
 
-__all__ = ["RECORDINGS_DIR", "STEP_COLUMNS", "Step", "check_record_episodes", "write_recording"]
+__all__ = [
+    "RECORDINGS_DIR",
+    "STEP_COLUMNS",
+    "Frames",
+    "Recorder",
+    "Step",
+    "check_record_episodes",
+    "step_records",
+    "write_recording",
+]
 
 RECORDINGS_DIR = "recordings"
 STEP_COLUMNS = (
@@ -58,6 +74,29 @@ class Step(NamedTuple):
     collision: bool
     reward: float
     reached_target: bool
+
+
+def step_records(outcome: StepOutcome) -> list[Step]:
+    """The trace rows of one step, one per agent that acted, in agent order."""
+    records = []
+    for i, choice in enumerate(outcome.choices):
+        if choice is None:
+            continue
+        cell, next_cell = outcome.cells[i], outcome.next_cells[i]
+        records.append(
+            Step(
+                step=outcome.step,
+                agent=i,
+                cell=(int(cell[0]), int(cell[1])),
+                next_cell=(int(next_cell[0]), int(next_cell[1])),
+                action=int(choice.action),
+                source="random" if choice.branch.is_random else choice.branch.name.lower(),
+                collision=bool(outcome.collision[i]),
+                reward=float(np.float32(outcome.reward[i])),  # the reward as the replay holds it
+                reached_target=bool(outcome.reached[i]),
+            )
+        )
+    return records
 
 
 def check_record_episodes(episodes: Collection[int], n_episodes: int) -> frozenset[int]:
@@ -103,3 +142,54 @@ def write_recording(
     atomic_write_bytes(trace, buffer.getvalue().encode("utf-8"))
     write_gif(frames, gif, fps=fps)
     return gif, trace
+
+
+def _frame(env: EpisodicGridEnv) -> np.ndarray:
+    frame = env.render()
+    if not isinstance(frame, np.ndarray):
+        raise ValueError("frames need an environment with render_mode='rgb_array'")
+    return frame
+
+
+class Frames(Observer):
+    """Collects a picture of the grid after each reset and each step, into :attr:`frames`."""
+
+    needs_frames = True
+
+    def __init__(self) -> None:
+        self.frames: list[np.ndarray] = []
+
+    def episode_started(self, env: EpisodicGridEnv, episode: int) -> None:
+        self.frames.append(_frame(env))
+
+    def step_taken(self, env: EpisodicGridEnv, outcome: StepOutcome) -> None:
+        self.frames.append(_frame(env))
+
+
+class Recorder(Observer):
+    """Records each of ``episodes`` as the run trains it: its GIF and step trace, written
+    into ``folder`` (a run folder's ``recordings/``) when the episode ends."""
+
+    needs_frames = True
+
+    def __init__(self, folder: Path, episodes: Collection[int]) -> None:
+        self.folder = folder
+        self.episodes = frozenset(episodes)
+        self._frames: Frames | None = None  # of the episode being recorded, if any
+        self._trace: list[Step] = []
+
+    def episode_started(self, env: EpisodicGridEnv, episode: int) -> None:
+        self._frames, self._trace = None, []
+        if episode in self.episodes:
+            self._frames = Frames()
+            self._frames.episode_started(env, episode)
+
+    def step_taken(self, env: EpisodicGridEnv, outcome: StepOutcome) -> None:
+        if self._frames is not None:
+            self._frames.step_taken(env, outcome)
+            self._trace += step_records(outcome)
+
+    def episode_finished(self, episode: int, rows: EpisodeRows) -> None:
+        if self._frames is not None:
+            write_recording(self.folder, episode, self._frames.frames, self._trace)
+            self._frames, self._trace = None, []

@@ -1,7 +1,7 @@
 """A run's identity and its folder (docs/design.md#run-folder): random streams, config.json,
 checkpoints, results.
 
-``<out_dir>/<run_id>/`` holds::
+``<out_dir>/<run_id>/`` (:class:`RunFolder`, as training keeps it) holds::
 
     config.json     validated config, run id, package versions (written first)
     episodes.csv    one row per agent and episode (grows as the run goes)
@@ -15,8 +15,10 @@ Checkpoints hold tensors and plain values only (:mod:`d2cbrl.checkpoint`,
 
 from __future__ import annotations
 
+import contextlib
 import importlib.metadata
 import platform
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,9 +29,11 @@ import torch
 from d2cbrl import episodes, kernels
 from d2cbrl.checkpoint import load_checkpoint, save_checkpoint
 from d2cbrl.config import TrainConfig
-from d2cbrl.io import atomic_write_json, read_json
+from d2cbrl.io import atomic_write_json, read_json, run_folder_lock
 from d2cbrl.learners import Learner, make_learner
+from d2cbrl.monitor import require_tensorboard
 from d2cbrl.provenance import source_commit, source_diff_sha256
+from d2cbrl.rl.device import resolve_device
 from d2cbrl.timings import machine_name
 
 CHECKPOINT_FORMAT = 2  # 2: episode rows with case_collisions and team_case_base_size
@@ -208,3 +212,122 @@ def load_learner(run_dir: Path | str) -> tuple[TrainConfig, Learner]:
     learner = make_learner(config.replace(device="cpu"), learner_seeds)
     learner.load_state_dict(state["learner"])
     return config, learner
+
+
+def check_run_options(
+    out_dir: Path | str | None, checkpoint_every: int | None, resume: bool, threads: int | None
+) -> None:
+    """ValueError naming the option of training that is invalid: ``checkpoint_every`` or
+    ``resume`` (also without a run folder), ``threads``."""
+    if checkpoint_every is not None and (
+        isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, int)
+    ):
+        raise ValueError(f"checkpoint_every must be a positive integer, got {checkpoint_every!r}")
+    if checkpoint_every is not None and checkpoint_every < 1:
+        raise ValueError(f"checkpoint_every must be ≥ 1, got {checkpoint_every}")
+    if checkpoint_every is not None and out_dir is None:
+        raise ValueError("checkpoint_every needs out_dir (checkpoints live in the run folder)")
+    if resume and out_dir is None:
+        raise ValueError("resume needs out_dir (the run folder to resume)")
+    if threads is not None and (
+        isinstance(threads, bool) or not isinstance(threads, int) or threads < 1
+    ):
+        raise ValueError(f"threads must be a positive integer, got {threads!r}")
+
+
+def prepare_process(
+    configs: Sequence[TrainConfig], threads: int | None, *, tensorboard: bool
+) -> None:
+    """Before anything is written: the tensorboard package (if asked for), the CPU kernels
+    torch runs (one setting for the process), the thread count, a device for each config
+    (one this machine lacks fails here)."""
+    if tensorboard:
+        require_tensorboard()
+    if len({config.native_kernels for config in configs}) > 1:
+        raise ValueError("configs of train_many share one process: mixed native_kernels")
+    for config in configs[:1]:
+        kernels.check(config.native_kernels)  # other kernels than asked for: fail before writing
+    if threads is not None:
+        torch.set_num_threads(threads)
+    for config in configs:
+        resolve_device(config.device)
+
+
+class RunFolder:
+    """The folder ``<out_dir>/<run_id>/`` of one run as it trains (the files above); with
+    ``out_dir=None`` no folder, and every method but :meth:`start` does nothing.
+
+    Use as a context manager: it holds the folder's lock (:func:`~d2cbrl.io.run_folder_lock`,
+    one writer per folder; a second one waits) until the block ends. A checkpoint is written
+    after every ``checkpoint_every`` episodes (none after the last); with ``resume`` the run
+    continues from its checkpoint, if it has one.
+    """
+
+    def __init__(
+        self,
+        out_dir: Path | str | None,
+        config: TrainConfig,
+        *,
+        checkpoint_every: int | None = None,
+        resume: bool = False,
+    ) -> None:
+        self.config = config
+        self.path = None if out_dir is None else Path(out_dir) / config.run_id()
+        self.checkpoint_every = checkpoint_every
+        self.resume = resume
+        self._lock = contextlib.ExitStack()
+
+    def __enter__(self) -> RunFolder:
+        self._lock.enter_context(run_folder_lock(self.path))
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self._lock.close()
+
+    @property
+    def finished(self) -> bool:
+        """Whether the run had finished before (its ``summary.json`` exists)."""
+        return self.path is not None and (self.path / "summary.json").exists()
+
+    def result(self) -> TrainResult:
+        """The stored result of the finished run."""
+        if self.path is None:
+            raise ValueError("a run without a folder has no stored result")
+        return load_result(self.path)
+
+    def start(self, learner: Learner) -> tuple[int, EpisodeRows]:
+        """(The episode the run begins at, its rows so far): 0 and none, or — with ``resume``
+        and a checkpoint — the checkpoint's, loaded into ``learner``. Writes ``config.json``
+        and the ``episodes.csv`` of those rows."""
+        if self.path is None:
+            return 0, []
+        start, rows = 0, EpisodeRows()
+        checkpoint = self.path / "checkpoint.pt"
+        if self.resume and checkpoint.exists():
+            start, rows = restore_run_state(checkpoint, self.config, learner)
+        write_config(self.path, self.config, start)
+        episodes.write_episodes_csv(rows, self.path / "episodes.csv")
+        return start, rows
+
+    def record(
+        self, episode: int, episode_rows: EpisodeRows, learner: Learner, rows: EpisodeRows
+    ) -> None:
+        """Episode ``episode`` ended: append its rows to ``episodes.csv``, and checkpoint the
+        run when one is due. ``rows``: all rows so far, this episode's included."""
+        if self.path is None:
+            return
+        episodes.append_episode_rows(episode_rows, self.path / "episodes.csv")
+        done = episode + 1
+        every = self.checkpoint_every
+        if every is not None and done % every == 0 and done < self.config.episodes:
+            save_run_state(self.path / "checkpoint.pt", self.config, learner, done, rows)
+
+    def finish(self, learner: Learner, rows: EpisodeRows, summary: dict[str, Any]) -> None:
+        """The run ended: ``model.pt``, the whole ``episodes.csv``, then ``summary.json``
+        (which marks it finished); the checkpoint is removed."""
+        if self.path is None:
+            return
+        save_run_state(self.path / "model.pt", self.config, learner, self.config.episodes, [])
+        episodes.write_episodes_csv(rows, self.path / "episodes.csv")
+        atomic_write_json(self.path / "summary.json", summary)  # last: marks the run finished
+        (self.path / "checkpoint.pt").unlink(missing_ok=True)

@@ -161,14 +161,14 @@ def test_a_smoke_sweep_reports_its_groups_then_skips_on_rerun(
 def test_a_failed_run_exits_1_and_names_its_error_file(
     tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    real = training._episode_steps
+    real = training.Episode
 
     def fails_for_idqn(env: Any, learner: Any, episode: int, **kwargs: Any) -> Any:
         if learner.config.algo == "idqn":
             raise RuntimeError("out of luck")
         return real(env, learner, episode, **kwargs)
 
-    monkeypatch.setattr(training, "_episode_steps", fails_for_idqn)
+    monkeypatch.setattr(training, "Episode", fails_for_idqn)
     argv = ["sweep", "exp1-coords", "--profile", "smoke", "--executor", "serial"]
     assert main([*argv, "--out", str(tmp_path), "--no-progress"]) == 1
     out = capsys.readouterr().out

@@ -71,13 +71,13 @@ def test_on_a_terminal_a_bar_counts_the_episodes_of_all_runs(tmp_path: Path) -> 
 
 
 def _slow_episodes(monkeypatch: pytest.MonkeyPatch, seconds: float) -> None:
-    real = training._episode_steps
+    real = training.Episode
 
     def slow(*args: Any, **kwargs: Any) -> Any:
         time.sleep(seconds)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(training, "_episode_steps", slow)
+    monkeypatch.setattr(training, "Episode", slow)
 
 
 def test_off_a_terminal_plain_lines_count_running_runs_as_they_go(

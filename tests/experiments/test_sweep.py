@@ -36,14 +36,14 @@ def _patch_run_episode(
     monkeypatch: pytest.MonkeyPatch, algo: str, episode: int, error: BaseException
 ) -> None:
     """Make ``algo``'s runs raise ``error`` when they reach ``episode``."""
-    real = training._episode_steps
+    real = training.Episode
 
     def run_episode(env: Any, learner: Any, ep: int, **kwargs: Any) -> Any:
         if learner.config.algo == algo and ep == episode:
             raise error
         return real(env, learner, ep, **kwargs)
 
-    monkeypatch.setattr(training, "_episode_steps", run_episode)
+    monkeypatch.setattr(training, "Episode", run_episode)
 
 
 def test_sweep_writes_run_folders_and_sweep_json(tmp_path: Path, reference: Callable) -> None:
@@ -131,13 +131,13 @@ def test_an_interrupted_sweep_resumes_from_checkpoints_byte_identical(
 
     monkeypatch.undo()
     episodes_run: list[tuple[str, int]] = []
-    real = training._episode_steps
+    real = training.Episode
 
     def recording(env: Any, learner: Any, episode: int, **kwargs: Any) -> Any:
         episodes_run.append((learner.config.algo, episode))
         return real(env, learner, episode, **kwargs)
 
-    monkeypatch.setattr(training, "_episode_steps", recording)
+    monkeypatch.setattr(training, "Episode", recording)
     result = _sweep(tmp_path, checkpoint_every=2)
     assert [o.status for o in result.outcomes] == ["skipped", "finished", "finished"]
     # dqn_sh_cbr continued from its checkpoint at episode 4; idqn was not run again.

@@ -63,17 +63,17 @@ def test_resume_of_a_bounded_run_is_bit_identical(tmp_path: Path, monkeypatch) -
 
     config = tiny("d2cbrl", episodes=7, **{"cbr.max_cases": 3})
     full = train(config, out_dir=tmp_path / "full")
-    real = train_module._episode_steps
+    real = train_module.Episode
 
     def dies_at_episode_5(env, learner, episode, **kwargs):
         if episode == 5:
             raise _Killed
         return real(env, learner, episode, **kwargs)
 
-    monkeypatch.setattr(train_module, "_episode_steps", dies_at_episode_5)
+    monkeypatch.setattr(train_module, "Episode", dies_at_episode_5)
     with pytest.raises(_Killed):
         train(config, out_dir=tmp_path / "cut", checkpoint_every=2)
-    monkeypatch.setattr(train_module, "_episode_steps", real)
+    monkeypatch.setattr(train_module, "Episode", real)
     resumed = train(config, out_dir=tmp_path / "cut", checkpoint_every=2, resume=True)
     run_dir = tmp_path / "cut" / config.run_id()
     for name in ("episodes.csv", "summary.json"):

@@ -38,7 +38,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from d2cbrl import timings, training
+from d2cbrl import lockstep, timings, training
 from d2cbrl.catalog import ALL_EXPERIMENTS, RunSpec
 from d2cbrl.config import TrainConfig
 from d2cbrl.episodes import episodes_file
@@ -143,7 +143,7 @@ def _execute(task: _Task) -> _TaskResult:
 
 
 class _Lane(NamedTuple):
-    """Runs that one worker trains with :func:`~d2cbrl.training.train_many`, ``concurrent``
+    """Runs that one worker trains with :func:`~d2cbrl.lockstep.train_many`, ``concurrent``
     at a time (``--runs-per-process``), their updates pooled."""
 
     tasks: tuple[_Task, ...]
@@ -178,7 +178,7 @@ def _execute_lane(lane: _Lane) -> list[_TaskResult]:
             )
 
         try:
-            trained = training.train_many(
+            trained = lockstep.train_many(
                 [lane.tasks[k].config for k in admitted],
                 out_dir=[lane.tasks[k].experiment_dir for k in admitted],
                 concurrent=lane.concurrent,
@@ -320,7 +320,7 @@ def run_sweep(
     ValueError before any write.
 
     ``runs_per_process`` K > 1: each worker trains its share of the runs K at a time in
-    lockstep with one pooled update (:func:`~d2cbrl.training.train_many`; results are
+    lockstep with one pooled update (:func:`~d2cbrl.lockstep.train_many`; results are
     byte-identical to K = 1). The runs are dealt, in start order, to one lane per worker
     (``executor.workers`` where it has that, else one lane per K runs, e.g. on Ray); a lane's
     runs are reported when the lane ends.

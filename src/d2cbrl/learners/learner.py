@@ -261,7 +261,7 @@ class Learner:
     def update_due(self) -> bool:
         """Whether line 26 makes a gradient step now: every agent's replay is ready, and the
         run's environment steps so far are a multiple of ``dqn.train_frequency`` (1, always:
-        Algorithm 1). A pooled update (:func:`d2cbrl.training.train_many`) steps ``self.dqn``
+        Algorithm 1). A pooled update (:func:`d2cbrl.lockstep.train_many`) steps ``self.dqn``
         exactly when this holds."""
         frequency = self.config.dqn.train_frequency
         return (frequency == 1 or self.env_steps % frequency == 0) and self.dqn.ready()
