@@ -39,19 +39,22 @@ def _learner_state(run_dir: Path) -> dict[str, object]:
     return _flat("dqn", learner.dqn.state_dict())
 
 
-def _unsegmented(path: Path) -> dict:
-    """config.json but for the segments a resume adds (each start's commit, machine, kernels)."""
-    stored = json.loads(path.read_text())
-    del stored["segments"]
-    return stored
-
-
-def _assert_same_run(a: Path, b: Path) -> None:
+def _assert_same_run(a: Path, b: Path, resumed_at: int | None = None) -> None:
+    """Run folders ``a`` and ``b`` hold the same run, byte for byte. ``resumed_at``: ``a`` was
+    resumed at that episode, so its ``config.json`` records one more segment (first episode
+    0, then ``resumed_at``) and is otherwise ``b``'s."""
     for name in RUN_FILES:
-        if name == "config.json":
-            assert _unsegmented(a / name) == _unsegmented(b / name), name
-        else:
-            assert (a / name).read_bytes() == (b / name).read_bytes(), name
+        if name == "config.json" and resumed_at is not None:
+            config_a, config_b = (
+                json.loads((a / name).read_text()),
+                json.loads((b / name).read_text()),
+            )
+            segments = config_a.pop("segments")
+            assert [s["first_episode"] for s in segments] == [0, resumed_at]
+            assert segments[1] == config_b.pop("segments")[0] | {"first_episode": resumed_at}
+            assert config_a == config_b
+            continue
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
     sa, sb = _learner_state(a), _learner_state(b)
     assert sa.keys() == sb.keys()
     assert any(isinstance(v, torch.Tensor) for v in sa.values())
@@ -158,8 +161,9 @@ def test_interrupted_runs_resume_each_from_its_checkpoint(
     assert (tmp_path / configs[0].run_id() / "summary.json").exists()  # 5 episodes: done
     monkeypatch.setattr(training, "Episode", real)
     train_many(configs, out_dir=tmp_path, checkpoint_every=2, resume=True)
-    for config in configs:
-        _assert_same_run(tmp_path / config.run_id(), alone / config.run_id())
+    # run 0 had finished; runs 1 and 2 resume from their checkpoints after episode 4
+    for config, resumed_at in zip(configs, (None, 4, 4), strict=True):
+        _assert_same_run(tmp_path / config.run_id(), alone / config.run_id(), resumed_at)
         assert not (tmp_path / config.run_id() / "checkpoint.pt").exists()
 
 
