@@ -7,10 +7,12 @@ from pathlib import Path
 import pytest
 import torch
 
+import d2cbrl.lockstep as lockstep
 import d2cbrl.training as training
+from d2cbrl.lockstep import train_many
 from d2cbrl.rl import BatchedDQN
 from d2cbrl.runs import load_learner
-from d2cbrl.training import train, train_many
+from d2cbrl.training import train
 from tiny_configs import tiny
 
 RUN_FILES = ("episodes.csv", "summary.json", "config.json")
@@ -37,19 +39,22 @@ def _learner_state(run_dir: Path) -> dict[str, object]:
     return _flat("dqn", learner.dqn.state_dict())
 
 
-def _unsegmented(path: Path) -> dict:
-    """config.json but for the segments a resume adds (each start's commit, machine, kernels)."""
-    stored = json.loads(path.read_text())
-    del stored["segments"]
-    return stored
-
-
-def _assert_same_run(a: Path, b: Path) -> None:
+def _assert_same_run(a: Path, b: Path, resumed_at: int | None = None) -> None:
+    """Run folders ``a`` and ``b`` hold the same run, byte for byte. ``resumed_at``: ``a`` was
+    resumed at that episode, so its ``config.json`` records one more segment (first episode
+    0, then ``resumed_at``) and is otherwise ``b``'s."""
     for name in RUN_FILES:
-        if name == "config.json":
-            assert _unsegmented(a / name) == _unsegmented(b / name), name
-        else:
-            assert (a / name).read_bytes() == (b / name).read_bytes(), name
+        if name == "config.json" and resumed_at is not None:
+            config_a, config_b = (
+                json.loads((a / name).read_text()),
+                json.loads((b / name).read_text()),
+            )
+            segments = config_a.pop("segments")
+            assert [s["first_episode"] for s in segments] == [0, resumed_at]
+            assert segments[1] == config_b.pop("segments")[0] | {"first_episode": resumed_at}
+            assert config_a == config_b
+            continue
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
     sa, sb = _learner_state(a), _learner_state(b)
     assert sa.keys() == sb.keys()
     assert any(isinstance(v, torch.Tensor) for v in sa.values())
@@ -100,13 +105,13 @@ def test_each_run_is_byte_identical_to_running_it_alone(
 def test_updates_really_are_pooled(monkeypatch, tmp_path: Path) -> None:
     """Three runs of one shape: one pool of all their agents, no update of a run's own."""
     sizes: list[int] = []
-    real_init = training.DQNPool.__init__
+    real_init = lockstep.DQNPool.__init__
 
     def recording_init(self, dqns):
         real_init(self, dqns)
         sizes.append(self.n_agents)
 
-    monkeypatch.setattr(training.DQNPool, "__init__", recording_init)
+    monkeypatch.setattr(lockstep.DQNPool, "__init__", recording_init)
     monkeypatch.setattr(
         BatchedDQN, "update", lambda self: pytest.fail("a run updated alone inside train_many")
     )
@@ -118,7 +123,7 @@ def test_updates_really_are_pooled(monkeypatch, tmp_path: Path) -> None:
 def test_a_failing_run_is_reported_and_the_others_finish(
     monkeypatch, tmp_path: Path, alone: Path
 ) -> None:
-    real = training._episode_steps
+    real = training.Episode
     bad = MIXED[1]
 
     def fails_for_one_run(env, learner, episode, **kwargs):
@@ -126,7 +131,7 @@ def test_a_failing_run_is_reported_and_the_others_finish(
             raise RuntimeError("boom")
         return real(env, learner, episode, **kwargs)
 
-    monkeypatch.setattr(training, "_episode_steps", fails_for_one_run)
+    monkeypatch.setattr(training, "Episode", fails_for_one_run)
     errors: list[tuple[int, str]] = []
     results = train_many(
         MIXED[:3], out_dir=tmp_path, on_error=lambda i, e: errors.append((i, str(e)))
@@ -141,7 +146,7 @@ def test_a_failing_run_is_reported_and_the_others_finish(
 def test_interrupted_runs_resume_each_from_its_checkpoint(
     monkeypatch, tmp_path: Path, alone: Path
 ) -> None:
-    real = training._episode_steps
+    real = training.Episode
     configs = MIXED[:3]
 
     def interrupted(env, learner, episode, **kwargs):
@@ -149,15 +154,16 @@ def test_interrupted_runs_resume_each_from_its_checkpoint(
             raise KeyboardInterrupt  # the whole process stops, every run mid-way
         return real(env, learner, episode, **kwargs)
 
-    monkeypatch.setattr(training, "_episode_steps", interrupted)
+    monkeypatch.setattr(training, "Episode", interrupted)
     with pytest.raises(KeyboardInterrupt):
         train_many(configs, out_dir=tmp_path, checkpoint_every=2)
     assert (tmp_path / configs[1].run_id() / "checkpoint.pt").exists()
     assert (tmp_path / configs[0].run_id() / "summary.json").exists()  # 5 episodes: done
-    monkeypatch.setattr(training, "_episode_steps", real)
+    monkeypatch.setattr(training, "Episode", real)
     train_many(configs, out_dir=tmp_path, checkpoint_every=2, resume=True)
-    for config in configs:
-        _assert_same_run(tmp_path / config.run_id(), alone / config.run_id())
+    # run 0 had finished; runs 1 and 2 resume from their checkpoints after episode 4
+    for config, resumed_at in zip(configs, (None, 4, 4), strict=True):
+        _assert_same_run(tmp_path / config.run_id(), alone / config.run_id(), resumed_at)
         assert not (tmp_path / config.run_id() / "checkpoint.pt").exists()
 
 
