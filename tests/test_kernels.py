@@ -171,10 +171,19 @@ class _FakeRay:
         return ref
 
 
-@pytest.mark.parametrize(("native", "expected"), [(False, kernels.PINNED), (True, None)])
-def test_ray_tasks_get_the_pins_in_their_runtime_env(native: bool, expected: Any) -> None:
+@pytest.mark.parametrize(
+    ("address", "native", "expected"),
+    [
+        ("auto", False, kernels.PINNED),  # a cluster's nodes have their own environment
+        ("auto", True, None),
+        (None, False, None),  # a local Ray inherits this (pinned) process's environment
+    ],
+)
+def test_ray_tasks_get_the_pins_in_their_runtime_env(
+    address: str | None, native: bool, expected: Any
+) -> None:
     pytest.importorskip("ray")
-    executor = RayExecutor(environ=kernels.environment(native))
+    executor = RayExecutor(address=address, environ=kernels.environment(native))
     fake = _FakeRay()
     executor._ray = fake  # type: ignore[assignment]
     assert [d.result for d in executor.map_unordered(str, [7])] == ["7"]

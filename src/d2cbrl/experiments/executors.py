@@ -252,7 +252,12 @@ class RayExecutor:
         self.connect()
         ray = self._ray
         options: dict[str, Any] = {"num_cpus": self.num_cpus_per_run}
-        if self.environ:
+        # A local Ray started by this process inherits its environment: a runtime_env is needed
+        # only where that differs (a cluster, or a caller that did not pin its own process).
+        inherited = self.address is None and all(
+            os.environ.get(name) == value for name, value in self.environ.items()
+        )
+        if self.environ and not inherited:
             options["runtime_env"] = {"env_vars": self.environ}
         remote = ray.remote(**options)(fn)
         index = {remote.remote(item): i for i, item in enumerate(items)}
