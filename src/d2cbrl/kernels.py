@@ -44,6 +44,11 @@ class KernelsNotPinned(ValueError):
     """torch in this process runs other kernels than the pinned ones, too late to change."""
 
 
+def _assignments(variables: dict[str, str]) -> str:
+    """``A=1 B=2``: variables as a shell would set them, for messages."""
+    return " ".join(f"{name}={value}" for name, value in variables.items())
+
+
 def environment(native: bool = False) -> dict[str, str]:
     """The variables a process must start with: :data:`PINNED`, or none when ``native``."""
     return {} if native else dict(PINNED)
@@ -89,7 +94,7 @@ def check(native: bool) -> dict[str, Any]:
                 f"{PINNED_CAPABILITY} that give one seed the same bytes on every CPU (torch ran "
                 "an operation before they were pinned, or this CPU lacks AVX2): call "
                 "d2cbrl.kernels.pin() before anything uses torch, or export "
-                + " ".join(f"{k}={v}" for k, v in PINNED.items())
+                + _assignments(PINNED)
                 + ", or set native_kernels=True (--native-kernels) to run this CPU's own kernels"
             )
         return in_force
@@ -97,7 +102,7 @@ def check(native: bool) -> dict[str, Any]:
     if pinned:
         raise KernelsNotPinned(
             "native_kernels=True, but this process pins torch's CPU kernels ("
-            + " ".join(f"{k}={v}" for k, v in pinned.items())
+            + _assignments(pinned)
             + "): start it without them (unset them; a LocalExecutor or RayExecutor with "
             "environ=d2cbrl.kernels.environment(native=True))"
         )

@@ -245,8 +245,8 @@ def prepare_process(
         require_tensorboard()
     if len({config.native_kernels for config in configs}) > 1:
         raise ValueError("configs of train_many share one process: mixed native_kernels")
-    for config in configs[:1]:
-        kernels.check(config.native_kernels)  # other kernels than asked for: fail before writing
+    if configs:  # other kernels than asked for: fail before writing
+        kernels.check(configs[0].native_kernels)
     if threads is not None:
         torch.set_num_threads(threads)
     for config in configs:
