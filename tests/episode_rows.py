@@ -2,16 +2,24 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
-from d2cbrl.episodes import ADDED_COLUMNS, EPISODE_COLUMNS, V1_COLUMNS
+from d2cbrl.episodes import EPISODE_COLUMNS, V1_COLUMNS
 
 Row = dict[str, Any]
 
 
-def make_row(episode: int, agent: int, *, v1: bool = False, **overrides: Any) -> Row:
-    """A valid row of the current schema (``v1=True``: of the schema before the added columns);
-    overrides set the columns a test is about."""
+def make_row(
+    episode: int,
+    agent: int,
+    *,
+    v1: bool = False,
+    schema: Sequence[str] = EPISODE_COLUMNS,
+    **overrides: Any,
+) -> Row:
+    """A valid row of ``schema`` (the current one; ``v1=True``: the first schema, before the
+    added columns); overrides set the columns a test is about."""
     row: Row = {
         "episode": episode,
         "agent": agent,
@@ -20,6 +28,7 @@ def make_row(episode: int, agent: int, *, v1: bool = False, **overrides: Any) ->
         "success": 1,
         "collisions": 0,
         "case_collisions": 0,
+        "conflicts": 0,
         "n_random": 0,
         "n_case": 0,
         "n_dqn": 10,
@@ -33,8 +42,8 @@ def make_row(episode: int, agent: int, *, v1: bool = False, **overrides: Any) ->
         "layout": 0,
         "shortest_path": 10,
     }
-    if v1:
-        row = {k: v for k, v in row.items() if k not in ADDED_COLUMNS}
+    schema = V1_COLUMNS if v1 else tuple(schema)
+    row = {k: row[k] for k in schema}
     row.update(overrides)
-    assert tuple(row) == (V1_COLUMNS if v1 else EPISODE_COLUMNS)
+    assert tuple(row) == schema
     return row

@@ -1,5 +1,7 @@
 """Committed results are what the committed code computes: rerunning a committed smoke-size
-run from its ``config.json`` gives the same ``episodes.csv`` and ``summary.json``, byte for byte.
+run from its ``config.json`` gives the same ``episodes.csv`` and ``summary.json``, byte for byte
+— on the columns the committed file has (a file written before a column was added lacks it;
+the rerun's rows, written in the committed file's columns, must be its bytes).
 
 A change of numbers (a new kernel, a new rule) or a machine on which one seed gives other
 numbers fails here; then rerun and recommit the results (docs/usage.md#the-report says how)."""
@@ -12,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from d2cbrl import TrainConfig, train
+from d2cbrl.episodes import project_rows, read_episodes, write_episodes_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE_RUNS = sorted(p.parent for p in (ROOT / "results" / "smoke").glob("*/*/summary.json"))
@@ -31,8 +34,16 @@ def test_rerunning_a_committed_run_gives_its_files_byte_for_byte(
     assert config.run_id() == run_dir.name == stored["run_id"]
     result = train(config, out_dir=tmp_path, threads=1)
     assert result.run_dir is not None
-    for name in ("episodes.csv", "summary.json"):
-        assert (result.run_dir / name).read_bytes() == (run_dir / name).read_bytes(), name
+    assert (result.run_dir / "summary.json").read_bytes() == (run_dir / "summary.json").read_bytes()
+    rerun = _in_columns_of(run_dir / "episodes.csv", result.episodes, tmp_path)
+    assert rerun.read_bytes() == (run_dir / "episodes.csv").read_bytes()
+
+
+def _in_columns_of(committed: Path, rows: list, tmp_path: Path) -> Path:
+    """``rows`` written as ``episodes.csv`` in the columns of the ``committed`` file."""
+    path = tmp_path / "in_committed_columns.csv"
+    write_episodes_csv(project_rows(rows, tuple(read_episodes(committed).columns)), path)
+    return path
 
 
 # A quick run whose kernels matter: runs made with other kernels (AVX-512 against AVX2, or
@@ -57,7 +68,8 @@ def test_a_committed_quick_run_reruns_byte_for_byte_past_where_other_kernels_par
     assert result.run_dir is not None
     n_agents = config.env.n_agents
     committed = (DRIFT_RUN / "episodes.csv").read_text().splitlines()
-    rerun = (result.run_dir / "episodes.csv").read_text().splitlines()
+    rerun = _in_columns_of(DRIFT_RUN / "episodes.csv", result.episodes, tmp_path)
+    rerun = rerun.read_text().splitlines()
     assert len(rerun) == 1 + DRIFT_EPISODES * n_agents and rerun[0] == committed[0]
     differing = [i for i, (a, b) in enumerate(zip(rerun, committed, strict=False)) if a != b]
     assert not differing, (

@@ -13,11 +13,13 @@ import pytest
 from d2cbrl.episodes import (
     EPISODE_COLUMNS,
     FLOAT_COLUMNS,
+    SCHEMAS,
     V1_COLUMNS,
     Episodes,
     append_episode_rows,
     check_table,
     episodes_file,
+    project_rows,
     read_episodes,
     read_episodes_csv,
     read_table,
@@ -266,10 +268,45 @@ def test_a_v1_table_round_trips_without_inventing_the_added_columns(tmp_path: Pa
 
 def test_the_current_schema_puts_the_added_columns_beside_their_kin() -> None:
     assert EPISODE_COLUMNS.index("case_collisions") == EPISODE_COLUMNS.index("collisions") + 1
+    assert EPISODE_COLUMNS.index("conflicts") == EPISODE_COLUMNS.index("case_collisions") + 1
     assert (
         EPISODE_COLUMNS.index("team_case_base_size") == EPISODE_COLUMNS.index("case_base_size") + 1
     )
-    assert len(V1_COLUMNS) == 17 and len(EPISODE_COLUMNS) == 19
+    assert len(V1_COLUMNS) == 17 and len(EPISODE_COLUMNS) == 20
+
+
+def test_every_schema_is_the_first_plus_the_additions_up_to_one() -> None:
+    assert SCHEMAS[0] == V1_COLUMNS and SCHEMAS[-1] == EPISODE_COLUMNS
+    assert [len(s) for s in SCHEMAS] == [17, 19, 20]
+    assert "conflicts" not in SCHEMAS[1] and "case_collisions" in SCHEMAS[1]
+
+
+@pytest.mark.parametrize("schema", SCHEMAS, ids=[str(len(s)) for s in SCHEMAS])
+def test_a_table_of_every_schema_round_trips(schema: tuple[str, ...], tmp_path: Path) -> None:
+    rows = [make_row(e, a, schema=schema, collisions=e + a) for e in range(2) for a in range(2)]
+    path = tmp_path / "episodes.csv"
+    write_episodes_csv(rows, path)
+    assert path.read_text().split("\n")[0] == ",".join(schema)
+    assert read_episodes_csv(path) == rows
+    assert tuple(read_table(path)) == schema
+
+
+def test_a_table_with_a_later_addition_but_not_an_earlier_one_is_refused(tmp_path: Path) -> None:
+    header = [c for c in EPISODE_COLUMNS if c != "team_case_base_size"]  # has conflicts
+    path = write_text(tmp_path, ",".join(header) + "\n")
+    with pytest.raises(ValueError, match="missing column 'team_case_base_size'"):
+        read_episodes(path)
+
+
+def test_project_rows_keeps_a_schema_and_refuses_what_is_not_one() -> None:
+    rows = [make_row(0, 0, conflicts=3), make_row(0, 1)]
+    projected = project_rows(rows, SCHEMAS[1])
+    assert [tuple(r) for r in projected] == [SCHEMAS[1]] * 2
+    assert projected[0]["collisions"] == rows[0]["collisions"]
+    with pytest.raises(ValueError, match="not an episode-table schema"):
+        project_rows(rows, ("episode", "agent"))
+    with pytest.raises(ValueError, match="row 0 lacks column 'conflicts'"):
+        project_rows([make_row(0, 0, schema=SCHEMAS[1])], EPISODE_COLUMNS)
 
 
 def test_rows_of_two_schemas_are_not_one_table(tmp_path: Path) -> None:

@@ -44,6 +44,8 @@ def test_run_folder_layout_and_columns(tmp_path: Path, tiny_config) -> None:
         rows = list(csv.reader(handle))
     assert tuple(rows[0]) == EPISODE_COLUMNS
     assert len(rows) - 1 == tiny_config.episodes * tiny_config.env.n_agents
+    conflicts = EPISODE_COLUMNS.index("conflicts")
+    assert {row[conflicts] for row in rows[1:]} == {"0"}  # ShiftGrid's agents never block
     stored = json.loads((run_dir / "config.json").read_text())
     assert TrainConfig.from_dict(stored["config"]) == tiny_config
     assert "torch" in stored["versions"]
@@ -196,6 +198,42 @@ def test_resume_in_process_matches_uninterrupted(
     assert not (run_dir / "checkpoint.pt").exists()
     a, b = _weights(run_dir), _weights(full.run_dir)
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_a_run_resumed_from_an_older_checkpoint_keeps_the_columns_it_began_with(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """A checkpoint of format 2 (rows in the 19 columns before ``conflicts``) resumes under
+    today's code: the run's table keeps those 19 columns, with the uninterrupted run's values."""
+    import d2cbrl.training as train_module
+    from d2cbrl.checkpoint import load_checkpoint, save_checkpoint
+    from d2cbrl.episodes import SCHEMAS, project_rows, write_episodes_csv
+
+    config = tiny(algo="d2cbrl", episodes=8)
+    full = train(config, out_dir=tmp_path / "full")
+    real = train_module.Episode
+
+    def dies_at_episode_5(env, learner, episode, **kwargs):
+        if episode == 5:
+            raise _Killed
+        return real(env, learner, episode, **kwargs)
+
+    monkeypatch.setattr(train_module, "Episode", dies_at_episode_5)
+    with pytest.raises(_Killed):
+        train(config, out_dir=tmp_path / "cut", checkpoint_every=2)
+    run_dir = tmp_path / "cut" / config.run_id()
+    state = load_checkpoint(run_dir / "checkpoint.pt")
+    old = SCHEMAS[1]
+    columns = state.pop("columns")
+    rows = project_rows([dict(zip(columns, r, strict=True)) for r in state["rows"]], old)
+    state.update(format=2, rows=[[r[c] for c in old] for r in rows])
+    save_checkpoint(run_dir / "checkpoint.pt", state)
+    write_episodes_csv(project_rows(full.episodes[: 5 * 2], old), run_dir / "episodes.csv")
+    monkeypatch.setattr(train_module, "Episode", real)
+    resumed = train(config, out_dir=tmp_path / "cut", checkpoint_every=2, resume=True)
+    assert resumed.episodes == project_rows(full.episodes, old)
+    assert (run_dir / "episodes.csv").read_text().split("\n")[0] == ",".join(old)
+    assert resumed.summary == full.summary
 
 
 def _cli(out: Path, *extra: str) -> list[str]:

@@ -103,3 +103,41 @@ def test_a_bad_pogema_map_is_a_cli_error_before_anything_is_written(tmp_path: Pa
     assert exit_info.value.code == 2
     assert "env.pogema.map" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+def test_agent_agent_conflicts_are_counted_per_agent_and_episode_apart_from_collisions(
+    tmp_path: Path,
+) -> None:
+    """Three agents on a 2×3 map block each other often: the rows' ``conflicts`` are the
+    steps on which the env reported a ``conflict`` for that agent, never a collision."""
+    from d2cbrl.observers import Observer
+
+    seen: dict[tuple[int, int], int] = {}
+
+    class CountConflicts(Observer):
+        def episode_started(self, env, episode: int) -> None:
+            self.episode = episode
+
+        def step_taken(self, env, outcome) -> None:
+            for i, choice in enumerate(outcome.choices):
+                if choice is not None:
+                    key = (self.episode, i)
+                    seen[key] = seen.get(key, 0) + int(outcome.conflict[i])
+                    assert not (outcome.conflict[i] and outcome.collision[i])
+
+    config = pogema_config(
+        "idqn",
+        **{
+            "episodes": 6,
+            "env.n_agents": 3,
+            "env.pogema.height": 32,  # the defaults: a fixed map sets none of the three
+            "env.pogema.width": 32,
+            "env.pogema.density": 0.3,
+            "env.pogema.map": "...\n...",
+        },
+    )
+    result = train(config, observers=[CountConflicts()])
+    rows = result.episodes
+    assert {(r["episode"], r["agent"]): r["conflicts"] for r in rows} == seen
+    assert sum(r["conflicts"] for r in rows) > 0
+    assert all(r["conflicts"] <= r["length"] for r in rows)

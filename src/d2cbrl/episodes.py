@@ -1,10 +1,10 @@
 """The episode table: its schema, its validation and ``episodes.csv`` (docs/design.md#metrics).
 
 The training loop logs one row per agent and episode with the columns of
-:data:`EPISODE_COLUMNS`. Files written before the two columns of :data:`ADDED_COLUMNS`
-(before ``case_collisions`` and ``team_case_base_size``) hold the :data:`V1_COLUMNS`; both are read,
-and a table of either schema is valid
-(the added columns are then absent, never invented).
+:data:`EPISODE_COLUMNS`. Columns added later (:data:`COLUMN_ADDITIONS`) are absent from the
+files written before them: every schema of :data:`SCHEMAS` is read, and a table of any of them
+is valid (the added columns are then absent, never invented). A run keeps the schema it
+started with (:func:`project_rows`), so a run resumed under newer code stays one table.
 
 A table is validated once, where it enters — :func:`check_table` on rows or columns,
 :func:`read_table` on a file — and comes back as :class:`Episodes`, which every metric
@@ -36,11 +36,13 @@ from d2cbrl.io import atomic_write_bytes
 
 __all__ = [
     "ADDED_COLUMNS",
+    "COLUMN_ADDITIONS",
     "EPISODE_COLUMNS",
     "EPISODE_FILES",
     "FLOAT_COLUMNS",
     "INT_COLUMNS",
     "NON_NEGATIVE_COLUMNS",
+    "SCHEMAS",
     "V1_COLUMNS",
     "EpisodeArrays",
     "EpisodeRow",
@@ -49,6 +51,7 @@ __all__ = [
     "append_episode_rows",
     "check_table",
     "episodes_file",
+    "project_rows",
     "read_episodes",
     "read_episodes_csv",
     "read_table",
@@ -60,7 +63,9 @@ __all__ = [
 #: ``case_base_size`` is the agent's own case base (for ``dqn_sh_cbr`` the one shared base),
 #: ``team_case_base_size`` the cases the whole team holds (the shared base, or the sum of the
 #: N bases; 0 for ``idqn``); ``case_collisions`` the collisions on steps whose action came
-#: from a case.
+#: from a case; ``conflicts`` the steps on which another agent blocked the agent's move (an
+#: environment that reports no ``conflict`` info, such as ShiftGrid, where agents never block
+#: each other, has none).
 EPISODE_COLUMNS: tuple[str, ...] = (
     "episode",
     "agent",
@@ -69,6 +74,7 @@ EPISODE_COLUMNS: tuple[str, ...] = (
     "success",
     "collisions",
     "case_collisions",
+    "conflicts",
     "n_random",
     "n_case",
     "n_dqn",
@@ -83,14 +89,28 @@ EPISODE_COLUMNS: tuple[str, ...] = (
     "shortest_path",
 )
 
-#: The columns added later (``case_collisions``, ``team_case_base_size``); files (and rows) from
-#: before have none of them.
-ADDED_COLUMNS: frozenset[str] = frozenset({"case_collisions", "team_case_base_size"})
+#: The columns added after the first schema, one group per addition, oldest first. A file
+#: holds the first schema's columns plus the groups up to some addition (:data:`SCHEMAS`):
+#: a file written before a column existed simply lacks it, and reading never invents it.
+COLUMN_ADDITIONS: tuple[frozenset[str], ...] = (
+    frozenset({"case_collisions", "team_case_base_size"}),
+    frozenset({"conflicts"}),
+)
 
-#: The schema before those columns (17 columns), still read and written.
+#: Every added column (absent from older files).
+ADDED_COLUMNS: frozenset[str] = frozenset().union(*COLUMN_ADDITIONS)
+
+#: The first schema (17 columns), still read and written.
 V1_COLUMNS: tuple[str, ...] = tuple(c for c in EPISODE_COLUMNS if c not in ADDED_COLUMNS)
 
-_SCHEMAS = {frozenset(EPISODE_COLUMNS): EPISODE_COLUMNS, frozenset(V1_COLUMNS): V1_COLUMNS}
+#: Every valid schema, oldest first (the last is :data:`EPISODE_COLUMNS`): the first schema's
+#: columns and those of the first ``k`` additions, in file order.
+SCHEMAS: tuple[tuple[str, ...], ...] = tuple(
+    tuple(c for c in EPISODE_COLUMNS if c not in frozenset().union(*COLUMN_ADDITIONS[k:]))
+    for k in range(len(COLUMN_ADDITIONS) + 1)
+)
+
+_SCHEMAS = {frozenset(schema): schema for schema in SCHEMAS}
 
 #: Columns holding real numbers; written with ``repr`` so that a CSV round trip is exact.
 #: ``return`` is real so that reward shaping other than the paper's integers stays loggable.
@@ -123,12 +143,18 @@ def _schema(names: set[str] | frozenset[str], where: str) -> tuple[str, ...]:
     schema = _SCHEMAS.get(frozenset(names))
     if schema is not None:
         return schema
-    reference = EPISODE_COLUMNS if names & ADDED_COLUMNS else V1_COLUMNS
+    reference = _closest_schema(names)
     missing = [c for c in reference if c not in names]
     if missing:
         raise ValueError(f"{where}: missing column {missing[0]!r} (missing: {missing})")
     extra = sorted(set(names) - set(EPISODE_COLUMNS))
     raise ValueError(f"{where}: unknown column {extra[0]!r} (unknown: {extra})")
+
+
+def _closest_schema(names: set[str] | frozenset[str]) -> tuple[str, ...]:
+    """The oldest schema that holds every added column in ``names`` (what a table with those
+    columns should have been)."""
+    return next(s for s in SCHEMAS if names & ADDED_COLUMNS <= set(s))
 
 
 def _rows_schema(rows: Sequence[object]) -> tuple[str, ...]:
@@ -262,6 +288,19 @@ def _check_rows(a: EpisodeArrays) -> None:
         raise ValueError(f"agents disagree on the layout of episode {episodes[mixed[0]]}")
 
 
+def project_rows(rows: Sequence[EpisodeRow], schema: Sequence[str]) -> list[dict[str, int | float]]:
+    """``rows`` restricted to the columns of ``schema`` (one of :data:`SCHEMAS`), in its order:
+    how a run that began under an older schema keeps it for the rows made after a resume.
+    ValueError if ``schema`` is not a schema or a row lacks one of its columns."""
+    if tuple(schema) not in _SCHEMAS.values():
+        raise ValueError(f"not an episode-table schema: {list(schema)}")
+    for i, row in enumerate(rows):
+        missing = [c for c in schema if c not in row]
+        if missing:
+            raise ValueError(f"row {i} lacks column {missing[0]!r} of the schema")
+    return [{c: row[c] for c in schema} for row in rows]
+
+
 # ---------------------------------------------------------------------------------------------
 # Writing episodes.csv
 # ---------------------------------------------------------------------------------------------
@@ -304,8 +343,8 @@ def _encode(path: Path, text: str) -> bytes:
 def write_episodes_csv(rows: Sequence[EpisodeRow], path: str | os.PathLike[str]) -> None:
     """Write the episode table to ``path`` atomically (temp file + fsync + ``os.replace``).
 
-    Header = the rows' schema (:data:`EPISODE_COLUMNS`, or :data:`V1_COLUMNS` for rows from
-    before the added columns; :data:`EPISODE_COLUMNS` for no rows); int columns as ints, float
+    Header = the rows' schema (one of :data:`SCHEMAS`; :data:`EPISODE_COLUMNS` for no rows);
+    int columns as ints, float
     columns as
     ``repr(float)``, so the same rows always give the same bytes. All rows are validated first;
     on a ValueError nothing is written. ``*.gz``: gzip-compressed.
@@ -353,7 +392,7 @@ def append_episode_rows(rows: Sequence[EpisodeRow], path: str | os.PathLike[str]
 
 def _check_header(header: list[str], path: Path) -> tuple[str, ...]:
     """The schema of a file's header (ValueError naming the file otherwise)."""
-    if tuple(header) in (EPISODE_COLUMNS, V1_COLUMNS):
+    if tuple(header) in _SCHEMAS.values():
         return tuple(header)
     if len(set(header)) != len(header):
         duplicated = sorted({c for c in header if header.count(c) > 1})

@@ -36,7 +36,8 @@ from d2cbrl.provenance import source_commit, source_diff_sha256
 from d2cbrl.rl.device import resolve_device
 from d2cbrl.timings import machine_name
 
-CHECKPOINT_FORMAT = 2  # 2: episode rows with case_collisions and team_case_base_size
+CHECKPOINT_FORMAT = 3  # 3: episode rows with their columns named; 2: rows in SCHEMAS[1] order
+_ROWS_OF_FORMAT = {2: episodes.SCHEMAS[1]}  # older formats: the columns their rows hold
 
 EpisodeRows = list[dict[str, int | float]]
 
@@ -152,13 +153,22 @@ def write_config(
 def _state(
     config: TrainConfig, learner: Learner, next_episode: int, rows: EpisodeRows
 ) -> dict[str, Any]:
+    columns = run_schema(rows)
     return {
         "format": CHECKPOINT_FORMAT,
         "run_id": config.run_id(),
         "next_episode": next_episode,
         "learner": learner.state_dict(),
-        "rows": [[row[c] for c in episodes.EPISODE_COLUMNS] for row in rows],
+        "columns": list(columns),
+        "rows": [[row[c] for c in columns] for row in rows],
     }
+
+
+def run_schema(rows: EpisodeRows) -> tuple[str, ...]:
+    """The columns of a run's episode table: those of its first row (a run resumed under code
+    with more columns keeps the schema it began with), :data:`~d2cbrl.episodes.EPISODE_COLUMNS`
+    before it has rows."""
+    return tuple(rows[0]) if rows else episodes.EPISODE_COLUMNS
 
 
 def save_run_state(
@@ -171,15 +181,19 @@ def save_run_state(
 def restore_run_state(path: Path, config: TrainConfig, learner: Learner) -> tuple[int, EpisodeRows]:
     """Load a checkpoint into ``learner``; returns (episode to continue from, rows so far)."""
     state = load_checkpoint(path)
-    if state.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path}: unsupported checkpoint format {state.get('format')!r}")
+    form = state.get("format")
+    if form != CHECKPOINT_FORMAT and form not in _ROWS_OF_FORMAT:
+        raise ValueError(f"{path}: unsupported checkpoint format {form!r}")
     if state.get("run_id") != config.run_id():
         raise ValueError(f"{path} belongs to run {state.get('run_id')!r}, not {config.run_id()!r}")
     next_episode = state["next_episode"]
     if not isinstance(next_episode, int) or not 0 <= next_episode <= config.episodes:
         raise ValueError(f"{path}: invalid next_episode {next_episode!r}")
     learner.load_state_dict(state["learner"])
-    rows = [dict(zip(episodes.EPISODE_COLUMNS, values, strict=True)) for values in state["rows"]]
+    columns = tuple(state["columns"]) if form == CHECKPOINT_FORMAT else _ROWS_OF_FORMAT[form]
+    if columns not in episodes.SCHEMAS:
+        raise ValueError(f"{path}: its rows' columns {list(columns)} are no episode-table schema")
+    rows = [dict(zip(columns, values, strict=True)) for values in state["rows"]]
     return next_episode, rows
 
 

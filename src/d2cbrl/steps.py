@@ -3,9 +3,9 @@
 :func:`stack_observations` turns the environment's observations into the learner's arrays;
 :class:`StepOutcome` is one environment step as the loop saw it (what the learner stores and
 observers are shown). :class:`EpisodeTally` adds up what each step did per agent (return,
-length, success, collisions, which leaf of Fig. 2 chose each action) and, at the episode's
-end, joins them with what the learner holds (cases reused, case-base sizes, messages) into one
-row per agent with the columns of :data:`d2cbrl.episodes.EPISODE_COLUMNS`.
+length, success, collisions, conflicts, which leaf of Fig. 2 chose each action) and, at the
+episode's end, joins them with what the learner holds (cases reused, case-base sizes,
+messages) into one row per agent with the columns of :data:`d2cbrl.episodes.EPISODE_COLUMNS`.
 """
 
 from __future__ import annotations
@@ -56,6 +56,7 @@ class StepOutcome(NamedTuple):
     from_case: np.ndarray  # (N,) bool: the action came from a case (f_i of Eq. 10)
     collision: np.ndarray  # (N,) bool
     reached: np.ndarray  # (N,) bool: reached its target at this step
+    conflict: np.ndarray  # (N,) bool: another agent blocked its move (the info's ``conflict``)
 
 
 def step_outcome(
@@ -73,7 +74,9 @@ def step_outcome(
     next_cells = cells.copy()
     action = np.zeros(n, dtype=np.int64)
     reward = np.zeros(n, dtype=np.float64)
-    terminated, from_case, collision, reached = (np.zeros(n, dtype=bool) for _ in range(4))
+    terminated, from_case, collision, reached, conflict = (
+        np.zeros(n, dtype=bool) for _ in range(5)
+    )
     for i, choice in enumerate(choices):
         if choice is None:
             continue
@@ -81,10 +84,11 @@ def step_outcome(
         action[i], reward[i], terminated[i] = choice.action, rewards[agent], terminations[agent]
         from_case[i] = choice.branch is Branch.CASE
         collision[i], reached[i] = info["collision"], info["reached_target"]
+        conflict[i] = info.get("conflict", False)  # an optional key of the protocol
         next_cells[i] = info["position"]
     return StepOutcome(
         step, choices, cells.copy(), next_cells, action, reward, terminated, from_case,
-        collision, reached,
+        collision, reached, conflict,
     )  # fmt: skip
 
 
@@ -101,6 +105,7 @@ class EpisodeTally:
         self.success = np.zeros(n, dtype=bool)
         self.collisions = np.zeros(n, dtype=np.int64)
         self.case_collisions = np.zeros(n, dtype=np.int64)  # collisions on a case's action
+        self.conflicts = np.zeros(n, dtype=np.int64)  # moves blocked by another agent
         self.branch_counts = np.zeros((n, len(Branch)), dtype=np.int64)
 
     def add(self, outcome: StepOutcome) -> None:
@@ -113,6 +118,7 @@ class EpisodeTally:
             self.length[i] += 1
             self.collisions[i] += collision
             self.case_collisions[i] += collision and choice.branch is Branch.CASE
+            self.conflicts[i] += bool(outcome.conflict[i])
             self.branch_counts[i, choice.branch] += 1
             if outcome.reached[i]:
                 self.success[i] = True
@@ -136,6 +142,7 @@ class EpisodeTally:
                     "success": int(self.success[i]),
                     "collisions": int(self.collisions[i]),
                     "case_collisions": int(self.case_collisions[i]),
+                    "conflicts": int(self.conflicts[i]),
                     "n_random": int(counts[Branch.RANDOM_CASE] + counts[Branch.RANDOM_DQN]),
                     "n_case": int(counts[Branch.CASE]),
                     "n_dqn": int(counts[Branch.DQN]),

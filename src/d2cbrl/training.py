@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from d2cbrl import metrics
+from d2cbrl import episodes, metrics
 from d2cbrl.cbr import make_problem
 from d2cbrl.config import TrainConfig
 from d2cbrl.env import EpisodicGridEnv
@@ -35,6 +35,7 @@ from d2cbrl.runs import (
     TrainResult,
     check_run_options,
     prepare_process,
+    run_schema,
     run_streams,
 )
 from d2cbrl.steps import EpisodeTally, stack_observations, step_outcome
@@ -200,7 +201,9 @@ class Run:
         return Episode(self.env, self.learner, index, reset_seed=seed, observers=self.observers)
 
     def record(self, rows: EpisodeRows) -> None:
-        """Keep the rows of the episode that just ended, in the run folder too."""
+        """Keep the rows of the episode that just ended, in the run folder too — in the columns
+        the run began with (a run resumed from an older checkpoint keeps its schema)."""
+        rows = episodes.project_rows(rows, run_schema(self.rows))
         self.rows += rows
         self.folder.record(self.next_episode, rows, self.learner, self.rows)
         self.next_episode += 1
@@ -230,6 +233,7 @@ def train(
     threads: int | None = None,
     tensorboard: Path | str | None = None,
     record_episodes: Collection[int] = (),
+    observers: Sequence[Observer] = (),
 ) -> TrainResult:
     """Run Algorithm 1 for ``config.episodes`` episodes; see the module docstring.
 
@@ -243,6 +247,10 @@ def train(
     step trace to ``<run_dir>/recordings/`` (:mod:`d2cbrl.recording`; needs ``out_dir``; the
     results are those of the same run unrecorded). Episodes a resume skips, or a finished run,
     are not recorded.
+
+    ``observers``: your own :class:`~d2cbrl.observers.Observer` objects, shown the run as it
+    trains (after the recordings, TensorBoard and progress bar asked for above); they only
+    read, so the run's files are those of the same run unobserved.
     """
     if not isinstance(config, TrainConfig):
         raise ValueError(f"config must be a TrainConfig, got {type(config).__name__}")
@@ -254,7 +262,8 @@ def train(
     with RunFolder(out_dir, config, checkpoint_every=checkpoint_every, resume=resume) as folder:
         if folder.finished:
             return folder.result()
-        with Run(config, folder, watchers(folder, progress, tensorboard, record)) as run:
+        chosen = [*watchers(folder, progress, tensorboard, record), *observers]
+        with Run(config, folder, chosen) as run:
             for e in range(run.start, config.episodes):  # line 4
                 episode = run.episode(e)  # line 5
                 while not episode.done:  # line 6

@@ -80,6 +80,7 @@ def synthetic_rows(
             for r in episode_rows:
                 r["case_collisions"] = min(int(r["collisions"]), 1)
                 r["team_case_base_size"] = total
+                r["conflicts"] = int(r["collisions"]) // 2
     if team:
         rows = [{c: r[c] for c in episodes.EPISODE_COLUMNS} for r in rows]
     return rows
