@@ -130,9 +130,14 @@ def test_one_seed_per_cell_shows_its_value_without_a_spread(
     row = next(r for r in page.table(experiment, "fig6_table").rows if r[:2] == ("2", "10"))
     # N = 2, G = 10, sharing: reward −120 (+ seed), success 40 + 2 + 1 (+ seed) %
     if seeds == (0,):
-        assert row[2:] == ("1 / 1", "-120.00", "-100.00", "43.00", "40.00")
+        assert row[2:] == (
+            "1 / 1", "-120.00", "-100.00", "43.00", "40.00", "-20.00 (1 seed)", "+3.00 (1 seed)"
+        )  # fmt: skip
     else:
-        assert row[2:] == ("2 / 2", "-119.50 ± 0.7", "-99.50 ± 0.7", "43.50 ± 0.7", "40.00 ± 0.0")
+        assert row[2:] == (
+            "2 / 2", "-119.50 ± 0.7", "-99.50 ± 0.7", "43.50 ± 0.7", "40.00 ± 0.0",
+            "-20.00 (2 seeds)", "+3.50 (2 seeds)",
+        )  # fmt: skip
     fig = paper_figures.heatmap_figure(experiment, "average_reward", "Fig. 6a")
     texts = [t.get_text() for ax in fig.axes[:2] for t in ax.texts]
     assert len(texts) == 2 * len(N_VALUES) * len(G_VALUES)
@@ -140,3 +145,21 @@ def test_one_seed_per_cell_shows_its_value_without_a_spread(
     assert all(("±" in t) == (len(seeds) > 1) for t in texts)
     note = fig.get_supxlabel()
     assert ("one seed's value" in note) == (seeds == (0,))
+
+
+def test_from_three_seeds_each_cell_gets_its_paired_gain_with_a_ci(tmp_path: Path) -> None:
+    """Cell (N = 2, G = 10): sharing gains 3, 4, 5 points on seeds 0, 1, 2 (mean 4, a paired
+    percentile-bootstrap CI within [3, 5] that is not a point) and costs exactly 20 reward on
+    every seed (a CI of one point)."""
+    _write_exp3(tmp_path / "exp3", (0, 1, 2))
+    experiment = load_experiment(tmp_path / "exp3")
+    row = next(r for r in page.table(experiment, "fig6_table").rows if r[:2] == ("2", "10"))
+    assert row[2] == "3 / 3"
+    assert row[7] == "-20.00 [-20.00, -20.00]"
+    gain, ci = row[8].split(" [")
+    low, high = (float(v) for v in ci.rstrip("]").split(", "))
+    assert gain == "+4.00" and 3.0 <= low < 4.0 < high <= 5.0
+    from d2cbrl.report.paper_tables import sharing_gain_text
+
+    some = experiment.conditions[0]
+    assert sharing_gain_text(None, some, "success_rate", 2) == "—"  # no seed paired

@@ -7,15 +7,18 @@ import dataclasses
 import json
 from collections.abc import Sequence
 
-from d2cbrl.catalog.page import DecayLevelsTable, Fig6Table
-from d2cbrl.report.cells import CSV_COLUMNS, data_row, mean_std_text, seed_count
+import numpy as np
+
+from d2cbrl import metrics
+from d2cbrl.catalog.page import MIN_FOR_VERDICT, DecayLevelsTable, Fig6Table
+from d2cbrl.report.cells import CSV_COLUMNS, DASH, data_row, mean_std_text, num, seed_count
 from d2cbrl.report.conditions import Condition, ExperimentResults, algo_label, paper_order
 from d2cbrl.report.measures import METRICS
 from d2cbrl.report.metric_tables import metrics_table
-from d2cbrl.report.stats import aggregate
+from d2cbrl.report.stats import BOOTSTRAP_RESAMPLES, aggregate, bootstrap_rng
 from d2cbrl.report.table import Cell, Table
 
-__all__ = ["CASE_LEARNERS", "decay_levels_table", "fig6_table"]
+__all__ = ["CASE_LEARNERS", "decay_levels_table", "fig6_table", "sharing_gain_text"]
 
 #: The learners with a case memory.
 CASE_LEARNERS = ("dqn_sh_cbr", "d2cbrl")
@@ -67,9 +70,34 @@ def _sharing_cells(experiment: ExperimentResults) -> dict[tuple[int, int, bool],
     return cells
 
 
+def sharing_gain_text(on: Condition | None, off: Condition | None, metric: str, digits: int) -> str:
+    """One cell's gain from sharing: the mean over the seeds both conditions hold of sharing −
+    no sharing (they meet the same layouts), with its paired percentile-bootstrap 95 % CI from
+    :data:`~d2cbrl.catalog.page.MIN_FOR_VERDICT` seeds on; with fewer, the gain alone and the
+    number of seeds; a dash when no seed is paired."""
+    on_seeds = {} if on is None else on.per_seed(metric)
+    off_seeds = {} if off is None else off.per_seed(metric)
+    seeds = sorted(set(on_seeds) & set(off_seeds))
+    if not seeds:
+        return DASH
+    x = np.array([off_seeds[s] for s in seeds])
+    y = np.array([on_seeds[s] for s in seeds])
+    gain = float(np.mean(y - x))
+    sign = "+" if gain > 0 else ""
+    if len(seeds) < MIN_FOR_VERDICT:
+        return f"{sign}{num(gain, digits)} ({len(seeds)} seed{'s' if len(seeds) > 1 else ''})"
+    assert on is not None
+    rng = bootstrap_rng(f"fig6-cell:{metric}", on.uid)
+    low, high = metrics.paired_bootstrap_ci(
+        x, y, lambda a, b: float(np.mean(b - a)), rng, BOOTSTRAP_RESAMPLES
+    )
+    return f"{sign}{num(gain, digits)} [{num(low, digits)}, {num(high, digits)}]"
+
+
 def fig6_table(entry: Fig6Table, experiment: ExperimentResults) -> Table:
     """Fig. 6 as numbers: reward and success rate (mean ± std over seeds) per N × G, with and
-    without case sharing (D²CBRL-DQN runs only). The paper prints no numbers for Fig. 6."""
+    without case sharing (D²CBRL-DQN runs only), and each cell's gain from sharing with its
+    paired CI (:func:`sharing_gain_text`). The paper prints no numbers for Fig. 6."""
     cells = _sharing_cells(experiment)
     reward, success = METRICS["average_reward"], METRICS["success_rate"]
     rows: list[tuple[str, ...]] = []
@@ -98,6 +126,7 @@ def fig6_table(entry: Fig6Table, experiment: ExperimentResults) -> Table:
                     for m in (reward, success)
                     for s in (True, False)
                 ),
+                *(sharing_gain_text(on, off, m.id, m.digits) for m in (reward, success)),
             )
         )
         for m in (reward, success):
@@ -108,6 +137,9 @@ def fig6_table(entry: Fig6Table, experiment: ExperimentResults) -> Table:
     notes = [
         "Ours: mean ± sample std over seeds (as the paper's Fig. 6; one seed: its value); IQM "
         "and 95 % CIs in the CSV. The paper prints no numbers for Fig. 6.",
+        "Gain: sharing − no sharing, the mean over the seeds both hold (they meet the same "
+        f"layouts), with its paired percentile-bootstrap 95 % CI from {MIN_FOR_VERDICT} seeds "
+        "on (fewer: the gain alone, and its number of seeds).",
         "Sharing better than no sharing (mean): "
         f"reward in {wins['average_reward'][0]}/{wins['average_reward'][1]} (N, G) cells, "
         f"success rate in {wins['success_rate'][0]}/{wins['success_rate'][1]} "
@@ -126,8 +158,10 @@ def fig6_table(entry: Fig6Table, experiment: ExperimentResults) -> Table:
             "Avg Reward, no sharing",
             "Success (%), sharing",
             "Success (%), no sharing",
+            "Reward gain [95 % CI]",
+            "Success gain (pp) [95 % CI]",
         ),
-        align="rrrllll",
+        align="rrrllllll",
         rows=tuple(rows),
         data_header=CSV_COLUMNS,
         data=tuple(data),
