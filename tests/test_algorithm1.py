@@ -295,3 +295,57 @@ def test_every_config_section_reaches_its_component(coords: bool) -> None:
     shared = make_learner(config.replace(algo="dqn_sh_cbr"), run_streams(0)[1])
     assert shared.memory.case_base.exact is coords  # type: ignore[attr-defined]
     assert shared.channel is None
+
+
+# ---------------------------------------------------------------- stale and received cases
+
+TWO_ON_THE_FLOOR = """
+    . . . . .
+    0 . . . T
+    . . . . .
+    1 . . . .
+    . . . . .
+"""
+
+
+@pytest.mark.parametrize("algo", ["d2cbrl", "dqn_sh_cbr"])
+@pytest.mark.parametrize(
+    ("produced", "source", "stale", "received"),
+    [(3, 0, True, False), (10, 1, False, True)],
+    ids=["stale_own", "fresh_received"],
+)
+def test_case_steps_count_as_stale_or_received_by_the_case_reused(
+    algo: str, produced: int, source: int, stale: bool, received: bool
+) -> None:
+    """Episode 10 with layouts of 5 episodes plays layout 2, which began at episode 10: a case
+    made in episode 3 is stale there; one made by agent 1 is received for agent 0. The held
+    counts are those of the base agent 0 retrieves from after Retain: two planted cases of
+    agent 1 made in episode 10, one of agent 0 made in episode 3 (stale, own), plus agent 0's
+    own new trajectory (fresh, own)."""
+    env, learner = _hand_run(TWO_ON_THE_FLOOR, algo=algo, **{"env.shift_every": 5})
+    memory = learner.memory
+    base = memory.case_bases[0] if algo == "d2cbrl" else memory.case_base
+    size = base.problem_size
+    base.retain(
+        [
+            Case(bytes([7]) * size, 0, 0.9, 3, 1, 10),
+            Case(bytes([8]) * size, 0, 0.9, 3, 1, 10),
+            Case(bytes([9]) * size, 0, 0.9, 3, 0, 3),
+        ]
+    )
+    case = Case(b"\x00", int(Action.RIGHT), 0.5, 1, source, produced)
+
+    def select_actions(problems, views, positions, *, explore=True):  # type: ignore[no-untyped-def]
+        return [
+            None if p is None else Choice(Branch.CASE, int(Action.RIGHT), case) for p in problems
+        ]
+
+    learner.select_actions = select_actions  # type: ignore[method-assign]
+    rows = run_episode(env, learner, 10, reset_seed=0)
+    first, second = rows
+    assert first["layout"] == 2 and first["success"] == 1 and first["n_case"] == 4
+    assert first["n_case_stale"] == (4 if stale else 0)
+    assert first["n_case_received"] == (4 if received else 0)
+    # agent 1 (source 1 is its own): a case made by agent 0 is received, one of its own is not
+    assert second["n_case_received"] == (0 if received else second["n_case"])
+    assert (first["stale_cases_held"], first["received_cases_held"]) == (1, 2)

@@ -272,12 +272,12 @@ def test_the_current_schema_puts_the_added_columns_beside_their_kin() -> None:
     assert (
         EPISODE_COLUMNS.index("team_case_base_size") == EPISODE_COLUMNS.index("case_base_size") + 1
     )
-    assert len(V1_COLUMNS) == 17 and len(EPISODE_COLUMNS) == 20
+    assert len(V1_COLUMNS) == 17 and len(EPISODE_COLUMNS) == 24
 
 
 def test_every_schema_is_the_first_plus_the_additions_up_to_one() -> None:
     assert SCHEMAS[0] == V1_COLUMNS and SCHEMAS[-1] == EPISODE_COLUMNS
-    assert [len(s) for s in SCHEMAS] == [17, 19, 20]
+    assert [len(s) for s in SCHEMAS] == [17, 19, 20, 24]
     assert "conflicts" not in SCHEMAS[1] and "case_collisions" in SCHEMAS[1]
 
 

@@ -65,7 +65,11 @@ __all__ = [
 #: N bases; 0 for ``idqn``); ``case_collisions`` the collisions on steps whose action came
 #: from a case; ``conflicts`` the steps on which another agent blocked the agent's move (an
 #: environment that reports no ``conflict`` info, such as ShiftGrid, where agents never block
-#: each other, has none).
+#: each other, has none). Of the ``n_case`` steps, ``n_case_stale`` reused a case produced
+#: before the episode's layout began (a stale case: the world it was made in has shifted) and
+#: ``n_case_received`` a case another agent produced; ``stale_cases_held`` and
+#: ``received_cases_held`` count those kinds among the cases the agent can retrieve from at the
+#: episode's end (its own base; for ``dqn_sh_cbr`` the shared one).
 EPISODE_COLUMNS: tuple[str, ...] = (
     "episode",
     "agent",
@@ -77,10 +81,14 @@ EPISODE_COLUMNS: tuple[str, ...] = (
     "conflicts",
     "n_random",
     "n_case",
+    "n_case_stale",
+    "n_case_received",
     "n_dqn",
     "cases_reused",
     "case_base_size",
     "team_case_base_size",
+    "stale_cases_held",
+    "received_cases_held",
     "messages_sent",
     "messages_received",
     "epsilon_case",
@@ -95,6 +103,7 @@ EPISODE_COLUMNS: tuple[str, ...] = (
 COLUMN_ADDITIONS: tuple[frozenset[str], ...] = (
     frozenset({"case_collisions", "team_case_base_size"}),
     frozenset({"conflicts"}),
+    frozenset({"n_case_stale", "n_case_received", "stale_cases_held", "received_cases_held"}),
 )
 
 #: Every added column (absent from older files).

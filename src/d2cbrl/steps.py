@@ -94,10 +94,12 @@ def step_outcome(
 
 class EpisodeTally:
     """Per-agent counters of one episode, (N,) arrays, and the facts of its start: the ε1, ε2
-    it is played with (the learner's, when it is made) and each agent's ``shortest_path``."""
+    it is played with (the learner's, when it is made), each agent's ``shortest_path`` and
+    ``layout_start``, the first episode of its layout (a case produced before it is stale)."""
 
-    def __init__(self, learner: Learner, shortest_path: list[int]) -> None:
+    def __init__(self, learner: Learner, shortest_path: list[int], layout_start: int = 0) -> None:
         self.learner, self.shortest_path = learner, shortest_path
+        self.layout_start = layout_start
         self.epsilons = (learner.epsilon_case, learner.epsilon_dqn)
         n = learner.n_agents
         self.ret = np.zeros(n, dtype=np.float64)
@@ -106,6 +108,8 @@ class EpisodeTally:
         self.collisions = np.zeros(n, dtype=np.int64)
         self.case_collisions = np.zeros(n, dtype=np.int64)  # collisions on a case's action
         self.conflicts = np.zeros(n, dtype=np.int64)  # moves blocked by another agent
+        self.stale = np.zeros(n, dtype=np.int64)  # case steps whose case predates the layout
+        self.received = np.zeros(n, dtype=np.int64)  # case steps whose case is another's
         self.branch_counts = np.zeros((n, len(Branch)), dtype=np.int64)
 
     def add(self, outcome: StepOutcome) -> None:
@@ -120,6 +124,10 @@ class EpisodeTally:
             self.case_collisions[i] += collision and choice.branch is Branch.CASE
             self.conflicts[i] += bool(outcome.conflict[i])
             self.branch_counts[i, choice.branch] += 1
+            case = choice.case
+            if case is not None and choice.branch is Branch.CASE:
+                self.stale[i] += case.episode < self.layout_start
+                self.received[i] += case.source != i
             if outcome.reached[i]:
                 self.success[i] = True
 
@@ -133,6 +141,7 @@ class EpisodeTally:
         rows: EpisodeRows = []
         for i in range(learner.n_agents):
             counts = self.branch_counts[i]
+            stale_held, received_held = learner.cases_held(i, self.layout_start)
             rows.append(
                 {
                     "episode": episode,
@@ -145,10 +154,14 @@ class EpisodeTally:
                     "conflicts": int(self.conflicts[i]),
                     "n_random": int(counts[Branch.RANDOM_CASE] + counts[Branch.RANDOM_DQN]),
                     "n_case": int(counts[Branch.CASE]),
+                    "n_case_stale": int(self.stale[i]),
+                    "n_case_received": int(self.received[i]),
                     "n_dqn": int(counts[Branch.DQN]),
                     "cases_reused": len(learner.reused[i]),
                     "case_base_size": learner.case_base_size(i),
                     "team_case_base_size": team_cases,
+                    "stale_cases_held": stale_held,
+                    "received_cases_held": received_held,
                     "messages_sent": int(sent[i]),
                     "messages_received": int(received[i]),
                     "epsilon_case": float(epsilons[0]) if uses_cases else 0.0,  # IDQN has no ε1

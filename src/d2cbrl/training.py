@@ -81,7 +81,9 @@ class Episode:
         if env.episode != index:
             raise RuntimeError(f"environment is at episode {env.episode}, expected {index}")
         self.names = list(env.possible_agents)
-        self.tally = EpisodeTally(learner, [int(infos[a]["shortest_path"]) for a in self.names])
+        layout_start = env.layout_index * learner.config.env.shift_every  # layouts: e // shift
+        paths = [int(infos[a]["shortest_path"]) for a in self.names]
+        self.tally = EpisodeTally(learner, paths, layout_start)
         self.cells = np.array([infos[a]["position"] for a in self.names], dtype=np.int64)  # (N,2)
         learner.begin_episode(index, self.cells)  # ... and clear the temporary case bases
         for observer in observers:

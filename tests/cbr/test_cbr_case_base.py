@@ -547,3 +547,19 @@ def test_load_state_dict_rejects_mismatches_without_changing(change, match: str)
         base.load_state_dict(state)
     assert base.cases() == before
     assert base.retrieve(cells(3)) is not None
+
+
+def test_counts_of_stale_and_others_cases_follow_episode_and_source() -> None:
+    base = nearest_base()
+    base.retain(
+        [
+            case(cells(0), episode=2, source=0),
+            case(cells(1), episode=5, source=1),
+            case(cells(2), episode=9, source=1),
+            case(cells(3), episode=9, source=2),
+        ]
+    )
+    assert [base.produced_before(e) for e in (2, 3, 9, 10)] == [0, 1, 2, 4]
+    assert [base.produced_by_others(a) for a in (0, 1, 2, 3)] == [3, 2, 3, 4]
+    base.revise(set(), True, episode=10)  # δ⁰ decays; the counts follow what is stored
+    assert base.produced_before(10) == len(base)

@@ -81,6 +81,10 @@ def synthetic_rows(
                 r["case_collisions"] = min(int(r["collisions"]), 1)
                 r["team_case_base_size"] = total
                 r["conflicts"] = int(r["collisions"]) // 2
+                r["n_case_stale"] = int(r["n_case"]) // 2
+                r["n_case_received"] = int(r["n_case"]) // 3
+                r["stale_cases_held"] = int(r["case_base_size"]) // 2
+                r["received_cases_held"] = int(r["case_base_size"]) // 3
     if team:
         rows = [{c: r[c] for c in episodes.EPISODE_COLUMNS} for r in rows]
     return rows

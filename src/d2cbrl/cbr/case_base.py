@@ -293,6 +293,14 @@ class CaseBase:
         row = self._rows.get(problem)
         return None if row is None else int(self._last_used[row])
 
+    def produced_before(self, episode: int) -> int:
+        """Stored cases produced before ``episode`` (their ``Case.episode`` is earlier)."""
+        return int(np.count_nonzero(self._episode[: self._n] < episode))
+
+    def produced_by_others(self, agent: int) -> int:
+        """Stored cases produced by an agent other than ``agent`` (``Case.source``)."""
+        return int(np.count_nonzero(self._source[: self._n] != agent))
+
     def nbytes(self) -> int:
         """The stored cases' size in bytes (:func:`~d2cbrl.cbr.case.case_bytes`: problem plus
         :data:`~d2cbrl.cbr.case.CASE_FIELD_BYTES` per case)."""

@@ -40,6 +40,11 @@ class CaseMemory(Protocol):
         """Number of cases the whole team stores."""
         ...
 
+    def held(self, agent: int, layout_start: int) -> tuple[int, int]:
+        """Of the cases ``agent`` can retrieve from: (those produced before episode
+        ``layout_start``, those another agent produced)."""
+        ...
+
     def end_episode(
         self,
         episode: int,
@@ -85,6 +90,10 @@ class NoCaseMemory:
         """Always 0."""
         return 0
 
+    def held(self, agent: int, layout_start: int) -> tuple[int, int]:
+        """No cases."""
+        return 0, 0
+
     def end_episode(
         self,
         episode: int,
@@ -124,6 +133,11 @@ class SharedCaseMemory:
     def team_size(self) -> int:
         """Size of the one shared base (not N times it)."""
         return len(self.case_base)
+
+    def held(self, agent: int, layout_start: int) -> tuple[int, int]:
+        """Counted in the shared base: stale cases, and those of the other agents."""
+        base = self.case_base
+        return base.produced_before(layout_start), base.produced_by_others(agent)
 
     def end_episode(
         self,
@@ -178,6 +192,11 @@ class DistributedCaseMemory:
     def team_size(self) -> int:
         """Sum of the N own bases (a case held by two agents counts twice)."""
         return sum(len(case_base) for case_base in self.case_bases)
+
+    def held(self, agent: int, layout_start: int) -> tuple[int, int]:
+        """Counted in the agent's own base: stale cases, and those it received."""
+        base = self.case_bases[agent]
+        return base.produced_before(layout_start), base.produced_by_others(agent)
 
     def end_episode(
         self,

@@ -296,6 +296,11 @@ class Learner:
         """Cases ``agent`` can retrieve from."""
         return self.memory.size(agent)
 
+    def cases_held(self, agent: int, layout_start: int) -> tuple[int, int]:
+        """Of the cases ``agent`` can retrieve from: (stale — produced before episode
+        ``layout_start`` —, received — produced by another agent)."""
+        return self.memory.held(agent, layout_start)
+
     def team_case_base_size(self) -> int:
         """Cases the whole team stores (one shared base, or the sum of the N own bases)."""
         return self.memory.team_size()
