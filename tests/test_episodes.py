@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from d2cbrl.episodes import (
+    COLUMN_ADDITIONS,
     EPISODE_COLUMNS,
     FLOAT_COLUMNS,
     SCHEMAS,
@@ -19,6 +20,7 @@ from d2cbrl.episodes import (
     append_episode_rows,
     check_table,
     episodes_file,
+    is_schema,
     project_rows,
     read_episodes,
     read_episodes_csv,
@@ -291,11 +293,16 @@ def test_a_table_of_every_schema_round_trips(schema: tuple[str, ...], tmp_path: 
     assert tuple(read_table(path)) == schema
 
 
-def test_a_table_with_a_later_addition_but_not_an_earlier_one_is_refused(tmp_path: Path) -> None:
-    header = [c for c in EPISODE_COLUMNS if c != "team_case_base_size"]  # has conflicts
+def test_an_addition_is_whole_or_absent_and_any_whole_ones_make_a_schema(tmp_path: Path) -> None:
+    header = [c for c in EPISODE_COLUMNS if c != "team_case_base_size"]  # half an addition
     path = write_text(tmp_path, ",".join(header) + "\n")
     with pytest.raises(ValueError, match="missing column 'team_case_base_size'"):
         read_episodes(path)
+    later_only = [c for c in EPISODE_COLUMNS if c not in COLUMN_ADDITIONS[0]]
+    assert is_schema(later_only) and not is_schema(later_only[::-1])
+    rows = [make_row(0, a, schema=later_only, conflicts=a) for a in range(2)]
+    write_episodes_csv(rows, path)
+    assert read_episodes_csv(path) == rows
 
 
 def test_project_rows_keeps_a_schema_and_refuses_what_is_not_one() -> None:

@@ -2,8 +2,8 @@
 
 The training loop logs one row per agent and episode with the columns of
 :data:`EPISODE_COLUMNS`. Columns added later (:data:`COLUMN_ADDITIONS`) are absent from the
-files written before them: every schema of :data:`SCHEMAS` is read, and a table of any of them
-is valid (the added columns are then absent, never invented). A run keeps the schema it
+files written before them: every schema of :func:`is_schema` is read, and a table of any of
+them is valid (the added columns are then absent, never invented). A run keeps the schema it
 started with (:func:`project_rows`), so a run resumed under newer code stays one table.
 
 A table is validated once, where it enters — :func:`check_table` on rows or columns,
@@ -51,6 +51,7 @@ __all__ = [
     "append_episode_rows",
     "check_table",
     "episodes_file",
+    "is_schema",
     "project_rows",
     "read_episodes",
     "read_episodes_csv",
@@ -97,9 +98,10 @@ EPISODE_COLUMNS: tuple[str, ...] = (
     "shortest_path",
 )
 
-#: The columns added after the first schema, one group per addition, oldest first. A file
-#: holds the first schema's columns plus the groups up to some addition (:data:`SCHEMAS`):
-#: a file written before a column existed simply lacks it, and reading never invents it.
+#: The columns added after the first schema, one group per addition, oldest first. A valid
+#: table holds the first schema's columns plus whole groups (any of them: code of another
+#: branch may have added one and not another), in :data:`EPISODE_COLUMNS` order: a file
+#: written before a column existed simply lacks it, and reading never invents it.
 COLUMN_ADDITIONS: tuple[frozenset[str], ...] = (
     frozenset({"case_collisions", "team_case_base_size"}),
     frozenset({"conflicts"}),
@@ -112,14 +114,24 @@ ADDED_COLUMNS: frozenset[str] = frozenset().union(*COLUMN_ADDITIONS)
 #: The first schema (17 columns), still read and written.
 V1_COLUMNS: tuple[str, ...] = tuple(c for c in EPISODE_COLUMNS if c not in ADDED_COLUMNS)
 
-#: Every valid schema, oldest first (the last is :data:`EPISODE_COLUMNS`): the first schema's
-#: columns and those of the first ``k`` additions, in file order.
+#: The schemas d2cbrl has written, oldest first (the last is :data:`EPISODE_COLUMNS`): the
+#: first schema's columns and those of the first ``k`` additions, in file order.
 SCHEMAS: tuple[tuple[str, ...], ...] = tuple(
     tuple(c for c in EPISODE_COLUMNS if c not in frozenset().union(*COLUMN_ADDITIONS[k:]))
     for k in range(len(COLUMN_ADDITIONS) + 1)
 )
 
-_SCHEMAS = {frozenset(schema): schema for schema in SCHEMAS}
+
+def is_schema(columns: Sequence[str]) -> bool:
+    """Whether ``columns`` are a valid table's, in order: the first schema's plus whole
+    additions, in :data:`EPISODE_COLUMNS` order."""
+    names = frozenset(columns)
+    if len(names) != len(columns) or not names >= set(V1_COLUMNS):
+        return False
+    if not all(group <= names or not group & names for group in COLUMN_ADDITIONS):
+        return False
+    return tuple(columns) == tuple(c for c in EPISODE_COLUMNS if c in names)
+
 
 #: Columns holding real numbers; written with ``repr`` so that a CSV round trip is exact.
 #: ``return`` is real so that reward shaping other than the paper's integers stays loggable.
@@ -149,8 +161,8 @@ EpisodeTable: TypeAlias = Sequence[EpisodeRow] | Mapping[str, npt.ArrayLike]
 def _schema(names: set[str] | frozenset[str], where: str) -> tuple[str, ...]:
     """The schema whose columns are exactly ``names``, or a ValueError naming the first
     missing (against the schema ``names`` is closest to) or unknown column."""
-    schema = _SCHEMAS.get(frozenset(names))
-    if schema is not None:
+    schema = tuple(c for c in EPISODE_COLUMNS if c in names)
+    if len(schema) == len(names) and is_schema(schema):
         return schema
     reference = _closest_schema(names)
     missing = [c for c in reference if c not in names]
@@ -161,9 +173,11 @@ def _schema(names: set[str] | frozenset[str], where: str) -> tuple[str, ...]:
 
 
 def _closest_schema(names: set[str] | frozenset[str]) -> tuple[str, ...]:
-    """The oldest schema that holds every added column in ``names`` (what a table with those
-    columns should have been)."""
-    return next(s for s in SCHEMAS if names & ADDED_COLUMNS <= set(s))
+    """The schema of the first columns and of every addition ``names`` has a column of (what
+    a table with those columns should have been)."""
+    groups = [group for group in COLUMN_ADDITIONS if group & names]
+    wanted = set(V1_COLUMNS).union(*groups)
+    return tuple(c for c in EPISODE_COLUMNS if c in wanted)
 
 
 def _rows_schema(rows: Sequence[object]) -> tuple[str, ...]:
@@ -298,10 +312,10 @@ def _check_rows(a: EpisodeArrays) -> None:
 
 
 def project_rows(rows: Sequence[EpisodeRow], schema: Sequence[str]) -> list[dict[str, int | float]]:
-    """``rows`` restricted to the columns of ``schema`` (one of :data:`SCHEMAS`), in its order:
+    """``rows`` restricted to the columns of ``schema`` (:func:`is_schema`), in its order:
     how a run that began under an older schema keeps it for the rows made after a resume.
     ValueError if ``schema`` is not a schema or a row lacks one of its columns."""
-    if tuple(schema) not in _SCHEMAS.values():
+    if not is_schema(tuple(schema)):
         raise ValueError(f"not an episode-table schema: {list(schema)}")
     for i, row in enumerate(rows):
         missing = [c for c in schema if c not in row]
@@ -352,7 +366,7 @@ def _encode(path: Path, text: str) -> bytes:
 def write_episodes_csv(rows: Sequence[EpisodeRow], path: str | os.PathLike[str]) -> None:
     """Write the episode table to ``path`` atomically (temp file + fsync + ``os.replace``).
 
-    Header = the rows' schema (one of :data:`SCHEMAS`; :data:`EPISODE_COLUMNS` for no rows);
+    Header = the rows' schema (:func:`is_schema`; :data:`EPISODE_COLUMNS` for no rows);
     int columns as ints, float
     columns as
     ``repr(float)``, so the same rows always give the same bytes. All rows are validated first;
@@ -401,7 +415,7 @@ def append_episode_rows(rows: Sequence[EpisodeRow], path: str | os.PathLike[str]
 
 def _check_header(header: list[str], path: Path) -> tuple[str, ...]:
     """The schema of a file's header (ValueError naming the file otherwise)."""
-    if tuple(header) in _SCHEMAS.values():
+    if is_schema(header):
         return tuple(header)
     if len(set(header)) != len(header):
         duplicated = sorted({c for c in header if header.count(c) > 1})

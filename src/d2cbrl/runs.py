@@ -191,7 +191,7 @@ def restore_run_state(path: Path, config: TrainConfig, learner: Learner) -> tupl
         raise ValueError(f"{path}: invalid next_episode {next_episode!r}")
     learner.load_state_dict(state["learner"])
     columns = tuple(state["columns"]) if form == CHECKPOINT_FORMAT else _ROWS_OF_FORMAT[form]
-    if columns not in episodes.SCHEMAS:
+    if not episodes.is_schema(columns):
         raise ValueError(f"{path}: its rows' columns {list(columns)} are no episode-table schema")
     rows = [dict(zip(columns, values, strict=True)) for values in state["rows"]]
     return next_episode, rows
