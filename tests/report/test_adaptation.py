@@ -229,3 +229,31 @@ def test_learners_without_cases_get_no_stale_case_table(tmp_path: Path) -> None:
         write_hand_run(tmp_path / "plain", hand_config(seed).replace(algo="idqn"), hand_rows(seed))
     paths = build_report(tmp_path / "plain", tmp_path / "out", figures_too=False)
     assert not [p for p in paths if "stale_cases" in p.name]
+
+
+def test_stale_reuse_and_stale_held_tables_follow_their_columns(tmp_path: Path) -> None:
+    """After each shift of the hand runs, agent 0 acts on a stale case 3, 2, 1 times in the
+    layout's first three episodes (then never) and holds 12 − t stale cases in episode t;
+    agent 1 never. Per agent-episode: place 1 → 1.5 reuses; places 2–3 → (2 + 1) / 4 = 0.75;
+    held: place 1 → 6, places 2–3 → (11 + 10) / 4 = 5.25. A run without the columns (the first
+    schema) is left out; where none has them, there is no table."""
+    for seed in HAND:
+        rows = hand_rows(seed)
+        for row in rows:
+            t = row["episode"] % 12
+            first = row["agent"] == 0 and row["layout"] >= 1
+            row["n_case_stale"] = max(0, 3 - t) if first else 0
+            row["stale_cases_held"] = 12 - t if first else 0
+        write_hand_run(tmp_path / "hand", hand_config(seed), rows)
+    old = [{k: v for k, v in r.items() if k in episodes.V1_COLUMNS} for r in hand_rows(0)]
+    write_hand_run(tmp_path / "hand", hand_config(2), old)
+    out = tmp_path / "out"
+    build_report(tmp_path / "hand", out, figures_too=False)
+    reuse = _csv_rows(out / "hand_stale_reuse.csv")
+    held = _csv_rows(out / "hand_stale_held.csv")
+    assert [float(r["mean"]) for r in reuse[:3]] == [1.5, 0.75, 0.0]
+    assert [float(r["mean"]) for r in held[:2]] == [6.0, 5.25]
+    assert {r["seeds"] for r in reuse + held} == {"2"}  # seed 2's run predates the columns
+    write_hand_run(tmp_path / "old", hand_config(0), old)
+    paths = build_report(tmp_path / "old", tmp_path / "out_old", figures_too=False)
+    assert not [p for p in paths if "stale_reuse" in p.name or "stale_held" in p.name]

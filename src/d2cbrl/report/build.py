@@ -8,8 +8,11 @@ experiment without a declared page gets ``<name>_table`` (every metric per condi
 ``<name>_reward`` / ``<name>_steps`` curves. Every experiment also gets, beyond the paper,
 ``<name>_adaptation`` (recovery, zero-shot success, AUC20, post-shift collisions and their
 share from cases), the figure ``<name>_recovery`` of recovery per shift per condition, and
-(where a learner has cases) ``<name>_stale_cases``, collisions on a case's action by episode
-after each shift; ``<name>`` is the experiment's id as a file stem (``exp1_coords``).
+(where a learner has cases) the after-shift tables of
+:data:`~d2cbrl.report.study_tables.AFTER_SHIFT_TABLES` — ``<name>_stale_cases`` (collisions on
+a case's action), ``<name>_stale_reuse`` (steps acted on a stale case) and ``<name>_stale_held``
+(stale cases held), by episode after each shift, each where its runs have the column;
+``<name>`` is the experiment's id as a file stem (``exp1_coords``).
 
 Tables are written as ``.md``, ``.csv`` and ``.tex``, figures as ``.png`` and ``.pdf``, all
 flat in the output folder beside ``report.md``, and every file atomically. With Experiment 1
@@ -31,7 +34,7 @@ from d2cbrl.io import atomic_write_bytes
 from d2cbrl.report import figures, readme, timing
 from d2cbrl.report.conditions import ExperimentResults, load_results
 from d2cbrl.report.page import generic_page, make_figures, make_tables, recovery_figure
-from d2cbrl.report.study_tables import adaptation_table, stale_case_table
+from d2cbrl.report.study_tables import AFTER_SHIFT_TABLES, adaptation_table, stale_case_table
 from d2cbrl.report.table import Table, render_csv, render_latex, render_markdown
 
 __all__ = ["build_report"]
@@ -187,16 +190,20 @@ def build_report(
         adaptation = adaptation_table(
             e, f"{slug}_adaptation", f"Adaptation after each shift ({e.name}; beyond the paper)"
         )
-        stale = stale_case_table(
-            e,
-            f"{slug}_stale_cases",
-            f"Collisions on a case's action by episode after each shift ({e.name}; beyond the "
-            "paper)",
-        )
+        after_shift = [
+            stale_case_table(
+                e,
+                f"{slug}_{suffix}",
+                f"{label} by episode after each shift ({e.name}; beyond the paper)",
+                column,
+                what,
+            )
+            for suffix, column, label, what in AFTER_SHIFT_TABLES
+        ]
         for table in [
             *make_tables(page, e, experiments),
             adaptation,
-            *([stale] if stale.rows else []),
+            *(t for t in after_shift if t.rows),
         ]:
             sections += _write_table(table, out, written, "###")
             made[table.name] = table

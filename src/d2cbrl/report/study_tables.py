@@ -21,6 +21,7 @@ from d2cbrl.report.stats import BOOTSTRAP_RESAMPLES, aggregate, bootstrap_rng
 from d2cbrl.report.table import Cell, Table
 
 __all__ = [
+    "AFTER_SHIFT_TABLES",
     "adaptation_table",
     "improvement_table",
     "setting_of",
@@ -206,12 +207,47 @@ def _bin_label(first: int, last: int | None) -> str:
     return str(first) if first == last else f"{first}–{last}"
 
 
-def stale_case_table(experiment: ExperimentResults, name: str, title: str) -> Table:
-    """How long stale cases last after a shift (beyond the paper): per condition with a case
-    memory, the collisions on a case's action per agent-episode by episode after each shift
+#: The after-shift tables of every experiment with a case learner: (file-name suffix, episode
+#: column, what the title calls it, what the notes say it shows).
+AFTER_SHIFT_TABLES: tuple[tuple[str, str, str, str], ...] = (
+    (
+        "stale_cases",
+        "case_collisions",
+        "Collisions on a case's action",
+        "Collisions on steps whose action came from a case. How long stale cases keep steering "
+        "agents into new obstacles.",
+    ),
+    (
+        "stale_reuse",
+        "n_case_stale",
+        "Steps acted on a stale case",
+        "Steps whose action came from a case produced before the layout began (a case of the "
+        "world before the shift). How long stale cases keep being retrieved and reused.",
+    ),
+    (
+        "stale_held",
+        "stale_cases_held",
+        "Stale cases held",
+        "Cases produced before the layout began that the agent's base (DQN_Sh(CBR): the "
+        "shared base) still holds at the episode's end: how fast Revise (δ⁻, δ⁰) and Retain's "
+        "θ_min purge them — one base revised by every agent's outcome against N bases revised "
+        "by one each.",
+    ),
+)
+
+
+def stale_case_table(
+    experiment: ExperimentResults,
+    name: str,
+    title: str,
+    column: str = "case_collisions",
+    what: str = AFTER_SHIFT_TABLES[0][3],
+) -> Table:
+    """How a post-shift effect lasts (beyond the paper): per condition with a case memory, the
+    episode ``column`` per agent-episode by episode after each shift
     (:func:`d2cbrl.metrics.by_episode_after_shift` over :data:`~d2cbrl.metrics.POST_SHIFT_BINS`),
-    mean ± sample std over seeds of the per-run value. Runs written before ``case_collisions``
-    existed are left out."""
+    mean ± sample std over seeds of the per-run value; ``what`` says what the column shows.
+    Runs written before ``column`` existed are left out (no rows when none has it)."""
     bins = metrics.POST_SHIFT_BINS
     rows: list[tuple[str, ...]] = []
     data: list[tuple[Cell, ...]] = []
@@ -219,22 +255,22 @@ def stale_case_table(experiment: ExperimentResults, name: str, title: str) -> Ta
         if condition.algo not in CASE_LEARNERS:
             continue
         per_run = [
-            metrics.by_episode_after_shift(run.table, "case_collisions", bins)
+            metrics.by_episode_after_shift(run.table, column, bins)
             for run in condition.runs
-            if run.table.has("case_collisions")
+            if run.table.has(column)
         ]
         if not per_run:
             continue
         values = np.array(per_run)  # (seeds, bins)
         cells = []
         for k in range(len(bins)):
-            column = values[:, k][np.isfinite(values[:, k])]
-            if column.size == 0:
+            finite = values[:, k][np.isfinite(values[:, k])]
+            if finite.size == 0:
                 cells.append(DASH)
                 continue
-            mean, std = metrics.mean_std(column)
-            cells.append(f"{num(mean, 1)} ± {num(std, 1)}" if column.size > 1 else num(mean, 1))
-            data.append((condition.label, _bin_label(*bins[k]), int(column.size), mean, std))
+            mean, std = metrics.mean_std(finite)
+            cells.append(f"{num(mean, 1)} ± {num(std, 1)}" if finite.size > 1 else num(mean, 1))
+            data.append((condition.label, _bin_label(*bins[k]), int(finite.size), mean, std))
         rows.append((condition.label, str(len(per_run)), *cells))
     return Table(
         name=name,
@@ -245,11 +281,10 @@ def stale_case_table(experiment: ExperimentResults, name: str, title: str) -> Ta
         data_header=("condition", "episodes_after_shift", "seeds", "mean", "std"),
         data=tuple(data),
         notes=(
-            "Collisions on steps whose action came from a case, per agent and episode, by "
-            "episode after each shift (1 = the first episode on the new layout; every layout "
-            "after the first, every agent); per run the mean over those episodes, then mean ± "
-            "sample std over seeds. How long stale cases keep steering agents into new "
-            "obstacles. Not in the paper; learners without cases are not shown.",
+            f"{what} Per agent and episode, by episode after each shift (1 = the first episode "
+            "on the new layout; every layout after the first, every agent); per run the mean "
+            "over those episodes, then mean ± sample std over seeds. Not in the paper; "
+            "learners without cases are not shown.",
         ),
     )
 
