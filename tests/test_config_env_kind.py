@@ -82,6 +82,15 @@ def test_pogema_without_its_extra_says_how_to_install_it() -> None:
         TrainConfig().replace(**{"env.kind": "pogema"})
 
 
+@pytest.mark.skipif(HAS_POGEMA, reason="the message for a missing pogema package")
+def test_a_map_by_name_without_the_extra_says_how_to_install_it(tmp_path, capsys) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--env-kind", "pogema", "--pogema-map-name", "x", "--out", str(tmp_path)])
+    assert exit_info.value.code == 2
+    assert "pip install 'd2cbrl[pogema]'" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
 @pytest.mark.parametrize(
     ("flags", "message"),
     [

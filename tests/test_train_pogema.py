@@ -141,3 +141,26 @@ def test_agent_agent_conflicts_are_counted_per_agent_and_episode_apart_from_coll
     assert {(r["episode"], r["agent"]): r["conflicts"] for r in rows} == seen
     assert sum(r["conflicts"] for r in rows) > 0
     assert all(r["conflicts"] <= r["length"] for r in rows)
+
+
+def test_a_map_of_pogemas_registry_is_trained_on_by_name_and_stored_as_the_map(
+    tmp_path: Path, capsys
+) -> None:
+    from pogema.grid_registry import GRID_STR_REGISTRY, RegisteredGrid
+
+    name = "d2cbrl-test-corridor"
+    if name not in GRID_STR_REGISTRY:
+        RegisteredGrid(name=name, grid_str="....#.\n......\n.#....")
+    args = ["train", "--env-kind", "pogema", "--episodes", "2", "--agents", "2", "--view", "5"]
+    assert (
+        main([*args, "--max-steps", "10", "--pogema-map-name", name, "--out", str(tmp_path)]) == 0
+    )
+    (run_dir,) = tmp_path.iterdir()
+    stored = json.loads((run_dir / "config.json").read_text())["config"]["env"]["pogema"]
+    assert stored["map"] == "....#.\n......\n.#...."
+    with pytest.raises(SystemExit) as exit_info:
+        main([*args, "--pogema-map-name", "no-such-map", "--out", str(tmp_path / "x")])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "--pogema-map-name" in err and "no-such-map" in err and name in err
+    assert not (tmp_path / "x").exists()

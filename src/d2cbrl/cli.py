@@ -81,6 +81,14 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
             kwargs["type"] = lambda text, k=kind: _typed(k, text)
             kwargs["metavar"] = kind.__name__.upper()
         group.add_argument(meta["flag"], **kwargs)
+        if dotted == "env.pogema.map":
+            group.add_argument(
+                "--pogema-map-name",
+                default=None,
+                metavar="NAME",
+                help="a map of POGEMA's grid registry (pogema.grid_registry), by name: the run's "
+                "config holds the map itself",
+            )
 
 
 def _owners() -> dict[str, type]:
@@ -93,12 +101,20 @@ def _owners() -> dict[str, type]:
 
 
 def config_from_args(args: argparse.Namespace) -> TrainConfig:
-    """Build (and validate) the config from parsed flags; unset flags keep the defaults."""
+    """Build (and validate) the config from parsed flags; unset flags keep the defaults.
+    ``--pogema-map-name`` becomes the map itself (``env.pogema.map``)."""
     changes = {
         dotted: getattr(args, dotted)
         for dotted, _ in leaf_fields()
         if getattr(args, dotted) is not None
     }
+    map_name = getattr(args, "pogema_map_name", None)
+    if map_name is not None:
+        if "env.pogema.map" in changes:
+            raise ValueError("--pogema-map-name and --pogema-map each give the map: use one")
+        from d2cbrl.env.pogema import registered_map
+
+        changes["env.pogema.map"] = registered_map(map_name)
     if changes.get("device", "cpu") != "cpu":  # auto → cpu or cuda; cuda must exist (asks torch)
         from d2cbrl.rl.device import resolve_device
 

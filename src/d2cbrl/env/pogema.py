@@ -72,7 +72,7 @@ from d2cbrl.env.protocol import Observation
 if TYPE_CHECKING:
     from d2cbrl.config import EnvConfig
 
-__all__ = ["ACTION_NAMES", "PogemaEnv", "parse_map", "require_pogema"]
+__all__ = ["ACTION_NAMES", "PogemaEnv", "parse_map", "registered_map", "require_pogema"]
 
 #: POGEMA's actions, in the order of its ``GridConfig.MOVES``.
 ACTION_NAMES = ("wait", "up", "down", "left", "right")
@@ -136,6 +136,26 @@ def parse_map(text: str, field: str = "env.pogema.map") -> np.ndarray:
     if len(rows) < 2 or len(rows[0]) < 2:
         raise ValueError(f"{field} must be at least 2×2, got {len(rows)}×{len(rows[0])}")
     return np.array([[c == OBSTACLE for c in row] for row in rows], dtype=bool)
+
+
+def registered_map(name: str, field: str = "--pogema-map-name") -> str:
+    """The ASCII map (``env.pogema.map``'s format) of a grid in POGEMA's grid registry
+    (``pogema.grid_registry``: grids made with ``RegisteredGrid(name, grid_str)``), by name.
+
+    A run's config holds the map itself, not the name, so that the run is the same in any
+    process (a registry lives in one); the grid's own starts and targets are not used (the
+    adapter draws them per layout). ValueError naming ``field`` for an unknown name."""
+    require_pogema()
+    from pogema import grid_registry
+
+    if not isinstance(name, str) or not grid_registry.in_registry(name):
+        known = sorted(grid_registry.GRID_STR_REGISTRY)
+        raise ValueError(
+            f"{field}: no map {name!r} in POGEMA's grid registry (registered: "
+            f"{known if known else 'none — register one with pogema.grid_registry.RegisteredGrid'})"
+        )
+    obstacles = np.asarray(grid_registry.get_grid(name).obstacles, dtype=bool)
+    return "\n".join("".join(OBSTACLE if cell else FREE for cell in row) for row in obstacles)
 
 
 @dataclass(frozen=True)
