@@ -12,8 +12,11 @@ from PIL import Image
 
 from d2cbrl import train
 from d2cbrl.cli import main
+from d2cbrl.env import ShiftGrid
 from d2cbrl.episodes import read_episodes_csv
+from d2cbrl.observers import Observer
 from d2cbrl.recording import STEP_COLUMNS
+from gif_frames import frames_given
 from tiny_configs import tiny
 
 RESULT_FILES = ("episodes.csv", "summary.json", "model.pt")
@@ -60,6 +63,9 @@ def test_recording_changes_no_result_and_the_trace_adds_up_to_the_episode_rows(
                 assert (before["next_row"], before["next_col"]) == (after["row"], after["col"])
         with Image.open(folder / f"episode_{episode}.gif") as gif:
             assert gif.format == "GIF" and gif.n_frames >= 2
+        steps_taken = max(r["length"] for r in rows if r["episode"] == episode)
+        assert frames_given(folder / f"episode_{episode}.gif") == steps_taken + 1  # reset + steps
+        assert {s["action"] for s in steps} <= {"up", "down", "left", "right"}
 
 
 def test_bad_episodes_to_record_are_refused_before_anything_is_written(tmp_path: Path) -> None:
@@ -91,3 +97,30 @@ def test_the_cli_records_episodes_and_names_itself_in_errors(
         "episode_0.gif",
         "episode_3.gif",
     ]
+
+
+def test_an_environment_without_frames_is_refused_before_anything_is_written(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Recordings, ``--gif`` and observers that need frames name their option when the run's
+    environment cannot draw ``rgb_array`` frames, and no run folder (lock, config) appears."""
+    monkeypatch.setitem(ShiftGrid.metadata, "render_modes", ["ansi"])  # an env without frames
+    config = tiny()
+    with pytest.raises(ValueError, match=r"record_episodes needs an environment that draws rgb"):
+        train(config, out_dir=tmp_path, record_episodes=[0])
+
+    class NeedsFrames(Observer):
+        needs_frames = True
+
+    with pytest.raises(ValueError, match=r"observers \(one needs frames\) needs an environment"):
+        train(config, out_dir=tmp_path, observers=[NeedsFrames()])
+    tiny_args = ["--grid", "8", "--view", "5", "--obstacles", "4", "--episodes", "4"]
+    tiny_args += ["--no-progress", "--out", str(tmp_path)]
+    for option in (["--record-episodes", "0"], ["--gif", str(tmp_path / "final.gif")]):
+        with pytest.raises(SystemExit) as exit_:
+            main(["train", *tiny_args, *option])
+        assert exit_.value.code == 2
+        assert f"{option[0]} needs an environment that draws rgb_array frames" in (
+            capsys.readouterr().err
+        )
+    assert not any(tmp_path.iterdir())

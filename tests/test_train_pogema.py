@@ -12,7 +12,9 @@ pytest.importorskip("pogema")
 
 from d2cbrl.cli import main  # after the importorskip
 from d2cbrl.config import TrainConfig
+from d2cbrl.env.pogema import ACTION_NAMES
 from d2cbrl.training import train
+from gif_frames import frames_given
 
 TINY_POGEMA = {
     "episodes": 4,
@@ -141,3 +143,28 @@ def test_agent_agent_conflicts_are_counted_per_agent_and_episode_apart_from_coll
     assert {(r["episode"], r["agent"]): r["conflicts"] for r in rows} == seen
     assert sum(r["conflicts"] for r in rows) > 0
     assert all(r["conflicts"] <= r["length"] for r in rows)
+
+
+@pytest.mark.parametrize("targets", ["per_agent", "shared"])
+def test_a_recorded_pogema_run_has_a_gif_of_every_step_and_unchanged_files(
+    targets: str, tmp_path: Path
+) -> None:
+    from PIL import Image
+
+    config = pogema_config("d2cbrl", **{"env.pogema.targets": targets})
+    train(config, out_dir=tmp_path / "plain")
+    recorded = train(config, out_dir=tmp_path / "recorded", record_episodes=[1, 3])
+    plain_dir = tmp_path / "plain" / config.run_id()
+    assert recorded.run_dir is not None
+    for name in ("episodes.csv", "summary.json", "model.pt"):  # rendering draws no randomness
+        assert (plain_dir / name).read_bytes() == (recorded.run_dir / name).read_bytes(), name
+    folder = recorded.run_dir / "recordings"
+    for episode in (1, 3):
+        rows = [r for r in recorded.episodes if r["episode"] == episode]
+        gif = folder / f"episode_{episode}.gif"
+        assert frames_given(gif) == max(r["length"] for r in rows) + 1  # the reset + each step
+        with Image.open(gif) as image:
+            assert image.size == (12 * 32 + 1, 10 * 32 + 1)  # (width, height) of the 10 × 12 map
+        trace = (folder / f"episode_{episode}_steps.csv").read_text().splitlines()
+        actions = {line.split(",")[7] for line in trace[1:]}
+        assert actions <= set(ACTION_NAMES) and len(trace) - 1 == sum(r["length"] for r in rows)

@@ -188,9 +188,12 @@ def _build_parser() -> argparse.ArgumentParser:
 def _cmd_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         config = config_from_args(args)
-        from d2cbrl.recording import check_record_episodes
+        from d2cbrl.recording import check_frames, check_record_episodes
 
-        check_record_episodes(args.record_episodes, config.episodes)
+        if check_record_episodes(args.record_episodes, config.episodes):
+            check_frames(config.env, "--record-episodes")
+        if args.gif is not None:
+            check_frames(config.env, "--gif")
     except ValueError as error:
         parser.error(str(error))
     if not args.allow_dirty:

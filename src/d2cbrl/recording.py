@@ -13,7 +13,9 @@ Rendering reads the environment and draws nothing from any random stream, so a r
 one episode of a run — a typical failure after a shift, say — without changing it.
 
 Both are observers of the run (:mod:`d2cbrl.observers`): :class:`Recorder` writes the listed
-episodes, :class:`Frames` collects the pictures of every episode it watches (for a GIF).
+episodes, :class:`Frames` collects the pictures of every episode it watches (for a GIF). They
+need an environment that draws ``rgb_array`` frames (ShiftGrid and POGEMA's adapter do);
+:func:`check_frames` refuses any other before a run folder is written.
 """
 
 from __future__ import annotations
@@ -22,17 +24,20 @@ import csv
 import io
 from collections.abc import Collection, Sequence
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from d2cbrl.env import EpisodicGridEnv
-from d2cbrl.env.core import Action
+from d2cbrl.env.factory import render_modes
 from d2cbrl.env.render import write_gif
 from d2cbrl.io import atomic_write_bytes
 from d2cbrl.observers import Observer
 from d2cbrl.runs import EpisodeRows
 from d2cbrl.steps import StepOutcome
+
+if TYPE_CHECKING:
+    from d2cbrl.config import EnvConfig
 
 __all__ = [
     "RECORDINGS_DIR",
@@ -40,6 +45,7 @@ __all__ = [
     "Frames",
     "Recorder",
     "Step",
+    "check_frames",
     "check_record_episodes",
     "step_records",
     "write_recording",
@@ -114,10 +120,30 @@ def check_record_episodes(episodes: Collection[int], n_episodes: int) -> frozens
     return frozenset(chosen)
 
 
+def check_frames(config: EnvConfig, option: str) -> None:
+    """ValueError naming ``option`` (``record_episodes``, ``--gif``, …) when the environment of
+    ``config`` (a run's ``config.env``) cannot draw ``rgb_array`` frames — checked from its
+    class, before anything is built or written."""
+    modes = render_modes(config)
+    if "rgb_array" not in modes:
+        raise ValueError(
+            f"{option} needs an environment that draws rgb_array frames; env.kind={config.kind!r} "
+            f"renders only {list(modes)}"
+        )
+
+
 def write_recording(
-    folder: Path, episode: int, frames: Sequence[np.ndarray], steps: Sequence[Step], fps: int = 8
+    folder: Path,
+    episode: int,
+    frames: Sequence[np.ndarray],
+    steps: Sequence[Step],
+    fps: int = 8,
+    action_names: Sequence[str] | None = None,
 ) -> tuple[Path, Path]:
-    """Write ``episode_<e>.gif`` and ``episode_<e>_steps.csv`` into ``folder``; their paths."""
+    """Write ``episode_<e>.gif`` and ``episode_<e>_steps.csv`` into ``folder``; their paths.
+
+    ``action_names``: the name of each action by its value (the environment's
+    ``action_names``); without it the trace writes the action's number."""
     gif = folder / f"episode_{episode}.gif"
     trace = folder / f"episode_{episode}_steps.csv"
     buffer = io.StringIO()
@@ -131,7 +157,7 @@ def write_recording(
                 s.agent,
                 *s.cell,
                 *s.next_cell,
-                Action(s.action).name.lower(),
+                s.action if action_names is None else action_names[s.action],
                 s.source,
                 int(s.collision),
                 repr(float(s.reward)),
@@ -177,10 +203,12 @@ class Recorder(Observer):
         self.episodes = frozenset(episodes)
         self._frames: Frames | None = None  # of the episode being recorded, if any
         self._trace: list[Step] = []
+        self._action_names: Sequence[str] | None = None
 
     def episode_started(self, env: EpisodicGridEnv, episode: int) -> None:
         self._frames, self._trace = None, []
         if episode in self.episodes:
+            self._action_names = getattr(env, "action_names", None)
             self._frames = Frames()
             self._frames.episode_started(env, episode)
 
@@ -191,5 +219,11 @@ class Recorder(Observer):
 
     def episode_finished(self, episode: int, rows: EpisodeRows) -> None:
         if self._frames is not None:
-            write_recording(self.folder, episode, self._frames.frames, self._trace)
+            write_recording(
+                self.folder,
+                episode,
+                self._frames.frames,
+                self._trace,
+                action_names=self._action_names,
+            )
             self._frames, self._trace = None, []

@@ -27,7 +27,7 @@ from d2cbrl.env import make_env as make_world
 from d2cbrl.learners import Learner, make_learner
 from d2cbrl.monitor import TensorBoard
 from d2cbrl.observers import Observer, ProgressBar
-from d2cbrl.recording import RECORDINGS_DIR, Recorder, check_record_episodes
+from d2cbrl.recording import RECORDINGS_DIR, Recorder, check_frames, check_record_episodes
 from d2cbrl.rl import Transition
 from d2cbrl.runs import (
     EpisodeRows,
@@ -246,8 +246,9 @@ def train(
     finished before writes nothing there.
 
     ``record_episodes``: render each of these episodes as it is trained and write its GIF and
-    step trace to ``<run_dir>/recordings/`` (:mod:`d2cbrl.recording`; needs ``out_dir``; the
-    results are those of the same run unrecorded). Episodes a resume skips, or a finished run,
+    step trace to ``<run_dir>/recordings/`` (:mod:`d2cbrl.recording`; needs ``out_dir`` and an
+    environment that draws ``rgb_array`` frames, else ValueError before anything is written;
+    the results are those of the same run unrecorded). Episodes a resume skips, or a finished run,
     are not recorded.
 
     ``observers``: your own :class:`~d2cbrl.observers.Observer` objects, shown the run as it
@@ -260,6 +261,10 @@ def train(
     record = check_record_episodes(record_episodes, config.episodes)
     if record and out_dir is None:
         raise ValueError("record_episodes needs out_dir (recordings live in the run folder)")
+    if record:
+        check_frames(config.env, "record_episodes")
+    if any(observer.needs_frames for observer in observers):
+        check_frames(config.env, "observers (one needs frames)")
     prepare_process([config], threads, tensorboard=tensorboard is not None)
     with RunFolder(out_dir, config, checkpoint_every=checkpoint_every, resume=resume) as folder:
         if folder.finished:

@@ -17,6 +17,11 @@ from pogema.integrations.pettingzoo import parallel_env  # noqa: E402
 from d2cbrl.env import EnvSpec, env_spec, protocol_test  # noqa: E402
 from d2cbrl.env.core import bfs_distances  # noqa: E402
 from d2cbrl.env.pogema import ACTION_NAMES, MOVES, PogemaEnv  # noqa: E402
+from d2cbrl.env.render import (  # noqa: E402
+    OBSTACLE,
+    TARGET_MARK,
+    agent_colour,
+)
 
 WALL = """
 . # .
@@ -229,7 +234,7 @@ def test_isr_csr_and_episode_length_follow_from_the_rows_as_pogema_counts_them()
         ({"map": "...\n.."}, "row 1 has 2 cells"),
         ({"targets": "mine"}, "pogema.targets"),
         ({"collision_system": "bounce"}, "pogema.collision_system"),
-        ({"render_mode": "rgb_array"}, "render_mode"),
+        ({"render_mode": "human"}, "render_mode"),
         ({"density": 1.0}, "pogema.density"),
     ],
 )
@@ -254,3 +259,57 @@ def test_bad_actions_are_refused_before_anything_moves() -> None:
     observations, *_ = env.step({"agent_0": 0, "agent_1": 0})  # both wait: nothing moved
     for agent in env.possible_agents:
         assert np.array_equal(observations[agent]["position"], first[agent]["position"])
+
+
+def _centre(frame: np.ndarray, cell: tuple[int, int], px: int) -> list[int]:
+    """The RGB of the centre pixel of ``cell`` in a frame of ``px`` pixels per cell."""
+    row, col = cell
+    middle = (px - 2) // 2  # the centre of a cell's px − 1 interior pixels
+    return frame[row * px + 1 + middle, col * px + 1 + middle].tolist()
+
+
+@pytest.mark.parametrize("targets", ["per_agent", "shared"])
+def test_rgb_frames_draw_the_map_the_agents_and_their_targets(targets: str) -> None:
+    env = make(targets=targets, render_mode="rgb_array")
+    _, infos = env.reset(seed=3)
+    frame = env.render()
+    assert isinstance(frame, np.ndarray) and frame.dtype == np.uint8
+    px = 32  # the renderer's default for an 8 × 11 map: min(32, 480 // 11)
+    assert frame.shape == (8 * px + 1, 11 * px + 1, 3)  # not square: rows × columns
+    for cell in zip(*np.nonzero(env.obstacles), strict=True):
+        assert _centre(frame, cell, px) == list(OBSTACLE)
+    starts = {tuple(info["position"]) for info in infos.values()}
+    shown = 0
+    for i, agent in enumerate(env.possible_agents):
+        assert _centre(frame, tuple(infos[agent]["position"]), px) == list(agent_colour(i))
+        target = tuple(int(v) for v in env.targets_xy[i])
+        if target not in starts:  # an agent standing there would hide it
+            expected = TARGET_MARK if targets == "shared" else agent_colour(i)
+            assert _centre(frame, target, px) == list(expected), f"target of {agent}"
+            shown += 1
+    assert shown > 0
+
+
+def test_rgb_frames_follow_the_episode_and_drop_agents_that_finished() -> None:
+    env = make(map="......\n......\n......", n_agents=2, targets="shared")
+    env.render_mode = "rgb_array"
+    _, infos = env.reset(seed=2)
+    target = tuple(int(v) for v in env.targets_xy[0])
+    frames, finished = [env.render()], []
+    while env.agents:
+        actions = {}
+        for agent in env.agents:  # straight to the target: rows first, then columns
+            row, col = infos[agent]["position"]
+            if row != target[0]:
+                actions[agent] = ACTION_NAMES.index("down" if target[0] > row else "up")
+            else:
+                actions[agent] = ACTION_NAMES.index("right" if target[1] > col else "left")
+        _, _, terminations, _, infos = env.step(actions)
+        frames.append(env.render())
+        finished += [agent for agent, done in terminations.items() if done]
+        for agent in env.possible_agents:  # exactly the agents on the grid are drawn
+            colour = agent_colour(env.possible_agents.index(agent))
+            drawn = bool((frames[-1] == colour).all(axis=2).any())
+            assert drawn == (agent in env.agents), (len(frames), agent)
+    assert sorted(finished) == env.possible_agents  # both reached the shared target
+    assert len({frame.shape for frame in frames}) == 1 and len(frames) >= 3

@@ -17,6 +17,7 @@ from d2cbrl.env.render import (
     TARGET_MARK,
     agent_colour,
     render_ansi,
+    render_map_rgb,
     render_rgb,
 )
 
@@ -71,6 +72,25 @@ def test_agents_sharing_a_cell_are_all_drawn() -> None:
     cell = frame[PX + 1 : 2 * PX, PX + 1 : 2 * PX].reshape(-1, 3)
     colours = {tuple(int(v) for v in pixel) for pixel in cell}
     assert agent_colour(0) in colours and agent_colour(1) in colours
+
+
+def test_a_map_draws_the_same_frame_as_the_layout_and_per_agent_targets_in_agent_colours() -> None:
+    layout = Layout.from_ascii(PICTURE)
+    everyone = np.ones(layout.n_agents, bool)
+    same = render_map_rgb(layout.obstacles, [layout.target], layout.starts, everyone, cell_px=PX)
+    assert np.array_equal(same, draw())  # ShiftGrid's frames are this function's
+    wide = np.zeros((2, 4), bool)  # not square: 2 rows, 4 columns
+    targets = np.array([[0, 3], [1, 0], [1, 0]])  # agents 1 and 2 share a target cell
+    positions = np.array([[0, 0], [0, 1], [0, 2]])
+    colours = [agent_colour(i) for i in range(3)]
+    frame = render_map_rgb(wide, targets, positions, np.ones(3, bool), target_colours=colours)
+    px = 32  # the default for a longest side of 4
+    assert frame.shape == (2 * px + 1, 4 * px + 1, 3)
+    assert tuple(int(v) for v in frame[px // 2, 3 * px + px // 2]) == agent_colour(0)
+    shared = {tuple(int(v) for v in pixel) for pixel in frame[px + 1 : 2 * px, 1:px].reshape(-1, 3)}
+    assert agent_colour(1) in shared and agent_colour(2) in shared and TARGET_MARK not in shared
+    with pytest.raises(ValueError, match="target_colours has 1 colours for 3 targets"):
+        render_map_rgb(wide, targets, positions, np.ones(3, bool), target_colours=colours[:1])
 
 
 def test_agents_that_reached_the_target_are_not_drawn(make_env: Any) -> None:

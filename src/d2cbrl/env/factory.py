@@ -11,7 +11,7 @@ from d2cbrl.env.shift_grid import ShiftGrid
 if TYPE_CHECKING:  # the config tree imports this package lazily; no import cycle at run time
     from d2cbrl.config import EnvConfig
 
-__all__ = ["make_env", "shift_grid_arguments"]
+__all__ = ["make_env", "render_modes", "shift_grid_arguments"]
 
 # EnvConfig fields that are not ShiftGrid arguments.
 _NOT_SHIFT_GRID = ("kind", "pogema")
@@ -23,10 +23,20 @@ def make_env(config: EnvConfig, render_mode: str | None = None) -> EpisodicGridE
     :class:`~d2cbrl.env.pogema.PogemaEnv` (needs the ``pogema`` extra; without it, a
     ValueError that says how to install it)."""
     if config.kind == "pogema":
-        from d2cbrl.env.pogema import PogemaEnv  # imports the pogema package, only here
+        from d2cbrl.env.pogema import PogemaEnv  # the adapter imports pogema when built
 
         return PogemaEnv.from_config(config, render_mode=render_mode)
     return ShiftGrid(**shift_grid_arguments(config), render_mode=render_mode)
+
+
+def render_modes(config: EnvConfig) -> tuple[str, ...]:
+    """The render modes the environment of ``config`` offers (its class's
+    ``metadata["render_modes"]``), known without building it or importing pogema."""
+    if config.kind == "pogema":
+        from d2cbrl.env.pogema import PogemaEnv  # the adapter imports pogema only when built
+
+        return tuple(PogemaEnv.metadata["render_modes"])
+    return tuple(ShiftGrid.metadata["render_modes"])
 
 
 def shift_grid_arguments(config: EnvConfig) -> dict[str, Any]:

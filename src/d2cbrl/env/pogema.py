@@ -25,6 +25,9 @@ collisions      POGEMA makes a move into an obstacle a silent stay; the adapter 
                 ``collision`` (a move off the map is a stay without one, as on ShiftGrid). A
                 move blocked by another agent (POGEMA's ``collision_system``: ``priority``,
                 ``block_both`` or ``soft``) is a ``conflict``, counted apart
+render          ``rgb_array``: the map, each agent a disc of its colour and its target a diamond
+                of the same colour (a shared target: gold), drawn by d2cbrl's renderer
+                (:mod:`d2cbrl.env.render`, as ShiftGrid); ``ansi``: POGEMA's text frame
 infos           ``position``, ``layout``, ``shortest_path`` (BFS from the start to the agent's
                 own target), ``collision``, ``conflict``, ``reached_target``
 episode end     every agent at its target, or ``max_steps`` (POGEMA's ``max_episode_steps``):
@@ -68,6 +71,7 @@ from d2cbrl.checks import as_int, is_int
 from d2cbrl.env.core import bfs_distances
 from d2cbrl.env.layouts import ENV_STREAM
 from d2cbrl.env.protocol import Observation
+from d2cbrl.env.render import agent_colour, render_map_rgb
 
 if TYPE_CHECKING:
     from d2cbrl.config import EnvConfig
@@ -156,9 +160,12 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
 
     metadata: dict[str, Any] = {  # noqa: RUF012  # PettingZoo reads it from the class
         "name": "d2cbrl_pogema_v0",
-        "render_modes": ["ansi"],
+        "render_modes": ["rgb_array", "ansi"],
+        "render_fps": 8,
         "is_parallelizable": True,
     }
+    #: The name of each action, by its value (recordings write these).
+    action_names: tuple[str, ...] = ACTION_NAMES
 
     def __init__(
         self,
@@ -216,8 +223,8 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
                 )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
-                f"render_mode must be None or one of {self.metadata['render_modes']} (POGEMA "
-                f"draws text frames only), got {render_mode!r}"
+                f"render_mode must be None or one of {self.metadata['render_modes']}, "
+                f"got {render_mode!r}"
             )
         self.render_mode = render_mode
 
@@ -362,13 +369,31 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
         self._live_names = frozenset(self.agents)
         return observations, reward_dict, terminations, truncations, infos
 
-    def render(self) -> str | None:
-        """POGEMA's text frame of the current state (``render_mode="ansi"``)."""
+    def render(self) -> np.ndarray | str | None:
+        """The current frame: ``rgb_array``, an ``(H·px + 1, W·px + 1, 3)`` uint8 picture of
+        the map, the agents on it and their targets drawn by d2cbrl's renderer
+        (:func:`~d2cbrl.env.render.render_map_rgb`: each per-agent target in its agent's
+        colour, a shared target in gold); ``ansi``, POGEMA's own text frame."""
         if self.render_mode is None:
             return None
-        if self._layout is None:
+        layout = self._layout
+        if layout is None:
             raise ValueError("render() called before reset()")
-        return str(self._layout.env.pogema.unwrapped.grid.render(mode="ansi"))
+        if self.render_mode == "ansi":
+            return str(layout.env.pogema.unwrapped.grid.render(mode="ansi"))
+        if self.targets == "shared":
+            targets, colours = layout.targets[:1], None
+        else:
+            targets = layout.targets
+            colours = [agent_colour(i) for i in range(self.n_agents)]
+        return render_map_rgb(
+            layout.obstacles,
+            targets,
+            np.array(self._positions, dtype=np.int64),
+            np.array(self._on_grid, dtype=bool),
+            target_colours=colours,
+            view_size=self.view_size,
+        )
 
     def close(self) -> None:
         """Nothing to release."""

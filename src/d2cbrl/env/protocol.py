@@ -35,6 +35,12 @@ Infos (every agent that is observed)
     (the convergence metric's yardstick). Environments may add more keys (POGEMA's adapter adds
     agent–agent ``conflict``).
 
+Frames (optional)
+    ``metadata["render_modes"]`` lists what ``render()`` can draw; recordings and GIFs need
+    ``"rgb_array"`` (an ``(H, W, 3)`` uint8 array) and are refused before a run starts where the
+    environment lacks it. An ``action_names`` tuple (the name of each action by its value), if
+    present, names the actions in a recording's step trace.
+
 Nothing else is read: the number of view channels ``C``, the view side ``F``, the number of
 actions ``A`` and the coordinate ranges come from the spaces (:func:`env_spec`), never from
 constants, and the learners' networks, replay, case problems and checkpoints are sized by them.

@@ -1,9 +1,11 @@
-"""Pictures of ShiftGrid: RGB frames (pure numpy), text frames, and GIFs of whole episodes.
+"""Pictures of the grid worlds: RGB frames (pure numpy), text frames, and GIFs of episodes.
 
-Colours: light background with grey grid lines, dark obstacles, the target as a gold diamond
-on a pale-yellow cell, each agent a disc of its own colour (agents sharing a cell are drawn
-side by side), and optionally a faint tint of each agent's colour over its field of view.
-Agents that reached the target have left the grid and are not drawn.
+Colours: light background with grey grid lines, dark obstacles, a target as a diamond on a
+pale-yellow cell (gold for a target the team shares; in the agent's colour for a target of one
+agent, as on POGEMA's per-agent task), each agent a disc of its own colour (agents sharing a
+cell are drawn side by side), and optionally a faint tint of each agent's colour over its field
+of view. Agents that reached their target have left the grid and are not drawn. ShiftGrid and
+POGEMA's adapter draw their ``rgb_array`` frames with :func:`render_map_rgb`.
 """
 
 from __future__ import annotations
@@ -17,15 +19,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from d2cbrl.env.core import Action
 from d2cbrl.env.layouts import FREE_SYMBOL, OBSTACLE_SYMBOL, TARGET_SYMBOL, Layout
 
 __all__ = [
     "agent_colour",
     "random_policy",
     "render_ansi",
+    "render_map_rgb",
     "render_rgb",
     "rollout_frames",
     "write_gif",
@@ -110,7 +113,7 @@ def render_rgb(
     view_size: int | None = None,
     cell_px: int | None = None,
 ) -> np.ndarray:
-    """``(H, W, 3)`` uint8 picture of the world, ``H = W = G·cell_px + 1``.
+    """``(H, W, 3)`` uint8 picture of a ShiftGrid world, ``H = W = G·cell_px + 1``.
 
     Args:
         layout: obstacles and target to draw.
@@ -119,12 +122,53 @@ def render_rgb(
         view_size: if given, tint each active agent's ``view_size²`` field of view.
         cell_px: pixels per cell (≥ 3); default :func:`default_cell_px`.
     """
-    grid_size = layout.grid_size
-    px = default_cell_px(grid_size) if cell_px is None else cell_px
+    return render_map_rgb(
+        layout.obstacles,
+        [layout.target],
+        positions,
+        active,
+        view_size=view_size,
+        cell_px=cell_px,
+    )
+
+
+def render_map_rgb(
+    obstacles: np.ndarray,
+    targets: Sequence[tuple[int, int]] | np.ndarray,
+    positions: np.ndarray,
+    active: np.ndarray,
+    *,
+    target_colours: Sequence[tuple[int, int, int]] | None = None,
+    view_size: int | None = None,
+    cell_px: int | None = None,
+) -> np.ndarray:
+    """``(H·cell_px + 1, W·cell_px + 1, 3)`` uint8 picture of any grid map (the module's
+    colours), for ShiftGrid's one shared target and for one target per agent alike.
+
+    Args:
+        obstacles: ``(H, W)`` bool, True where an obstacle stands (need not be square).
+        targets: ``(T, 2)`` target cells, each drawn as a diamond on a pale-yellow cell;
+            targets sharing a cell are drawn side by side.
+        positions: ``(N, 2)`` agent cells.
+        active: ``(N,)`` bool, agents still on the grid.
+        target_colours: the diamond colour of each target (per-agent targets: the agent's
+            :func:`agent_colour`); default the shared target's gold.
+        view_size: if given, tint each active agent's ``view_size²`` field of view.
+        cell_px: pixels per cell (≥ 3); default :func:`default_cell_px` of the longer side.
+    """
+    height, width = obstacles.shape
+    px = default_cell_px(max(height, width)) if cell_px is None else cell_px
     if px < 3:
         raise ValueError(f"cell_px must be >= 3, got {px}")
+    target_cells = [(int(row), int(col)) for row, col in np.asarray(targets).reshape(-1, 2)]
+    if target_colours is None:
+        target_colours = [TARGET_MARK] * len(target_cells)
+    if len(target_colours) != len(target_cells):
+        raise ValueError(
+            f"target_colours has {len(target_colours)} colours for {len(target_cells)} targets"
+        )
 
-    cells = np.empty((grid_size, grid_size, 3), dtype=np.float64)  # (G, G, RGB)
+    cells = np.empty((height, width, 3), dtype=np.float64)  # (H, W, RGB)
     cells[:] = BACKGROUND
     if view_size is not None:
         half = view_size // 2
@@ -134,32 +178,40 @@ def render_rgb(
                 slice(max(0, row - half), row + half + 1),
                 slice(max(0, col - half), col + half + 1),
             )
-            colour = np.array(agent_colour(agent), dtype=np.float64)
-            cells[window] = (1 - VIEW_TINT_ALPHA) * cells[window] + VIEW_TINT_ALPHA * colour
-    cells[layout.obstacles] = OBSTACLE
-    cells[layout.target] = TARGET_CELL
+            tint = np.array(agent_colour(agent), dtype=np.float64)
+            cells[window] = (1 - VIEW_TINT_ALPHA) * cells[window] + VIEW_TINT_ALPHA * tint
+    cells[obstacles] = OBSTACLE
+    for cell in target_cells:
+        cells[cell] = TARGET_CELL
 
-    side = grid_size * px + 1
-    canvas = np.empty((side, side, 3), dtype=np.uint8)
+    canvas = np.empty((height * px + 1, width * px + 1, 3), dtype=np.uint8)
     canvas[:-1, :-1] = np.repeat(np.repeat(np.rint(cells).astype(np.uint8), px, 0), px, 1)
     canvas[::px, :] = GRID_LINE  # grid lines sit on every px-th row / column
     canvas[:, ::px] = GRID_LINE
 
-    inner = px - 1  # interior pixels of a cell
-    target_row, target_col = layout.target
-    top, left = target_row * px + 1, target_col * px + 1
-    box = canvas[top : top + inner, left : left + inner]
-    box[_diamond(inner)] = TARGET_MARK
-
-    for (row, col), agents in _cells_by_agent(positions, active).items():
-        per_side = math.ceil(math.sqrt(len(agents)))  # several agents: a small grid of discs
-        sub = max(1, inner // per_side)
-        for slot, index in enumerate(agents):
-            sub_row, sub_col = divmod(slot, per_side)
-            top = row * px + 1 + sub_row * sub
-            left = col * px + 1 + sub_col * sub
+    by_cell: dict[tuple[int, int], list[tuple[int, int, int]]] = {}
+    for cell, mark in zip(target_cells, target_colours, strict=True):
+        by_cell.setdefault(cell, []).append(mark)
+    for cell, marks in by_cell.items():
+        for (top, left, sub), mark in zip(_slots(cell, len(marks), px), marks, strict=True):
+            canvas[top : top + sub, left : left + sub][_diamond(sub)] = mark
+    for cell, agents in _cells_by_agent(positions, active).items():
+        for (top, left, sub), index in zip(_slots(cell, len(agents), px), agents, strict=True):
             canvas[top : top + sub, left : left + sub][_disc(sub)] = agent_colour(index)
     return canvas
+
+
+def _slots(cell: tuple[int, int], count: int, px: int) -> list[tuple[int, int, int]]:
+    """``(top, left, side)`` pixel boxes of ``count`` marks sharing ``cell``: the whole cell
+    interior for one, a small grid of equal boxes for several."""
+    per_side = math.ceil(math.sqrt(count))
+    sub = max(1, (px - 1) // per_side)
+    row, col = cell
+    slots = []
+    for slot in range(count):
+        sub_row, sub_col = divmod(slot, per_side)
+        slots.append((row * px + 1 + sub_row * sub, col * px + 1 + sub_col * sub, sub))
+    return slots
 
 
 def render_ansi(
@@ -249,9 +301,17 @@ def _rgb_frame(env: ParallelEnv) -> np.ndarray:
 
 
 def random_policy(env: ParallelEnv, rng: np.random.Generator) -> Policy:
-    """A policy for :func:`rollout_frames` that picks uniform random actions from ``rng``."""
+    """A policy for :func:`rollout_frames` that picks uniform random actions from ``rng``
+    (each agent's ``Discrete(A)`` action space sets ``A``)."""
+
+    n_actions = {}
+    for agent in env.possible_agents:
+        space = env.action_space(agent)
+        if not isinstance(space, spaces.Discrete):
+            raise ValueError(f"random_policy needs Discrete action spaces, {agent!r} has {space}")
+        n_actions[agent] = int(space.n)
 
     def policy(observations: dict[str, dict[str, Any]]) -> dict[str, int]:
-        return {agent: int(rng.integers(len(Action))) for agent in observations}
+        return {agent: int(rng.integers(n_actions[agent])) for agent in observations}
 
     return policy

@@ -154,6 +154,8 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
         "render_fps": 8,
         "is_parallelizable": True,
     }
+    #: The name of each action, by its value (recordings write these).
+    action_names: tuple[str, ...] = tuple(action.name.lower() for action in Action)
 
     def __init__(
         self,
