@@ -50,8 +50,8 @@ def test_a_bounded_run_never_holds_more_than_k_cases(algo: str) -> None:
 
 def test_case_bytes_is_the_problem_plus_five_8_byte_fields() -> None:
     view = np.zeros((4, 5, 5), dtype=np.uint8)
-    assert case_bytes(5, False) == len(make_problem(view)) + 40 == 140
-    assert case_bytes(5, True) == len(make_problem(view, np.array([1, 2]))) + 40 == 156
+    assert case_bytes(4, 5, False) == len(make_problem(view)) + 40 == 140
+    assert case_bytes(4, 5, True) == len(make_problem(view, np.array([1, 2]))) + 40 == 156
 
 
 class _Killed(Exception):

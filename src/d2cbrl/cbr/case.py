@@ -94,12 +94,13 @@ def make_problem(
     return problem + pos.astype("<i8").tobytes()
 
 
-def problem_bytes(view_size: int, global_coords: bool) -> int:
-    """Length of :func:`make_problem`'s problem for an ``F × F`` view: ``4·F·F``, plus 16
-    (two int64) with global coordinates."""
-    return 4 * view_size * view_size + (16 if global_coords else 0)
+def problem_bytes(view_channels: int, view_size: int, global_coords: bool) -> int:
+    """Length of :func:`make_problem`'s problem for a ``(C, F, F)`` view: ``C·F·F`` (C = 4 on
+    ShiftGrid, 3 on POGEMA: the environment's :attr:`~d2cbrl.env.EnvSpec.view_channels`),
+    plus 16 (two int64) with global coordinates."""
+    return view_channels * view_size * view_size + (16 if global_coords else 0)
 
 
-def case_bytes(view_size: int, global_coords: bool) -> int:
+def case_bytes(view_channels: int, view_size: int, global_coords: bool) -> int:
     """Size in bytes of one case (see the module doc): problem plus :data:`CASE_FIELD_BYTES`."""
-    return problem_bytes(view_size, global_coords) + CASE_FIELD_BYTES
+    return problem_bytes(view_channels, view_size, global_coords) + CASE_FIELD_BYTES

@@ -10,8 +10,9 @@ from d2cbrl.env.shift_grid import ShiftGrid
 
 if TYPE_CHECKING:  # the config tree imports this package lazily; no import cycle at run time
     from d2cbrl.config import EnvConfig
+    from d2cbrl.env.pogema import PogemaEnv
 
-__all__ = ["make_env", "render_modes", "shift_grid_arguments"]
+__all__ = ["make_env", "render_modes", "shift_grid_arguments", "view_channels"]
 
 # EnvConfig fields that are not ShiftGrid arguments.
 _NOT_SHIFT_GRID = ("kind", "pogema")
@@ -29,14 +30,25 @@ def make_env(config: EnvConfig, render_mode: str | None = None) -> EpisodicGridE
     return ShiftGrid(**shift_grid_arguments(config), render_mode=render_mode)
 
 
-def render_modes(config: EnvConfig) -> tuple[str, ...]:
-    """The render modes the environment of ``config`` offers (its class's
-    ``metadata["render_modes"]``), known without building it or importing pogema."""
+def _env_class(config: EnvConfig) -> type[ShiftGrid] | type[PogemaEnv]:
     if config.kind == "pogema":
         from d2cbrl.env.pogema import PogemaEnv  # the adapter imports pogema only when built
 
-        return tuple(PogemaEnv.metadata["render_modes"])
-    return tuple(ShiftGrid.metadata["render_modes"])
+        return PogemaEnv
+    return ShiftGrid
+
+
+def render_modes(config: EnvConfig) -> tuple[str, ...]:
+    """The render modes the environment of ``config`` offers (its class's
+    ``metadata["render_modes"]``), known without building it or importing pogema."""
+    return tuple(_env_class(config).metadata["render_modes"])
+
+
+def view_channels(config: EnvConfig) -> int:
+    """C, the view channels of the environment of ``config`` (its class's ``view_channels``,
+    which its observation space has), known without building it or importing pogema: what a
+    results folder's readers size cases with."""
+    return _env_class(config).view_channels
 
 
 def shift_grid_arguments(config: EnvConfig) -> dict[str, Any]:

@@ -166,6 +166,8 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
     }
     #: The name of each action, by its value (recordings write these).
     action_names: tuple[str, ...] = ACTION_NAMES
+    #: C, the view's channels (POGEMA's obstacles, agents, own target), known before one is built.
+    view_channels: int = 3
 
     def __init__(
         self,
@@ -231,7 +233,9 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
         self.possible_agents = [f"agent_{i}" for i in range(self.n_agents)]
         self.agents: list[str] = []
         self._agent_index = {agent: i for i, agent in enumerate(self.possible_agents)}
-        view = spaces.Box(0, 1, (3, self.view_size, self.view_size), dtype=np.uint8)
+        view = spaces.Box(
+            0, 1, (self.view_channels, self.view_size, self.view_size), dtype=np.uint8
+        )
         entries: dict[str, spaces.Space[Any]] = {"view": view}
         if global_coords:
             high = np.array([self.height - 1, self.width - 1], dtype=np.int64)

@@ -156,6 +156,8 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
     }
     #: The name of each action, by its value (recordings write these).
     action_names: tuple[str, ...] = tuple(action.name.lower() for action in Action)
+    #: C, the view's channels (:class:`~d2cbrl.env.core.ViewChannel`), known before one is built.
+    view_channels: int = len(ViewChannel)
 
     def __init__(
         self,
@@ -235,7 +237,7 @@ class ShiftGrid(ParallelEnv[str, Observation, int]):
     def _make_observation_space(self) -> spaces.Dict:
         size = self.view_size
         entries: dict[str, spaces.Space[Any]] = {
-            "view": spaces.Box(0, 1, (4, size, size), dtype=np.uint8)
+            "view": spaces.Box(0, 1, (self.view_channels, size, size), dtype=np.uint8)
         }
         if self.global_coords:
             entries["position"] = spaces.Box(0, self.grid_size - 1, (2,), dtype=np.int64)

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from d2cbrl.cbr import OthersTCB, OwnTCB
+from d2cbrl.cbr import OthersTCB, OwnTCB, problem_bytes
 from d2cbrl.comm import Channel
 from d2cbrl.config import TrainConfig
 from d2cbrl.env import EnvSpec, env_spec, make_env
@@ -51,8 +51,9 @@ from d2cbrl.rl.shared import SharedDQN
 
 def problem_size(spec: EnvSpec) -> int:
     """Length in bytes of a case problem: the ``(C, F, F)`` view, plus two int64 coordinates
-    if the environment observes them (:func:`d2cbrl.cbr.make_problem`)."""
-    return spec.view_bytes + (16 if spec.position_high is not None else 0)
+    if the environment observes them (:func:`d2cbrl.cbr.make_problem`,
+    :func:`d2cbrl.cbr.problem_bytes`)."""
+    return problem_bytes(spec.view_channels, spec.view_size, spec.position_high is not None)
 
 
 def run_env_spec(config: TrainConfig) -> EnvSpec:

@@ -16,6 +16,7 @@ import numpy as np
 
 from d2cbrl import metrics
 from d2cbrl.cbr import case_bytes, problem_bytes
+from d2cbrl.env.factory import view_channels
 from d2cbrl.results import RunFolder as Run
 
 __all__ = [
@@ -71,9 +72,10 @@ def _post_shift_case_share(run: Run) -> float | None:
 
 
 def _case_kib(run: Run) -> float:
-    """KiB of one case of this run (:func:`d2cbrl.cbr.case_bytes`)."""
+    """KiB of one case of this run (:func:`d2cbrl.cbr.case_bytes`, with its environment's view
+    channels)."""
     env = run.config.env
-    return case_bytes(env.view_size, env.global_coords) / 1024
+    return case_bytes(view_channels(env), env.view_size, env.global_coords) / 1024
 
 
 def _stored_kib(key: str) -> Callable[[Run], float | None]:
@@ -93,7 +95,8 @@ def _transition_kib(run: Run) -> float:
     """KiB of one transition shared replay broadcasts: the view before and after the step
     (with their positions under global coordinates) plus :data:`TRANSITION_FIELD_BYTES`."""
     env = run.config.env
-    return (2 * problem_bytes(env.view_size, env.global_coords) + TRANSITION_FIELD_BYTES) / 1024
+    problem = problem_bytes(view_channels(env), env.view_size, env.global_coords)
+    return (2 * problem + TRANSITION_FIELD_BYTES) / 1024
 
 
 def _sent_kib_bound(run: Run) -> float | None:
