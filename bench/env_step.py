@@ -185,15 +185,20 @@ def pogema_table() -> None:
     print()
     print(
         f"| N agents | adapter ÷ bare POGEMA, steps/s (target ≥ {POGEMA_RATE_TARGET}) "
+        f"| adapter ÷ ShiftGrid G=30, steps/s "
         f"| adapter reset within a layout (target ≤ {RESET_TARGET_MS} ms) |"
     )
-    print("|---:|---:|---:|")
+    print("|---:|---:|---:|---:|")
     for n in AGENT_COUNTS:
         bare, adapter = ("POGEMA, its PettingZoo API", n), ("POGEMA through d2cbrl's adapter", n)
-        ratio = mixed[bare] / mixed[adapter]
+        ratio = mixed[bare] / mixed[adapter]  # seconds per step: bare ÷ adapter = rate ratio
+        versus_grid = mixed["ShiftGrid G=30", n] / mixed[adapter]
         rate = "ok" if ratio >= POGEMA_RATE_TARGET else "BELOW TARGET"
         reset = "ok" if resets[adapter] <= RESET_TARGET_MS else "ABOVE TARGET"
-        print(f"| {n} | {ratio:.2f} ({rate}) | {resets[adapter]:.2f} ms ({reset}) |")
+        print(
+            f"| {n} | {ratio:.2f} ({rate}) | {versus_grid:.2f} "
+            f"| {resets[adapter]:.2f} ms ({reset}) |"
+        )
 
 
 if __name__ == "__main__":

@@ -14,8 +14,15 @@ update's achieved GFLOP/s against this machine's float32 matmul rate measured in
 Times are the thread's CPU time (everything runs in one thread with one torch thread): on a
 shared machine, wall time also counts the time other processes hold the core.
 
+``--envs`` instead compares environments (needs the ``pogema`` extra): the batched D²CBRL-DQN
+trained on ShiftGrid (G = 30, 20 obstacles) and on POGEMA through d2cbrl's adapter (a 32×32
+random map of density 0.3, per-agent targets) at the same N ∈ {2, 8}, 9×9 view, horizon and
+DQN settings, interleaved; printed: environment steps (one update each) and agent-steps per
+CPU-second, and POGEMA ÷ ShiftGrid (the project's target: within 10 %).
+
     python bench/train_throughput.py            # ~4 minutes on 2 cores
     python bench/train_throughput.py --quick    # ~1 minute
+    python bench/train_throughput.py --envs     # ~2 minutes
 """
 
 from __future__ import annotations
@@ -169,6 +176,80 @@ def run_trainer(
     return rows, time.thread_time() - start
 
 
+def pogema_config(n_agents: int) -> TrainConfig:
+    """:func:`bench_config` on POGEMA: a 32×32 random map of density 0.3, per-agent targets."""
+    return bench_config(n_agents).replace(
+        **{
+            "env.kind": "pogema",
+            "env.pogema.height": 32,
+            "env.pogema.width": 32,
+            "env.pogema.density": 0.3,
+            "env.pogema.targets": "per_agent",
+        }
+    )
+
+
+WARM_UP_EPISODES = 20  # at most, until every agent's replay is ready
+
+
+def training_rates(config: TrainConfig, episodes: int) -> tuple[float, float, float]:
+    """Environment steps and agent-steps per CPU-second of the batched trainer on ``config``,
+    and the share of those steps that made an update.
+
+    Warm-up episodes run until every agent's replay holds ``learning_starts`` transitions (an
+    agent that reaches its target early fills its replay slowly), so that the timed steps all
+    pay the update that dominates training on either environment.
+    """
+    env_seed, seeds = run_streams(config.seed)
+    learner = make_learner(config, seeds)
+    env = make_env(config)
+    episode = 0
+    run_episode(env, learner, episode, reset_seed=env_seed)
+    while not learner.dqn.ready():
+        episode += 1
+        if episode == WARM_UP_EPISODES:
+            raise RuntimeError(f"replays not ready after {episode} warm-up episodes")
+        run_episode(env, learner, episode)
+    updates = learner.dqn.n_updates
+    rows: list[dict[str, int | float]] = []
+    start = time.thread_time()
+    for e in range(episode + 1, episode + 1 + episodes):
+        rows += run_episode(env, learner, e)
+    seconds = time.thread_time() - start
+    by_episode: dict[int, int] = {}
+    for r in rows:  # an episode lasts as long as its longest-acting agent
+        index = int(r["episode"])
+        by_episode[index] = max(by_episode.get(index, 0), int(r["length"]))
+    env_steps = sum(by_episode.values())
+    agent_steps = sum(int(r["length"]) for r in rows)
+    return env_steps / seconds, agent_steps / seconds, (learner.dqn.n_updates - updates) / env_steps
+
+
+def compare_envs(rounds: int, episodes: int) -> None:
+    """The ``--envs`` table: training on POGEMA vs ShiftGrid at the same N and view."""
+    print(
+        f"torch {torch.__version__}, 1 thread; batched D²CBRL-DQN, F=9, ≤150 steps/episode, "
+        f"updates from step 64; ShiftGrid G=30 with 20 obstacles vs POGEMA 32×32 density 0.3 "
+        f"(per-agent targets); {episodes} timed episodes once every replay is ready, best of "
+        f"{rounds} interleaved rounds\n"
+    )
+    print(
+        "| N | ShiftGrid env-steps/s | POGEMA env-steps/s | POGEMA ÷ ShiftGrid (target ≥ 0.9) "
+        "| ShiftGrid agent-steps/s | POGEMA agent-steps/s | updates / env-step |"
+    )
+    print("|---:|---:|---:|---:|---:|---:|---:|")
+    for n in (2, 8):
+        grid, pogema = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+        for _ in range(rounds):  # interleaved, so machine noise hits both alike
+            grid = max(grid, training_rates(bench_config(n), episodes))
+            pogema = max(pogema, training_rates(pogema_config(n), episodes))
+        print(
+            f"| {n} | {grid[0]:,.0f} | {pogema[0]:,.0f} | {pogema[0] / grid[0]:.2f}× "
+            f"| {grid[1]:,.0f} | {pogema[1]:,.0f} | {grid[2]:.2f} / {pogema[2]:.2f} |",
+            flush=True,
+        )
+
+
 def throughput(n_agents: int, naive: bool, episodes: int) -> float:
     """Agent-steps per second of one trainer on the benchmark configuration."""
     rows, seconds = run_trainer(bench_config(n_agents), naive=naive, episodes=episodes)
@@ -229,10 +310,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="shorter measurements")
     parser.add_argument("--rounds", type=int, default=None, help="interleaved rounds (best kept)")
+    parser.add_argument("--envs", action="store_true", help="compare ShiftGrid and POGEMA instead")
     args = parser.parse_args()
     torch.set_num_threads(1)
     rounds = args.rounds or (1 if args.quick else 2)
     episodes = 1 if args.quick else 3
+    if args.envs:
+        compare_envs(rounds, episodes)
+        return
     print(
         f"torch {torch.__version__}, 1 thread; G=30, F=9, 20 obstacles, ≤150 steps/episode; "
         f"{episodes} timed episodes, best of {rounds} interleaved rounds\n"
