@@ -18,6 +18,7 @@ nav:
   - Home: index.md
   - Usage: usage.md
   - Design: design.md
+  - Environments: environments.md
   - Results:
       - results/index.md
       - Paper profile:
