@@ -34,6 +34,7 @@ nav:
           - Bounded memories: results/exp-memory.md
           - Team size: results/exp-scale.md
           - Kinds of shift: results/exp-shifts.md
+          - Distrust on collision: results/exp-on-collision.md
   - Benchmarks: benchmarks.md
   - API reference: api.md
 

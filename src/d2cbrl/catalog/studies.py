@@ -408,6 +408,6 @@ STUDIES["exp-on-collision"] = Experiment(
                 ("collisions", "collisions", "collisions", "Collisions per episode"),
             )
         ),
-        readme_metrics=(),
+        readme_metrics=("post_shift_collisions", "post_shift_case_collision_share"),
     ),
 )

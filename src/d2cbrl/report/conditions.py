@@ -89,6 +89,7 @@ _LABEL_FIELDS: dict[str, Callable[[Any], str]] = {
     "env.n_agents": lambda v: f"N={v}",
     "env.grid_size": lambda v: f"G={v}",
     "cbr.delta_zero": lambda v: f"δ⁰={v:g}",
+    "cbr.on_collision": str,  # keep (the paper's) or distrust
 }
 
 
@@ -205,7 +206,13 @@ class ExperimentResults:
 #: Config fields (or sections) that joined the config after the committed reports were built:
 #: at their default they stay out of a condition's uid, so that every earlier condition keeps
 #: its uid and so its bootstrap. A field added to the config joins this list.
-LATER_FIELDS: tuple[str, ...] = ("native_kernels", "env.kind", "env.pogema", "dqn.train_frequency")
+LATER_FIELDS: tuple[str, ...] = (
+    "native_kernels",
+    "env.kind",
+    "env.pogema",
+    "dqn.train_frequency",
+    "cbr.on_collision",
+)
 _DEFAULTS = TrainConfig().to_dict()
 
 

@@ -34,6 +34,7 @@ _SETTING_TEXT: dict[str, Callable[[object], str]] = {
     "env.global_coords": lambda v: "coords" if v else "no coords",
     "env.n_agents": lambda v: f"N={v}",
     "env.shift_schedule": lambda v: str(v).replace("_", " "),
+    "cbr.on_collision": str,  # keep (the paper's) or distrust
 }
 
 
