@@ -349,6 +349,16 @@ class CBRConfig(_Validated):
         "lowest trust, then the least recently used (default: unbounded)",
         added=True,
     )
+    on_collision: Literal["keep", "distrust"] = _param(
+        "keep",
+        "--on-collision",
+        "a case whose action runs the agent into an obstacle: kept as it is, the paper's "
+        "algorithm (keep), or barred from that agent's retrievals for the rest of the episode "
+        "and revised as reused in a failed episode (distrust; beyond the paper, "
+        "docs/design.md#distrust-on-collision)",
+        choices=("keep", "distrust"),
+        added=True,
+    )
 
     def _check(self) -> None:
         for name in ("t_init", "delta_plus", "delta_minus", "delta_zero", "theta_min"):
@@ -458,8 +468,9 @@ class TrainConfig(_Validated):
 
         ``device`` enters it unless it is ``"cpu"``: a cuda run is a different result from a cpu
         run of the same config, and every cpu run keeps the id it had before the field existed.
-        So do the fields marked ``added`` (``cbr.max_cases``, ``env.shift_schedule``,
-        ``agent_id``, ``native_kernels``, …): only a value other than their default enters it.
+        So do the fields marked ``added`` (``cbr.max_cases``, ``cbr.on_collision``,
+        ``env.shift_schedule``, ``agent_id``, ``native_kernels``, …): only a value other than
+        their default enters it.
         """
         data = _id_data(TrainConfig, self.to_dict())
         if data["device"] == "cpu":

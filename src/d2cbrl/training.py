@@ -116,6 +116,7 @@ class Episode:
         outcome = step_outcome(self.t, self.names, choices, self.cells, rewards, terminated, infos)
         self.cells[:] = outcome.next_cells
         self.tally.add(outcome)
+        learner.collided(choices, outcome.collision)  # beyond the paper: cbr.on_collision
         if self.learn:
             learner.reuse(problems, choices, outcome.cells)  # line 24, Eq. 5
             learner.store(

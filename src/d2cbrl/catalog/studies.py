@@ -331,3 +331,83 @@ STUDIES["exp-shifts"] = Experiment(
     profiles=_NOCOORDS,
     page=_per_setting_page("exp-shifts", "Kinds of shift", ("env.shift_schedule",)),
 )
+
+
+# A remedy for the stale-case loop, beyond the paper (docs/design.md#distrust-on-collision):
+# the two case-based learners under the paper's rule (keep) and with a case distrusted by the
+# agent it ran into an obstacle (distrust), in both of Experiment 1's settings, each at its own
+# sizes (with coordinates the quick profile has fewer episodes), so that every "keep" run is
+# Experiment 1's own (one id, one folder's files). The paper profile: without coordinates only.
+def _exp1_settings(profile: str) -> tuple[Variant, ...]:
+    """Experiment 1's two settings under ``profile``, each with its profile's overrides."""
+    return tuple(
+        Variant(name, dict(PAPER_EXPERIMENTS[experiment].scale(profile).overrides))
+        for name, experiment in (("coords", "exp1-coords"), ("nocoords", "exp1-nocoords"))
+    )
+
+
+def _exp1_scale(profile: str, settings: tuple[Variant, ...]) -> Scale:
+    """Experiment 1's seeds under ``profile``, over ``settings`` of :func:`_exp1_settings`."""
+    seeds = PAPER_EXPERIMENTS["exp1-nocoords"].scale(profile).seeds
+    return Scale(seeds, {}, {"setting": settings})
+
+
+_ON_COLLISION_PAGE = "exp_on_collision"
+STUDIES["exp-on-collision"] = Experiment(
+    name="exp-on-collision",
+    description="a remedy for the stale-case loop: DQN_Sh(CBR) and D²CBRL-DQN with a case that "
+    "runs an agent into an obstacle kept (the paper) or distrusted by that agent (barred for "
+    "the rest of the episode, revised as failed); Experiment 1 with and without coordinates "
+    "(paper profile: without)",
+    axes=(
+        Axis("algo", "algo", ("dqn_sh_cbr", "d2cbrl")),
+        Axis("on_collision", "cbr.on_collision", ("keep", "distrust")),
+        Variants("setting", _exp1_settings("paper")),
+    ),
+    profiles={
+        "paper": _exp1_scale("paper", _exp1_settings("paper")[1:]),
+        "quick": _exp1_scale("quick", _exp1_settings("quick")),
+        "smoke": _exp1_scale("smoke", _exp1_settings("smoke")),
+    },
+    page=Page(
+        title="Distrusting a case that collides (a remedy beyond the paper)",
+        settings=("env.global_coords", "cbr.on_collision"),
+        tables=(
+            MetricsTable(
+                f"{_ON_COLLISION_PAGE}_table",
+                "`exp-on-collision`: the paper's rule (keep) beside distrust on collision "
+                "(beyond the paper)",
+                (
+                    "success_rate",
+                    "average_reward",
+                    "recovery_after_shift",
+                    "post_shift_collisions",
+                    "post_shift_case_collision_share",
+                ),
+                notes=(
+                    "Post-shift collisions: per agent and episode, over the first 10 episodes "
+                    "after each shift; from cases: the share of them on a case's action. "
+                    "keep is the paper's algorithm (Experiment 1's own runs); distrust bars a "
+                    "case from the retrievals of the agent it ran into an obstacle for the "
+                    "rest of the episode and revises it for that agent as reused in a failed "
+                    "episode.",
+                ),
+            ),
+            ImprovementTable(f"{_ON_COLLISION_PAGE}_poi", IMPROVEMENT_TITLE),
+        ),
+        figures=tuple(
+            SettingPanels(
+                f"{_ON_COLLISION_PAGE}_{stem}",
+                column,
+                caption=f"exp-on-collision: {what} per episode, a panel per setting",
+                title=f"exp-on-collision — {what} per episode",
+                ylabel=ylabel,
+            )
+            for stem, column, what, ylabel in (
+                ("success", "success", "success rate", "Success rate"),
+                ("collisions", "collisions", "collisions", "Collisions per episode"),
+            )
+        ),
+        readme_metrics=(),
+    ),
+)

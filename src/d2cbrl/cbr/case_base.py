@@ -37,7 +37,7 @@ from d2cbrl.cbr.rules import (
     nearest_case_index,
     replaces_existing,
     retained_mask,
-    revise_trust,
+    revise_trust_after_collision,
 )
 from d2cbrl.config import CBRConfig
 
@@ -200,17 +200,20 @@ class CaseBase:
 
     # ------------------------------------------------------------------ the CBR cycle
 
-    def retrieve(self, problem: bytes) -> Case | None:
+    def retrieve(self, problem: bytes, barred: Collection[bytes] = ()) -> Case | None:
         """Retrieve (Eq. 4): the case to reuse for ``problem``, or None.
 
         Exact mode: the case with exactly this problem, if trusted (trust >= θ_min).
         Nearest mode: among trusted cases, the nearest (Euclidean) to ``problem``, if
         closer than ε_d; ties go to the more trusted, then the earliest inserted case.
+        Stored problems in ``barred`` are never returned (``cbr.on_collision = "distrust"``,
+        beyond the paper): the answer is the one among the others.
         """
         n = self._n
+        rows = [self._rows[p] for p in barred if p in self._rows] if barred else ()
         # Also right in nearest mode: problems are unique, so an exact hit is the one
         # case at distance 0 — the unique nearest — and the scan can be skipped.
-        row = exact_case_index(self._rows, self._trust, problem, self.theta_min)
+        row = exact_case_index(self._rows, self._trust, problem, self.theta_min, rows)
         if row is None and not self.exact:
             query = np.frombuffer(problem, dtype=np.uint8).astype(np.float32)  # (problem_size,)
             row = nearest_case_index(
@@ -221,11 +224,17 @@ class CaseBase:
                 self.theta_min,
                 self.epsilon_d,
                 ties_to_trust=self.config.retrieval_ties == "trust",
+                barred=rows,
             )
         return None if row is None else self._case_at(row)
 
     def revise(
-        self, reused: Collection[bytes], success: bool, *, episode: int | None = None
+        self,
+        reused: Collection[bytes],
+        success: bool,
+        *,
+        episode: int | None = None,
+        collided: Collection[bytes] = (),
     ) -> None:
         """Revise (Eq. 6) every stored case with one agent's episode outcome.
 
@@ -236,6 +245,9 @@ class CaseBase:
             success: whether that agent reached the target.
             episode: the episode being revised: the reused cases' last use (for a bounded
                 base's eviction; required when ``max_cases`` is set).
+            collided: problems of reused cases whose action ran that agent into an obstacle
+                (``cbr.on_collision = "distrust"``, beyond the paper): revised as reused in a
+                failed episode (:func:`~d2cbrl.cbr.rules.revise_trust_after_collision`).
         """
         if episode is None and self.max_cases is not None:
             raise ValueError("revise needs the episode when the case base is bounded (max_cases)")
@@ -243,12 +255,14 @@ class CaseBase:
         if episode is not None:
             for row in reused_rows:
                 self._last_used[row] = max(int(self._last_used[row]), episode)
+        collided_rows = {self._rows[p] for p in collided if p in self._rows}
         c = self.config
         for row in range(self._n):
-            self._trust[row] = revise_trust(
+            self._trust[row] = revise_trust_after_collision(
                 float(self._trust[row]),
                 reused=row in reused_rows,
                 success=success,
+                collided=row in collided_rows,
                 delta_plus=c.delta_plus,
                 delta_minus=c.delta_minus,
                 delta_zero=c.delta_zero,

@@ -11,7 +11,7 @@ comparisons with θ_min behave as in exact arithmetic.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Collection, Iterable, Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -27,6 +27,7 @@ __all__ = [
     "replaces_existing",
     "retained_mask",
     "revise_trust",
+    "revise_trust_after_collision",
 ]
 
 TRUST_DECIMALS = 12
@@ -56,6 +57,36 @@ def revise_trust(
     else:
         return trust
     return float(np.round(np.clip(revised, 0.0, 1.0), TRUST_DECIMALS))
+
+
+def revise_trust_after_collision(
+    trust: float,
+    *,
+    reused: bool,
+    success: bool,
+    collided: bool,
+    delta_plus: float,
+    delta_minus: float,
+    delta_zero: float,
+) -> float:
+    """Eq. 6 under ``cbr.on_collision = "distrust"`` (beyond the paper,
+    docs/design.md#distrust-on-collision), one case and one agent's episode.
+
+    A case whose action ran the agent into an obstacle this episode (``collided``) is revised
+    as reused in a failed episode, −δ⁻, whatever the episode's outcome: its action is known
+    wrong on the current layout even when the agent reached the target afterwards. Every
+    other case is revised by Eq. 6 (:func:`revise_trust`).
+    """
+    if collided:
+        reused, success = True, False
+    return revise_trust(
+        trust,
+        reused=reused,
+        success=success,
+        delta_plus=delta_plus,
+        delta_minus=delta_minus,
+        delta_zero=delta_zero,
+    )
 
 
 def merge_temporary(own_cases: Iterable[Case], others_cases: Iterable[Case]) -> list[Case]:
@@ -102,11 +133,16 @@ def exact_case_index(
     trust: npt.NDArray[np.float64],
     problem: bytes,
     theta_min: float,
+    barred: Collection[int] = (),
 ) -> int | None:
     """Eq. 4 with global coordinates: the row of the case whose problem equals ``problem``
-    exactly, if its trust is >= θ_min; else None. O(1): ``rows`` maps problem → row."""
+    exactly, if its trust is >= θ_min and its row is not ``barred``; else None. O(1):
+    ``rows`` maps problem → row.
+
+    ``barred``: rows the agent may not retrieve (``cbr.on_collision = "distrust"``, beyond the
+    paper); no other case matches exactly, so a barred hit is None (the DQN decides)."""
     row = rows.get(problem)
-    if row is None or trust[row] < theta_min:
+    if row is None or trust[row] < theta_min or row in barred:
         return None
     return row
 
@@ -120,13 +156,16 @@ def nearest_case_index(
     epsilon_d: float,
     *,
     ties_to_trust: bool = True,
+    barred: Sequence[int] = (),
 ) -> int | None:
     """Eq. 4 without global coordinates: trust-filtered nearest neighbour within ε_d.
 
     ``argmin_{c: tv_c >= θ_min} ‖query − p_c‖``, returned only if that distance is
     strictly below ε_d. Equal distances go to the higher trust ("the most reliable case
     within a distance threshold", Section V-A), then to the lowest row (the earliest
-    inserted case); ``ties_to_trust=False`` skips the trust step.
+    inserted case); ``ties_to_trust=False`` skips the trust step. Rows in ``barred``
+    (``cbr.on_collision = "distrust"``, beyond the paper) are left out like untrusted ones:
+    the answer is then the nearest case that is not barred, if within ε_d.
 
     Args:
         matrix: ``(n_cases, problem_size)`` float32 problems, one row per case.
@@ -143,6 +182,8 @@ def nearest_case_index(
     sq_dist = sq_norms - 2.0 * (matrix @ query)  # (n_cases,)
     sq_dist += np.float32(query @ query)
     sq_dist[trust < theta_min] = np.inf
+    if len(barred):
+        sq_dist[list(barred)] = np.inf
     row = int(np.argmin(sq_dist))  # first minimum: the earliest inserted case
     if not sq_dist[row] < epsilon_d * epsilon_d:
         return None

@@ -12,11 +12,17 @@ a :class:`~d2cbrl.comm.Channel`.
 
 ``cbr.max_cases = K`` bounds every case base (D²CBRL-DQN: each agent's own; DQN_Sh(CBR): the one
 shared base) to K cases after each Retain (:mod:`d2cbrl.cbr.case_base`, bounded memories).
+
+``cbr.on_collision = "distrust"`` (beyond the paper, docs/design.md#distrust-on-collision): the
+learner hands each agent's *distrusted* cases — reused ones whose action ran it into an
+obstacle this episode — to :meth:`CaseMemory.retrieve` (never returned to that agent again this
+episode) and to :meth:`CaseMemory.end_episode` (revised for that agent as reused in a failed
+episode). With the default ``"keep"`` both are empty.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from typing import Any, Protocol
 
 from d2cbrl.cbr import Case, CaseBase, OthersTCB, OwnTCB, merge_temporary
@@ -28,8 +34,10 @@ class CaseMemory(Protocol):
 
     uses_cases: bool
 
-    def retrieve(self, agent: int, problem: bytes) -> Case | None:
-        """Eq. 4 for ``agent``'s case base."""
+    def retrieve(
+        self, agent: int, problem: bytes, distrusted: Collection[bytes] = ()
+    ) -> Case | None:
+        """Eq. 4 for ``agent``'s case base, never one of the ``distrusted`` problems."""
         ...
 
     def size(self, agent: int) -> int:
@@ -47,8 +55,10 @@ class CaseMemory(Protocol):
         others_tcbs: Sequence[OthersTCB],
         reused: Sequence[set[bytes]],
         success: Sequence[bool],
+        distrusted: Sequence[Collection[bytes]] = (),
     ) -> None:
-        """Revise (Eq. 6) then Retain (Eq. 7), after each episode."""
+        """Revise (Eq. 6) then Retain (Eq. 7), after each episode; ``distrusted`` (per agent,
+        or empty: none) are revised for their agent as reused in a failed episode."""
         ...
 
     def state_dict(self) -> dict[str, Any]:
@@ -73,7 +83,9 @@ class NoCaseMemory:
 
     uses_cases = False
 
-    def retrieve(self, agent: int, problem: bytes) -> Case | None:
+    def retrieve(
+        self, agent: int, problem: bytes, distrusted: Collection[bytes] = ()
+    ) -> Case | None:
         """Never a case."""
         return None
 
@@ -92,6 +104,7 @@ class NoCaseMemory:
         others_tcbs: Sequence[OthersTCB],
         reused: Sequence[set[bytes]],
         success: Sequence[bool],
+        distrusted: Sequence[Collection[bytes]] = (),
     ) -> None:
         """Nothing to revise or retain."""
 
@@ -113,9 +126,11 @@ class SharedCaseMemory:
     def __init__(self, problem_size: int, *, exact: bool, cbr: CBRConfig) -> None:
         self.case_base = CaseBase(problem_size, exact=exact, config=cbr)
 
-    def retrieve(self, agent: int, problem: bytes) -> Case | None:
+    def retrieve(
+        self, agent: int, problem: bytes, distrusted: Collection[bytes] = ()
+    ) -> Case | None:
         """Every agent retrieves from the one shared base."""
-        return self.case_base.retrieve(problem)
+        return self.case_base.retrieve(problem, distrusted)
 
     def size(self, agent: int) -> int:
         """Size of the shared base."""
@@ -132,11 +147,13 @@ class SharedCaseMemory:
         others_tcbs: Sequence[OthersTCB],
         reused: Sequence[set[bytes]],
         success: Sequence[bool],
+        distrusted: Sequence[Collection[bytes]] = (),
     ) -> None:
         """Unified Revise: Eq. 6 once per agent outcome (agent order); then Retain every
         successful agent's trajectory (no channel: nothing is received)."""
-        for agent_reused, agent_success in zip(reused, success, strict=True):
-            self.case_base.revise(agent_reused, agent_success, episode=episode)
+        for agent, (agent_reused, agent_success) in enumerate(zip(reused, success, strict=True)):
+            collided = distrusted[agent] if distrusted else ()
+            self.case_base.revise(agent_reused, agent_success, episode=episode, collided=collided)
         candidates: list[Case] = []
         for agent, (own, others) in enumerate(zip(own_tcbs, others_tcbs, strict=True)):
             candidates += retain_candidates(
@@ -167,9 +184,11 @@ class DistributedCaseMemory:
     def __init__(self, n_agents: int, problem_size: int, *, exact: bool, cbr: CBRConfig) -> None:
         self.case_bases = [CaseBase(problem_size, exact=exact, config=cbr) for _ in range(n_agents)]
 
-    def retrieve(self, agent: int, problem: bytes) -> Case | None:
+    def retrieve(
+        self, agent: int, problem: bytes, distrusted: Collection[bytes] = ()
+    ) -> Case | None:
         """Each agent retrieves from its own base only."""
-        return self.case_bases[agent].retrieve(problem)
+        return self.case_bases[agent].retrieve(problem, distrusted)
 
     def size(self, agent: int) -> int:
         """Size of the agent's own base."""
@@ -186,10 +205,12 @@ class DistributedCaseMemory:
         others_tcbs: Sequence[OthersTCB],
         reused: Sequence[set[bytes]],
         success: Sequence[bool],
+        distrusted: Sequence[Collection[bytes]] = (),
     ) -> None:
         """Per agent: Revise with its own outcome, then Retain own ∪ received (Eq. 7)."""
         for agent, case_base in enumerate(self.case_bases):
-            case_base.revise(reused[agent], success[agent], episode=episode)
+            collided = distrusted[agent] if distrusted else ()
+            case_base.revise(reused[agent], success[agent], episode=episode, collided=collided)
             case_base.retain(
                 retain_candidates(
                     own_tcbs[agent],

@@ -145,6 +145,10 @@ class Learner:
             else:
                 self.sharing = CaseSharing(self.own_tcbs, self.others_tcbs)
         self.reused: list[set[bytes]] = [set() for _ in range(env.n_agents)]
+        # cbr.on_collision = "distrust" (beyond the paper): per agent, this episode's cases
+        # whose action ran it into an obstacle; always empty under "keep".
+        self.distrusted: list[set[bytes]] = [set() for _ in range(env.n_agents)]
+        self._distrust = config.cbr.on_collision == "distrust" and self.memory.uses_cases
         # Without coordinates the agent knows "the same state" from its own displacement.
         self._erase_by_displacement = (
             spec.position_high is None and config.cbr.loop_erasure == "displacement"
@@ -165,6 +169,8 @@ class Learner:
             own.clear()
             others.clear()
             reused.clear()
+        for distrusted in self.distrusted:
+            distrusted.clear()
         if self.channel is not None:
             self.channel.clear()
             self.channel.reset_counters()
@@ -193,7 +199,8 @@ class Learner:
 
         ``views`` (N, C, F, F) uint8 and ``positions`` (N, 2) feed one batched forward pass,
         made the first time an agent reaches the DQN leaf. ``explore=False`` sets
-        ε1 = ε2 = 0 (evaluation).
+        ε1 = ε2 = 0 (evaluation). An agent never retrieves a case it distrusts
+        (:meth:`collided`).
         """
         epsilon_case = self.epsilon_case if explore else 0.0
         epsilon_dqn = self.epsilon_dqn if explore else 0.0
@@ -215,7 +222,9 @@ class Learner:
                     epsilon_case=epsilon_case,
                     epsilon_dqn=epsilon_dqn,
                     retrieve=(
-                        functools.partial(self.memory.retrieve, agent, problem)
+                        functools.partial(
+                            self.memory.retrieve, agent, problem, self.distrusted[agent]
+                        )
                         if self.memory.uses_cases
                         else None
                     ),
@@ -241,6 +250,19 @@ class Learner:
             self.own_tcbs[agent].add(problem, choice.action, state)
             if choice.case is not None:
                 self.reused[agent].add(choice.case.problem)
+
+    def collided(self, choices: Sequence[Choice | None], collision: np.ndarray) -> None:
+        """The step's obstacle collisions, ``collision`` (N,) bool, after ``choices``. Under
+        ``cbr.on_collision = "distrust"`` (beyond the paper, docs/design.md#distrust-on-collision)
+        an agent distrusts, for the rest of the episode, a case whose action ran it into an
+        obstacle: it retrieves it no more, and at Revise it counts for that agent as reused in
+        a failed episode (:func:`~d2cbrl.cbr.rules.revise_trust_after_collision`). Under
+        ``"keep"`` (the paper's algorithm) nothing changes."""
+        if not self._distrust:
+            return
+        for agent, choice in enumerate(choices):
+            if choice is not None and choice.case is not None and collision[agent]:
+                self.distrusted[agent].add(choice.case.problem)
 
     # -- Algorithm 1, lines 25–26 -----------------------------------------------------------
 
@@ -281,7 +303,14 @@ class Learner:
         Retain (Eqs. 6–7); then decay ε1 and ε2."""
         if self.channel is not None and self.sharing is not None:
             self.sharing.file(self.channel.flush())
-        self.memory.end_episode(self.episode, self.own_tcbs, self.others_tcbs, self.reused, success)
+        self.memory.end_episode(
+            self.episode,
+            self.own_tcbs,
+            self.others_tcbs,
+            self.reused,
+            success,
+            self.distrusted if self._distrust else (),
+        )
         schedule = self.config.exploration
         self.epsilon_case = decay_epsilon(
             self.epsilon_case, decay=schedule.decay, floor=schedule.floor
