@@ -49,7 +49,8 @@ def test_every_learner_trains_on_it_deterministically(algo: str) -> None:
     assert len(rows) == 24 and {r["layout"] for r in rows} == {0, 1, 2}
     assert all(r["shortest_path"] > 0 for r in rows)
     assert learner.spec.n_actions == 5 and learner.spec.view_channels == 2
-    if algo != "idqn":
-        assert any(r["n_case"] > 0 for r in rows) or any(r["case_base_size"] > 0 for r in rows)
+    if algo in ("dqn_sh_cbr", "d2cbrl"):  # cases of a 2-channel view were retained
+        assert any(r["case_base_size"] > 0 for r in rows)
+        assert learner.memory.size(0) > 0
     chosen = np.array([r["n_random"] + r["n_case"] + r["n_dqn"] for r in rows])
     assert (chosen == np.array([r["length"] for r in rows])).all()
