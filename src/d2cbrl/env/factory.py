@@ -12,7 +12,19 @@ if TYPE_CHECKING:  # the config tree imports this package lazily; no import cycl
     from d2cbrl.config import EnvConfig
     from d2cbrl.env.pogema import PogemaEnv
 
-__all__ = ["make_env", "render_modes", "shift_grid_arguments", "view_channels"]
+__all__ = [
+    "PogemaMissingError",
+    "make_env",
+    "render_modes",
+    "require_packages",
+    "shift_grid_arguments",
+    "view_channels",
+]
+
+
+class PogemaMissingError(ValueError):
+    """``env.kind=pogema`` where the pogema package (the ``pogema`` extra) is not installed."""
+
 
 # EnvConfig fields that are not ShiftGrid arguments.
 _NOT_SHIFT_GRID = ("kind", "pogema")
@@ -49,6 +61,15 @@ def view_channels(config: EnvConfig) -> int:
     which its observation space has), known without building it or importing pogema: what a
     results folder's readers size cases with."""
     return _env_class(config).view_channels
+
+
+def require_packages(config: EnvConfig) -> None:
+    """The packages the environment of ``config`` needs, imported (:class:`PogemaMissingError`,
+    saying how to install it, for POGEMA without its package); nothing for ShiftGrid."""
+    if config.kind == "pogema":
+        from d2cbrl.env.pogema import require_pogema
+
+        require_pogema()
 
 
 def shift_grid_arguments(config: EnvConfig) -> dict[str, Any]:
