@@ -35,6 +35,7 @@ nav:
           - Team size: results/exp-scale.md
           - Kinds of shift: results/exp-shifts.md
           - Distrust on collision: results/exp-on-collision.md
+          - POGEMA maps: results/exp-pogema.md
   - Benchmarks: benchmarks.md
   - API reference: api.md
 

@@ -38,9 +38,11 @@ TEMPLATED = sorted(
 
 
 def test_the_readme_marks_its_results_tables() -> None:
-    """What the first command makes (quick Experiment 1) and the paper-size verdict."""
-    assert list(README_BLOCKS) == ["exp1-quick", "exp1-paper"]
-    assert all(block.startswith("| algorithm") for block in README_BLOCKS.values())
+    """What the first command makes (quick Experiment 1), the paper-size verdict, and case
+    sharing on POGEMA's maps with per-agent goals."""
+    assert list(README_BLOCKS) == ["exp1-quick", "exp1-paper", "exp-pogema-poi-per-agent-quick"]
+    assert all(README_BLOCKS[key].startswith("| algorithm") for key in ("exp1-quick", "exp1-paper"))
+    assert README_BLOCKS["exp-pogema-poi-per-agent-quick"].startswith("| Setting")
 
 
 @pytest.fixture(scope="module")
