@@ -4,6 +4,7 @@ targets' summary as a README block, and the panels per setting."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -127,7 +128,8 @@ def test_p_better_per_setting_and_over_all_and_over_the_per_agent_settings(built
     assert {"exp-pogema-smoke", "exp-pogema-poi-smoke", "exp-pogema-poi-per-agent-smoke"} <= set(
         found
     )
-    assert found["exp-pogema-poi-per-agent-smoke"] == render_markdown(per_agent, title=False)
+    quoted = render_markdown(dataclasses.replace(per_agent, notes=()), title=False)
+    assert found["exp-pogema-poi-per-agent-smoke"] == quoted  # its notes stay in the report
     assert "CSR (%)" in found["exp-pogema-smoke"].split("\n")[0]
 
 
@@ -137,6 +139,10 @@ def test_the_section_draws_success_reward_and_recovery_a_panel_per_setting(built
     assert {"exp_pogema_success.png", "exp_pogema_reward.png", "exp_pogema_recovery.png"} <= names
     assert {"exp_pogema_table.md", "exp_pogema_poi.csv", "exp_pogema_poi_per_agent.md"} <= names
     report = (out / "report.md").read_text("utf-8")
+    # the setting names POGEMA's map, not ShiftGrid's grid and obstacle count
+    assert (
+        "Setting: POGEMA map 8×8; density 0.3; targets per-agent, shared; agents N 2, 3; " in report
+    )
     assert (
         "## POGEMA maps: shared and per-agent targets (beyond the paper) (`exp-pogema`)" in report
     )

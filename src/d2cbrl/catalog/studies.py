@@ -478,6 +478,7 @@ _POGEMA_METRICS = (
     "conflicts",
     "average_reward",
     "recovery_after_shift",
+    "stored_cases",
 )
 STUDIES["exp-pogema"] = Experiment(
     name="exp-pogema",
@@ -503,7 +504,8 @@ STUDIES["exp-pogema"] = Experiment(
                     "that reaches its goal leaves, POGEMA's on_target=finish), makespan: the "
                     "longest; per run the mean over episodes. Every episode has a row per agent, "
                     "so a run's mean ISR is its success rate. Conflicts: moves blocked by "
-                    "another agent, per agent and episode.",
+                    "another agent, per agent and episode. Stored cases: the agent's case base, "
+                    "its own cases and those received.",
                 ),
             ),
             ImprovementTable("exp_pogema_poi", IMPROVEMENT_TITLE),

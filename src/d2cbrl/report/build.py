@@ -47,15 +47,28 @@ def _slug(name: str) -> str:
 def _setting(e: ExperimentResults) -> str:
     """The config fields that matter for comparing with the paper, over all conditions."""
     env = [c.config.env for c in e.conditions]
-    parts = [
-        ("grid G", {str(x.grid_size) for x in env}),
-        ("agents N", {str(x.n_agents) for x in env}),
-        ("obstacles", {str(x.n_obstacles) for x in env}),
+    grids = [x for x in env if x.kind == "shift_grid"]
+    maps = [x.pogema for x in env if x.kind == "pogema"]
+    parts: list[tuple[str, set[str]]] = []
+    if grids:
+        parts.append(("grid G", {str(x.grid_size) for x in grids}))
+    if maps:
+        parts.append(("POGEMA map", {"fixed" if p.map else f"{p.height}×{p.width}" for p in maps}))
+        parts.append(("density", {f"{p.density:g}" for p in maps if p.map is None}))
+        parts.append(("targets", {p.targets.replace("_", "-") for p in maps}))
+    parts.append(("agents N", {str(x.n_agents) for x in env}))
+    if grids:
+        parts.append(("obstacles", {str(x.n_obstacles) for x in grids}))
+    parts += [
         ("episodes", {str(c.config.episodes) for c in e.conditions}),
         ("shift every", {str(x.shift_every) for x in env}),
         ("max steps", {str(x.max_steps) for x in env}),
         ("global coords", {"yes" if x.global_coords else "no" for x in env}),
     ]
+    frequencies = {str(c.config.dqn.train_frequency) for c in e.conditions}
+    if frequencies != {"1"}:
+        parts.append(("steps per update", frequencies))
+    parts = [(name, values) for name, values in parts if values]
     return "; ".join(f"{name} {', '.join(sorted(v, key=_natural))}" for name, v in parts)
 
 

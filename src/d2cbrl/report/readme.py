@@ -12,12 +12,14 @@ table, ``table1-claims-<profile>`` / ``table2-claims-<profile>`` for the claims 
 ``<study>-<profile>`` for each study beyond the paper (:data:`STUDIES`; one row per condition)
 and ``<study>-poi-<profile>`` for its probabilities of improvement where it has them, a block
 per table its page names in :attr:`~d2cbrl.catalog.page.Page.readme_tables`
-(``exp_pogema_poi_per_agent`` → ``exp-pogema-poi-per-agent-<profile>``), and
+(``exp_pogema_poi_per_agent`` → ``exp-pogema-poi-per-agent-<profile>``; the table without its
+notes, which stay in the report), and
 ``timings-<profile>`` for the training times (:mod:`.timing`) where the folder has them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from collections.abc import Mapping, Sequence
 
@@ -96,11 +98,11 @@ def blocks(
                 poi = built.get(improvement.name) or page.table(study, improvement.name)
                 assert poi is not None  # a probability-of-improvement table always has rows
                 found[f"{name}-poi{_suffix([study])}"] = render_markdown(poi, title=False)
-            for table_name in declared.readme_tables:  # the tables a README quotes whole
+            for table_name in declared.readme_tables:  # tables a README quotes, notes aside
                 made = built.get(table_name) or page.table(study, table_name)
                 if made is not None:
                     key = f"{table_name.replace('_', '-')}{_suffix([study])}"
-                    found[key] = render_markdown(made, title=False)
+                    found[key] = render_markdown(dataclasses.replace(made, notes=()), title=False)
     timed = built.get("timings")
     if timed is None and timing.has_timings(experiments):
         timed = timing.timing_table(experiments)
