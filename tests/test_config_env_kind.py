@@ -23,8 +23,11 @@ def test_every_committed_run_keeps_its_id_and_folder() -> None:
     for path in configs:
         stored = json.loads(path.read_text())
         config = TrainConfig.from_dict(stored["config"])
-        assert config.env.kind == "shift_grid" and config.env.pogema == PogemaConfig()
+        if config.env.kind == "shift_grid":
+            assert config.env.pogema == PogemaConfig()
         assert config.run_id() == path.parent.name == stored["run_id"], path
+    kinds = {TrainConfig.from_dict(json.loads(p.read_text())["config"]).env.kind for p in configs}
+    assert kinds == {"shift_grid", "pogema"}  # exp-pogema's runs are POGEMA's
 
 
 def test_the_pogema_section_enters_the_run_id_only_for_pogema() -> None:
