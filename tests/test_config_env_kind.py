@@ -31,8 +31,6 @@ def test_the_pogema_section_enters_the_run_id_only_for_pogema() -> None:
     before = tiny("d2cbrl").to_dict()
     del before["env"]["kind"], before["env"]["pogema"]  # a config.json from before they existed
     assert TrainConfig.from_dict(before).run_id() == tiny("d2cbrl").run_id()
-    if not HAS_POGEMA:
-        pytest.skip("building a POGEMA config needs the pogema extra")
     shared = tiny("d2cbrl", **POGEMA, **{"env.pogema.targets": "shared"})
     own = tiny("d2cbrl", **POGEMA)
     assert len({shared.run_id(), own.run_id(), tiny("d2cbrl").run_id()}) == 3
@@ -77,9 +75,26 @@ def test_a_field_of_the_other_kind_in_config_json_is_an_error_naming_it() -> Non
 
 
 @pytest.mark.skipif(HAS_POGEMA, reason="the message for a missing pogema package")
-def test_pogema_without_its_extra_says_how_to_install_it() -> None:
+def test_pogema_without_its_extra_says_how_to_install_it_before_anything_is_written(
+    tmp_path: Path,
+) -> None:
+    from d2cbrl.experiments import SerialExecutor, run_sweep
+    from d2cbrl.training import train
+
+    # A POGEMA config is checked without the package (so that its committed runs report
+    # anywhere): its rules still hold, and training asks for the package first.
+    config = TrainConfig().replace(**{"env.kind": "pogema", "env.pogema.targets": "shared"})
+    assert TrainConfig.from_dict(config.to_dict()) == config
+    with pytest.raises(ValueError, match="view_size must be odd"):
+        config.replace(**{"env.view_size": 8})
     with pytest.raises(ValueError, match=r"pip install 'd2cbrl\[pogema\]'"):
-        TrainConfig().replace(**{"env.kind": "pogema"})
+        train(config, out_dir=tmp_path)
+    from d2cbrl.catalog import RunSpec
+
+    spec = RunSpec("exp-x", "quick", {}, config)
+    with pytest.raises(ValueError, match=r"pip install 'd2cbrl\[pogema\]'"):
+        run_sweep([spec], tmp_path, executor=SerialExecutor(), progress=False)
+    assert not any(tmp_path.iterdir())
 
 
 @pytest.mark.parametrize(

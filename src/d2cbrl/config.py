@@ -250,11 +250,16 @@ class EnvConfig(_Validated):
                     "in env.pogema)"
                 )
         # The environment owns its own rules (odd view, free cells, …): ask it, so the two
-        # never disagree. Building one is cheap and draws nothing.
-        from d2cbrl.env import make_env
+        # never disagree. Building one is cheap and draws nothing. POGEMA's adapter checks
+        # every rule before it asks for the package, so a config (and a committed POGEMA run's
+        # config.json, read by the report) is valid where the package is missing; training
+        # asks for the package before it writes anything (d2cbrl.runs.prepare_process).
+        from d2cbrl.env import PogemaMissingError, make_env
 
         try:
             make_env(self)
+        except PogemaMissingError:
+            pass
         except ValueError as error:
             raise ValueError(f"env: {error}") from None
 

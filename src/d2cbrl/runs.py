@@ -29,6 +29,7 @@ import torch
 from d2cbrl import episodes, kernels
 from d2cbrl.checkpoint import load_checkpoint, save_checkpoint
 from d2cbrl.config import TrainConfig
+from d2cbrl.env import require_packages
 from d2cbrl.io import atomic_write_json, read_json, run_folder_lock
 from d2cbrl.learners import Learner, make_learner
 from d2cbrl.monitor import require_tensorboard
@@ -252,11 +253,13 @@ def check_run_options(
 def prepare_process(
     configs: Sequence[TrainConfig], threads: int | None, *, tensorboard: bool
 ) -> None:
-    """Before anything is written: the tensorboard package (if asked for), the CPU kernels
-    torch runs (one setting for the process), the thread count, a device for each config
-    (one this machine lacks fails here)."""
+    """Before anything is written: the tensorboard package (if asked for), the pogema package
+    (for a config on POGEMA's maps), the CPU kernels torch runs (one setting for the process),
+    the thread count, a device for each config (one this machine lacks fails here)."""
     if tensorboard:
         require_tensorboard()
+    for config in configs:
+        require_packages(config.env)
     if len({config.native_kernels for config in configs}) > 1:
         raise ValueError("configs of train_many share one process: mixed native_kernels")
     if configs:  # other kernels than asked for: fail before writing

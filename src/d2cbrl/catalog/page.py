@@ -227,10 +227,13 @@ class DecayLevelsTable:
 @dataclass(frozen=True)
 class ImprovementTable:
     """The probability of improvement of D²CBRL-DQN over each other learner of the same
-    setting (:attr:`Page.settings`), and over all settings."""
+    setting (:attr:`Page.settings`), and over all settings. ``where``: only the conditions
+    that match it; ``overall_only``: only the rows over all settings."""
 
     name: str
     title: str
+    where: Match = field(default_factory=dict)
+    overall_only: bool = False
 
 
 TableEntry: TypeAlias = MetricsTable | ClaimsTable | Fig6Table | DecayLevelsTable | ImprovementTable
@@ -346,7 +349,9 @@ class Page:
     and Fig. 3"; empty beyond the paper) and ``artefacts`` by file stem, as ``sweep.json``
     records them. ``settings``: the config fields that make a setting (the probability of
     improvement compares within one; the panel figures draw one each). ``readme_metrics``: the
-    columns a study's README table adds to the common ones (None: no README table).
+    columns a study's README table adds to the common ones (None: no README table);
+    ``readme_tables``: declared tables that ``readme_tables.md`` also holds as blocks (the
+    table's name with ``-`` for ``_``, then the profile: ``exp-pogema-poi-per-agent-quick``).
     """
 
     title: str
@@ -356,6 +361,7 @@ class Page:
     tables: tuple[TableEntry, ...] = ()
     figures: tuple[FigureEntry, ...] = ()
     readme_metrics: tuple[str, ...] | None = None
+    readme_tables: tuple[str, ...] = ()
 
     def table(self, name: str) -> TableEntry:
         """The declared table called ``name``; ValueError naming the declared ones otherwise."""

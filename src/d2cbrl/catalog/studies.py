@@ -23,9 +23,13 @@ study                       grid (paper profile)                            repo
                                                                             per N
 ``exp-shifts``              the three learners × the four shift schedules;  P(better), a panel
                             60 runs                                         per schedule
+``exp-pogema``              exp-sharing's six learners × targets ∈          P(better), ISR, CSR,
+                            {shared, per_agent} × N ∈ {2, 8} on POGEMA's    SoC, makespan, a
+                            random 32×32 maps (density 0.3, a new map every panel per setting
+                            100 episodes); 500 ep × 5 seeds = 120 runs
 ==========================  ==============================================  ==================
 
-All but ``readings-coords`` and ``exp-sharing`` run on Experiment 1's no-coordinates profiles
+All but ``readings-coords``, ``exp-sharing`` and ``exp-pogema`` run on Experiment 1's no-coordinates profiles
 (the paper's harder setting, and Experiment 2's). The readings' (collision=stay, ε_d=1.5) is
 Experiment 1 itself.
 """
@@ -49,7 +53,7 @@ from d2cbrl.catalog.page import (
     SettingPanels,
 )
 from d2cbrl.catalog.paper_experiments import PAPER_EXPERIMENTS
-from d2cbrl.catalog.profiles import PAPER_LEARNERS, QUICK_EXP12, SMOKE_EXP12
+from d2cbrl.catalog.profiles import PAPER_LEARNERS, QUICK_EXP12, SMOKE_EXP12, SMOKE_NETWORK
 from d2cbrl.config import SHIFT_SCHEDULES
 
 __all__ = ["IMPROVEMENT_TITLE", "STUDIES"]
@@ -330,4 +334,119 @@ STUDIES["exp-shifts"] = Experiment(
     axes=(PAPER_LEARNERS, Axis("shift_schedule", "env.shift_schedule", SHIFT_SCHEDULES)),
     profiles=_NOCOORDS,
     page=_per_setting_page("exp-shifts", "Kinds of shift", ("env.shift_schedule",)),
+)
+
+
+# POGEMA's maps (d2cbrl.env.pogema): does case sharing still help on the benchmark of the field,
+# with each agent its own goal? exp-sharing's six learners, the shared target (the paper's task)
+# and per-agent targets (POGEMA's), N ∈ {2, 8}.
+#
+# Paper profile: POGEMA's random maps at the size its own benchmarks start from, 32×32 with
+# obstacle density 0.3 (POGEMA's default GridConfig density; a maze-like map where detours
+# matter, unlike ShiftGrid's 2 % of cells), a new map (starts and targets with it) every 100
+# episodes as in the paper, the paper's 500 episodes, horizon, rewards and network; one update
+# per agent and step (Algorithm 1).
+#
+# Quick profile, sized to ~3,000 CPU-seconds for all 72 runs on this project's 2-core machine
+# (one run measured first): 16×16 maps at the same density (half the side, as the other quick
+# profiles halve G), POGEMA's own default horizon of 64 steps, 90 episodes with a new map every
+# 30 (two shifts, so that recovery is measured twice per run; ε decays as in Experiment 1's
+# quick profile, reaching the paper's value just before the first shift), three seeds (so that
+# claims get verdicts). At N = 8 the agents update every 4th step (dqn.train_frequency = 4):
+# the team then makes as many updates per step as at N = 2 (one run with one update per step
+# costs ~3.5× more, 135 vs 38 CPU-s for 5,760 steps), so the N = 8 cells compare the learners
+# at a quarter of Algorithm 1's updates per agent.
+_POGEMA_TARGETS = Axis("targets", "env.pogema.targets", ("shared", "per_agent"))
+
+
+def _pogema_teams(train_frequency_at_8: int) -> Variants:
+    """N ∈ {2, 8}; at N = 8 with ``train_frequency_at_8`` environment steps per update."""
+    eight: dict[str, Any] = {"env.n_agents": 8}
+    if train_frequency_at_8 != 1:
+        eight["dqn.train_frequency"] = train_frequency_at_8
+    return Variants("n_agents", (Variant("N=2", {"env.n_agents": 2}), Variant("N=8", eight)))
+
+
+POGEMA_PAPER = {"episodes": 500, "env.kind": "pogema"}  # the defaults: 32×32, 0.3, n = 100
+POGEMA_QUICK = {
+    "episodes": 90,
+    "env.kind": "pogema",
+    "env.shift_every": 30,
+    "env.pogema.height": 16,
+    "env.pogema.width": 16,
+    "env.max_steps": 64,
+    "exploration.decay": 0.95 ** (100 / 30),
+}
+POGEMA_SMOKE = {
+    "episodes": 4,
+    "env.kind": "pogema",
+    "env.shift_every": 2,
+    "env.pogema.height": 8,
+    "env.pogema.width": 8,
+    "env.max_steps": 16,
+    "exploration.decay": 0.95 ** (100 / 2),
+    **SMOKE_NETWORK,
+}
+_POGEMA_METRICS = (
+    "success_rate",
+    "isr",
+    "csr",
+    "sum_of_costs",
+    "makespan",
+    "conflicts",
+    "average_reward",
+    "recovery_after_shift",
+)
+STUDIES["exp-pogema"] = Experiment(
+    name="exp-pogema",
+    description="POGEMA's random maps (32×32, density 0.3, a new map every 100 episodes): "
+    "which sharing helps with a shared target and with per-agent targets, N ∈ {2, 8}",
+    axes=(_SHARING_LEARNERS, _POGEMA_TARGETS, _pogema_teams(1)),
+    profiles={
+        "paper": Scale(5, POGEMA_PAPER),
+        "quick": Scale(3, POGEMA_QUICK, {"n_agents": _pogema_teams(4).values}),
+        "smoke": Scale(1, POGEMA_SMOKE),
+    },
+    page=Page(
+        title="POGEMA maps: shared and per-agent targets (beyond the paper)",
+        settings=("env.pogema.targets", "env.n_agents"),
+        tables=(
+            MetricsTable(
+                "exp_pogema_table",
+                "`exp-pogema`: the paper's metrics and POGEMA's on its random maps",
+                _POGEMA_METRICS,
+                notes=(
+                    "ISR: the share of the team that reached its goal in an episode, CSR: 1 "
+                    "when all of it did, SoC: the sum of the agents' episode lengths (an agent "
+                    "that reaches its goal leaves, POGEMA's on_target=finish), makespan: the "
+                    "longest; per run the mean over episodes. Every episode has a row per agent, "
+                    "so a run's mean ISR is its success rate. Conflicts: moves blocked by "
+                    "another agent, per agent and episode.",
+                ),
+            ),
+            ImprovementTable("exp_pogema_poi", IMPROVEMENT_TITLE),
+            ImprovementTable(
+                "exp_pogema_poi_per_agent",
+                "Probability of improvement of D²CBRL-DQN over each learner with per-agent "
+                "targets, over both team sizes",
+                where={"env.pogema.targets": "per_agent"},
+                overall_only=True,
+            ),
+        ),
+        figures=tuple(
+            SettingPanels(
+                f"exp_pogema_{stem}",
+                column,
+                caption=f"exp-pogema: {what} per episode, a panel per setting",
+                title=f"exp-pogema — {what} per episode",
+                ylabel=ylabel,
+            )
+            for stem, column, what, ylabel in (
+                ("success", "success", "success rate", "Success rate"),
+                ("reward", "return", "average reward", "Average reward"),
+            )
+        ),
+        readme_metrics=("csr", "sum_of_costs", "makespan"),
+        readme_tables=("exp_pogema_poi_per_agent",),
+    ),
 )

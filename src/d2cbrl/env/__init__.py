@@ -7,11 +7,12 @@ gridworld with episodic distributional shift.
 - :mod:`~d2cbrl.env.layouts`: :class:`Layout`, the seeded layout streams and shift schedules.
 - :mod:`~d2cbrl.env.shift_grid`: :class:`ShiftGrid`, the PettingZoo ``ParallelEnv`` (env card).
 - :mod:`~d2cbrl.env.render`: RGB / text frames, GIFs of episodes.
-- :mod:`~d2cbrl.env.factory`: :func:`make_env`, the environment of a run's ``config.env``.
+- :mod:`~d2cbrl.env.factory`: :func:`make_env`, the environment of a run's ``config.env``, and
+  :func:`require_packages`, the packages it needs.
 """
 
 from d2cbrl.env.core import Action, ViewChannel
-from d2cbrl.env.factory import make_env, shift_grid_arguments
+from d2cbrl.env.factory import PogemaMissingError, make_env, require_packages, shift_grid_arguments
 from d2cbrl.env.layouts import (
     DriftObstacles,
     FullResample,
@@ -34,6 +35,7 @@ __all__ = [
     "Layout",
     "LayoutSpec",
     "ObstaclesOnly",
+    "PogemaMissingError",
     "ShiftGrid",
     "ShiftSchedule",
     "TargetOnly",
@@ -42,6 +44,7 @@ __all__ = [
     "make_env",
     "protocol_test",
     "random_policy",
+    "require_packages",
     "rollout_frames",
     "shift_grid_arguments",
     "write_gif",

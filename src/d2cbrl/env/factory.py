@@ -11,7 +11,12 @@ from d2cbrl.env.shift_grid import ShiftGrid
 if TYPE_CHECKING:  # the config tree imports this package lazily; no import cycle at run time
     from d2cbrl.config import EnvConfig
 
-__all__ = ["make_env", "shift_grid_arguments"]
+__all__ = ["PogemaMissingError", "make_env", "require_packages", "shift_grid_arguments"]
+
+
+class PogemaMissingError(ValueError):
+    """``env.kind=pogema`` where the pogema package (the ``pogema`` extra) is not installed."""
+
 
 # EnvConfig fields that are not ShiftGrid arguments.
 _NOT_SHIFT_GRID = ("kind", "pogema")
@@ -27,6 +32,15 @@ def make_env(config: EnvConfig, render_mode: str | None = None) -> EpisodicGridE
 
         return PogemaEnv.from_config(config, render_mode=render_mode)
     return ShiftGrid(**shift_grid_arguments(config), render_mode=render_mode)
+
+
+def require_packages(config: EnvConfig) -> None:
+    """The packages the environment of ``config`` needs, imported (:class:`PogemaMissingError`,
+    saying how to install it, for POGEMA without its package); nothing for ShiftGrid."""
+    if config.kind == "pogema":
+        from d2cbrl.env.pogema import require_pogema
+
+        require_pogema()
 
 
 def shift_grid_arguments(config: EnvConfig) -> dict[str, Any]:

@@ -66,6 +66,7 @@ from pettingzoo import ParallelEnv
 
 from d2cbrl.checks import as_int, is_int
 from d2cbrl.env.core import bfs_distances
+from d2cbrl.env.factory import PogemaMissingError
 from d2cbrl.env.layouts import ENV_STREAM
 from d2cbrl.env.protocol import Observation
 
@@ -101,14 +102,15 @@ class _Pogema:
 
 
 def require_pogema() -> _Pogema:
-    """The pogema package's parts; ValueError saying how to install it when it is missing."""
+    """The pogema package's parts; :class:`PogemaMissingError` saying how to install it when
+    it is missing."""
     try:
         from pogema import GridConfig
         from pogema.generator import generate_obstacles
         from pogema.grid import Grid
         from pogema.integrations.pettingzoo import parallel_env
     except ImportError as error:
-        raise ValueError(
+        raise PogemaMissingError(
             "env.kind=pogema needs the pogema package: pip install 'd2cbrl[pogema]' "
             f"(pogema 1.4.0 needs Python < 3.13) — {error}"
         ) from None
@@ -177,7 +179,6 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
         reward: str = "paper",
         render_mode: str | None = None,
     ) -> None:
-        self._pogema = require_pogema()
         self.n_agents = as_int(n_agents, "n_agents", minimum=1)
         self.view_size = as_int(view_size, "view_size", minimum=3)
         if self.view_size % 2 == 0:
@@ -220,6 +221,9 @@ class PogemaEnv(ParallelEnv[str, Observation, int]):
                 f"draws text frames only), got {render_mode!r}"
             )
         self.render_mode = render_mode
+        # Asked for after every argument is checked, so that a config can be checked (and a
+        # POGEMA run's config.json read) where the package is missing (see EnvConfig).
+        self._pogema = require_pogema()
 
         self.possible_agents = [f"agent_{i}" for i in range(self.n_agents)]
         self.agents: list[str] = []

@@ -41,6 +41,7 @@ from typing import Any, NamedTuple
 from d2cbrl import lockstep, timings, training
 from d2cbrl.catalog import ALL_EXPERIMENTS, RunSpec
 from d2cbrl.config import TrainConfig
+from d2cbrl.env import require_packages
 from d2cbrl.episodes import episodes_file
 from d2cbrl.experiments.executors import Executor, SerialExecutor
 from d2cbrl.experiments.outcomes import RunGroup, RunOutcome, SweepResult
@@ -342,6 +343,8 @@ def run_sweep(
     boards = None if tensorboard is None else Path(tensorboard)
     if boards is not None:
         require_tensorboard()
+    for config in {run.config.env for run in runs}:  # e.g. the pogema package, where it runs
+        require_packages(config)
     documents = _sweep_documents(out_dir, runs)  # validates before anything is written
     connect = getattr(executor, "connect", None)
     if callable(connect):
