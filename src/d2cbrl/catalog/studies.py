@@ -29,9 +29,9 @@ study                       grid (paper profile)                            repo
                             100 episodes); 500 ep × 5 seeds = 120 runs
 ==========================  ==============================================  ==================
 
-All but ``readings-coords``, ``exp-sharing`` and ``exp-pogema`` run on Experiment 1's no-coordinates profiles
-(the paper's harder setting, and Experiment 2's). The readings' (collision=stay, ε_d=1.5) is
-Experiment 1 itself.
+All but ``readings-coords``, ``exp-sharing`` and ``exp-pogema`` run on Experiment 1's
+no-coordinates profiles (the paper's harder setting, and Experiment 2's). The readings'
+(collision=stay, ε_d=1.5) is Experiment 1 itself.
 """
 
 from __future__ import annotations
