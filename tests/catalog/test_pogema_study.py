@@ -53,10 +53,10 @@ def test_the_quick_profile_updates_every_4th_step_at_n_8_only() -> None:
     for run in runs:
         c = run.config
         assert (c.env.pogema.height, c.episodes, c.env.shift_every, c.env.max_steps) == (
-            16,
-            90,
+            12,
+            60,
             30,
-            64,
+            48,
         )
         assert c.dqn.train_frequency == (4 if c.env.n_agents == 8 else 1)
         # ε reaches the paper's value just before the first shift, as in the other quick rows

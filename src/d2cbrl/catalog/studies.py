@@ -347,15 +347,17 @@ STUDIES["exp-shifts"] = Experiment(
 # episodes as in the paper, the paper's 500 episodes, horizon, rewards and network; one update
 # per agent and step (Algorithm 1).
 #
-# Quick profile, sized to ~3,000 CPU-seconds for all 72 runs on this project's 2-core machine
-# (one run measured first): 16×16 maps at the same density (half the side, as the other quick
-# profiles halve G), POGEMA's own default horizon of 64 steps, 90 episodes with a new map every
-# 30 (two shifts, so that recovery is measured twice per run; ε decays as in Experiment 1's
-# quick profile, reaching the paper's value just before the first shift), three seeds (so that
-# claims get verdicts). At N = 8 the agents update every 4th step (dqn.train_frequency = 4):
-# the team then makes as many updates per step as at N = 2 (one run with one update per step
-# costs ~3.5× more, 135 vs 38 CPU-s for 5,760 steps), so the N = 8 cells compare the learners
-# at a quarter of Algorithm 1's updates per agent.
+# Quick profile, sized to at most ~3,000 CPU-seconds for all 72 runs on this project's 2-core
+# machine, and to finish in about an hour there while other jobs share it. Measured first: one
+# N = 8 run on 16×16 maps, 90 episodes of POGEMA's default 64-step horizon, costs 135 CPU-s
+# with one update per agent and step, 38–40 with one every 4th step (N = 2: 48), ~2,800 for the
+# study — too long beside the other jobs. So: 12×12 maps at the same density, a 48-step
+# horizon (four times the side), 60 episodes with a new map every
+# 30 (one shift, measured per agent; ε decays as in Experiment 1's quick profile, reaching the
+# paper's value just before the shift), three seeds (so that claims get verdicts). At N = 8
+# the agents update every 4th step (dqn.train_frequency = 4): the team then makes as many
+# updates per step as at N = 2, so the N = 8 cells compare the learners at a quarter of
+# Algorithm 1's updates per agent.
 _POGEMA_TARGETS = Axis("targets", "env.pogema.targets", ("shared", "per_agent"))
 
 
@@ -369,12 +371,12 @@ def _pogema_teams(train_frequency_at_8: int) -> Variants:
 
 POGEMA_PAPER = {"episodes": 500, "env.kind": "pogema"}  # the defaults: 32×32, 0.3, n = 100
 POGEMA_QUICK = {
-    "episodes": 90,
+    "episodes": 60,
     "env.kind": "pogema",
     "env.shift_every": 30,
-    "env.pogema.height": 16,
-    "env.pogema.width": 16,
-    "env.max_steps": 64,
+    "env.pogema.height": 12,
+    "env.pogema.width": 12,
+    "env.max_steps": 48,
     "exploration.decay": 0.95 ** (100 / 30),
 }
 POGEMA_SMOKE = {

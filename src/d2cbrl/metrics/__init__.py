@@ -23,6 +23,10 @@ metric                           definition (per run)
 :func:`stored_cases_team`        mean number of cases the whole team holds, over episodes
 ===============================  ===========================================================
 
+POGEMA's benchmark metrics per episode (:mod:`.benchmark`): :func:`isr`, :func:`csr`,
+:func:`sum_of_costs`, :func:`makespan`, their means over a run (:func:`average_benchmark`), and
+:func:`conflicts_per_agent_episode`.
+
 Over seeds: :func:`mean_std` (the paper's "±"), :func:`iqm` and :func:`bootstrap_ci`
 (rliable's interquartile mean, ``scipy.stats.trim_mean``, with a percentile-bootstrap
 confidence interval, ``scipy.stats.bootstrap``); between two conditions,
@@ -32,9 +36,9 @@ confidence interval, ``scipy.stats.bootstrap``); between two conditions,
 Spearman's ρ).
 
 Modules: :mod:`.per_run` (the paper's per-run metrics), :mod:`.after_shift` (adaptation after
-each shift), :mod:`.summary` (``summarize``: all of them, as ``summary.json`` holds them) and
-:mod:`.over_seeds` (statistics over seeds and across settings); every name is importable from
-``d2cbrl.metrics`` itself.
+each shift), :mod:`.benchmark` (POGEMA's), :mod:`.summary` (``summarize``: all of them, as
+``summary.json`` holds them) and :mod:`.over_seeds` (statistics over seeds and across
+settings); every name is importable from ``d2cbrl.metrics`` itself.
 
 Every metric takes a table as rows, as columns or as validated :class:`~d2cbrl.episodes.Episodes`;
 it is validated once (:func:`~d2cbrl.episodes.check_table`), and :func:`summarize` hands the
@@ -64,6 +68,15 @@ from d2cbrl.metrics.after_shift import (
     post_shift_anatomy,
     recovery_after_shift,
     shift_means,
+)
+from d2cbrl.metrics.benchmark import (
+    BenchmarkSummary,
+    average_benchmark,
+    conflicts_per_agent_episode,
+    csr,
+    isr,
+    makespan,
+    sum_of_costs,
 )
 from d2cbrl.metrics.over_seeds import (
     SeedAggregate,
@@ -106,6 +119,7 @@ __all__ = [
     "RECOVERY_WINDOW",
     "Adaptation",
     "AdaptationSummary",
+    "BenchmarkSummary",
     "Convergence",
     "ConvergenceSummary",
     "PostShift",
@@ -119,6 +133,7 @@ __all__ = [
     "adaptation_after_shift",
     "aggregate_over_seeds",
     "average_adaptation_after_shift",
+    "average_benchmark",
     "average_episode_length",
     "average_post_shift_anatomy",
     "average_probability_of_improvement",
@@ -128,7 +143,11 @@ __all__ = [
     "average_steps_to_convergence",
     "bootstrap_ci",
     "by_episode_after_shift",
+    "conflicts_per_agent_episode",
+    "csr",
     "iqm",
+    "isr",
+    "makespan",
     "mean_std",
     "paired_bootstrap_ci",
     "per_agent_average_reward",
@@ -144,6 +163,7 @@ __all__ = [
     "stored_cases",
     "stored_cases_team",
     "success_rate",
+    "sum_of_costs",
     "summarize",
     "total_steps",
     "trim_mean",

@@ -86,6 +86,7 @@ def paper_order(config: TrainConfig) -> tuple[Any, ...]:
 # The fields a label names first (in this order, where they vary), and how.
 _LABEL_FIELDS: dict[str, Callable[[Any], str]] = {
     "env.global_coords": lambda v: "coords" if v else "no coords",
+    "env.pogema.targets": lambda v: "per-agent targets" if v == "per_agent" else "shared target",
     "env.n_agents": lambda v: f"N={v}",
     "env.grid_size": lambda v: f"G={v}",
     "cbr.delta_zero": lambda v: f"δ⁰={v:g}",

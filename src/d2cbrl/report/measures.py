@@ -70,6 +70,19 @@ def _post_shift_case_share(run: Run) -> float | None:
     return None if value is None else 100.0 * value
 
 
+def _benchmark(field: str, scale: float = 1.0) -> Callable[[Run], float | None]:
+    """A POGEMA benchmark metric of the run (:func:`d2cbrl.metrics.average_benchmark`)."""
+
+    def value(run: Run) -> float | None:
+        return getattr(metrics.average_benchmark(run.table), field) * scale
+
+    return value
+
+
+def _conflicts(run: Run) -> float | None:
+    return metrics.conflicts_per_agent_episode(run.table)
+
+
 def _case_kib(run: Run) -> float:
     """KiB of one case of this run (:func:`d2cbrl.cbr.case_bytes`)."""
     env = run.config.env
@@ -164,6 +177,12 @@ METRICS: dict[str, Metric] = {
             1,
             _post_shift_case_share,
         ),
+        # POGEMA's benchmark metrics (d2cbrl.metrics.benchmark), in percent as success is.
+        Metric("isr", "ISR (%)", "%", 2, _benchmark("isr", 100.0)),
+        Metric("csr", "CSR (%)", "%", 2, _benchmark("csr", 100.0)),
+        Metric("sum_of_costs", "SoC (steps)", "steps", 1, _benchmark("sum_of_costs")),
+        Metric("makespan", "Makespan (steps)", "steps", 1, _benchmark("makespan")),
+        Metric("conflicts", "Conflicts / agent-episode", "conflicts", 2, _conflicts),
     )
 }
 

@@ -119,7 +119,14 @@ def make_table(
     if isinstance(entry, DecayLevelsTable):
         return decay_levels_table(entry, experiment, found)
     if isinstance(entry, ImprovementTable):
-        return improvement_table(experiment, entry.name, entry.title, within=settings)
+        return improvement_table(
+            experiment,
+            entry.name,
+            entry.title,
+            within=settings,
+            where=entry.where,
+            overall_only=entry.overall_only,
+        )
     raise TypeError(f"no table is made from a {type(entry).__name__}")
 
 
@@ -143,8 +150,9 @@ def table(
 
 
 def improvement_entry(page: Page) -> ImprovementTable | None:
-    """The page's probability-of-improvement table, if it declares one."""
-    return next((t for t in page.tables if isinstance(t, ImprovementTable)), None)
+    """The page's probability-of-improvement table over all its conditions, if it declares
+    one."""
+    return next((t for t in page.tables if isinstance(t, ImprovementTable) and not t.where), None)
 
 
 # -- figures -----------------------------------------------------------------------------------

@@ -10,7 +10,9 @@ table, ``table1-claims-<profile>`` / ``table2-claims-<profile>`` for the claims 
 ``fig5-levels-<profile>`` for its δ⁰ beside Experiment 1's (where the folder has both),
 ``fig6-<profile>`` / ``fig6-claims-<profile>`` for Experiment 3's (Fig. 6),
 ``<study>-<profile>`` for each study beyond the paper (:data:`STUDIES`; one row per condition)
-and ``<study>-poi-<profile>`` for its probabilities of improvement where it has them, and
+and ``<study>-poi-<profile>`` for its probabilities of improvement where it has them, a block
+per table its page names in :attr:`~d2cbrl.catalog.page.Page.readme_tables`
+(``exp_pogema_poi_per_agent`` → ``exp-pogema-poi-per-agent-<profile>``), and
 ``timings-<profile>`` for the training times (:mod:`.timing`) where the folder has them.
 """
 
@@ -94,6 +96,11 @@ def blocks(
                 poi = built.get(improvement.name) or page.table(study, improvement.name)
                 assert poi is not None  # a probability-of-improvement table always has rows
                 found[f"{name}-poi{_suffix([study])}"] = render_markdown(poi, title=False)
+            for table_name in declared.readme_tables:  # the tables a README quotes whole
+                made = built.get(table_name) or page.table(study, table_name)
+                if made is not None:
+                    key = f"{table_name.replace('_', '-')}{_suffix([study])}"
+                    found[key] = render_markdown(made, title=False)
     timed = built.get("timings")
     if timed is None and timing.has_timings(experiments):
         timed = timing.timing_table(experiments)

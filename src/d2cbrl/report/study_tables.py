@@ -13,8 +13,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from d2cbrl import metrics
+from d2cbrl.catalog.page import Match
 from d2cbrl.report.cells import CSV_COLUMNS, DASH, data_row, mean_std_text, num, seed_count
-from d2cbrl.report.conditions import Condition, ExperimentResults, algo_label
+from d2cbrl.report.conditions import Condition, ExperimentResults, algo_label, matches
 from d2cbrl.report.measures import ADAPTATION_METRICS, IMPROVEMENT_METRICS, METRICS, Metric
 from d2cbrl.report.paper_tables import CASE_LEARNERS
 from d2cbrl.report.stats import BOOTSTRAP_RESAMPLES, aggregate, bootstrap_rng
@@ -33,11 +34,13 @@ _SETTING_TEXT: dict[str, Callable[[object], str]] = {
     "env.global_coords": lambda v: "coords" if v else "no coords",
     "env.n_agents": lambda v: f"N={v}",
     "env.shift_schedule": lambda v: str(v).replace("_", " "),
+    "env.pogema.targets": lambda v: "per-agent targets" if v == "per_agent" else "shared target",
 }
 
 
 def _setting_text(field: str, value: object) -> str:
-    """``no coords``, ``N=4``, ``target only``; other fields as ``field=value``."""
+    """``no coords``, ``N=4``, ``target only``, ``per-agent targets``; other fields as
+    ``field=value``."""
     text = _SETTING_TEXT.get(field)
     return f"{field}={value}" if text is None else text(value)
 
@@ -75,14 +78,19 @@ def improvement_table(
     *,
     algo: str = "d2cbrl",
     within: Sequence[str] = ("env.global_coords", "env.n_agents"),
+    where: Match | None = None,
+    overall_only: bool = False,
 ) -> Table:
     """The probability of improvement of ``algo`` (with sharing) over each other condition
     with the same values of the ``within`` fields (rliable's P(X > Y) over seeds, with a 95 %
     percentile-bootstrap CI), on :data:`IMPROVEMENT_METRICS`; where there are several
     settings, also over all of them per other learner (rliable's average probability of
-    improvement over tasks, the bootstrap stratified by setting)."""
+    improvement over tasks, the bootstrap stratified by setting). ``where``: only the
+    conditions that match it; ``overall_only``: only the rows over all settings."""
     groups: dict[tuple[object, ...], list[Condition]] = {}
     for condition in experiment.conditions:
+        if where and not matches(condition, where):
+            continue
         groups.setdefault(tuple(condition.value(f) for f in within), []).append(condition)
     header = ["Setting", f"{algo_label(algo)} vs.", "Seeds"]
     header += [f"P(better): {METRICS[m].label}" for m in IMPROVEMENT_METRICS]
@@ -98,12 +106,15 @@ def improvement_table(
             continue
         settings += 1
         setting = ", ".join(_setting_text(f, v) for f, v in zip(within, key, strict=True))
-        starts.append(len(rows))
+        if not overall_only:
+            starts.append(len(rows))
         for other in conditions:
             if other is mine[0]:
                 continue
             versus = algo_label(other.algo, other.sharing)
             across.setdefault(versus, []).append((mine[0], other))
+            if overall_only:
+                continue
             cells = [_improvement_cell(METRICS[m], [(mine[0], other)]) for m in IMPROVEMENT_METRICS]
             seeds = f"{len(mine[0].runs)} vs {len(other.runs)}"
             rows.append((setting, versus, seeds, *(c[0] for c in cells)))
