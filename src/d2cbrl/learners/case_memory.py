@@ -25,7 +25,17 @@ from __future__ import annotations
 from collections.abc import Collection, Sequence
 from typing import Any, Protocol
 
-from d2cbrl.cbr import Case, CaseBase, OthersTCB, OwnTCB, merge_temporary
+from d2cbrl.cbr import (
+    Case,
+    CaseBase,
+    Interference,
+    OthersTCB,
+    OwnTCB,
+    distributed_interference,
+    merge_temporary,
+    no_interference,
+    shared_base_interference,
+)
 from d2cbrl.config import CBRConfig
 
 
@@ -64,6 +74,17 @@ class CaseMemory(Protocol):
     ) -> None:
         """Revise (Eq. 6) then Retain (Eq. 7), after each episode; ``distrusted`` (per agent,
         or empty: none) are revised for their agent as reused in a failed episode."""
+        ...
+
+    def interference(
+        self,
+        reused: Sequence[set[bytes]],
+        success: Sequence[bool],
+        distrusted: Sequence[Collection[bytes]] = (),
+    ) -> Interference:
+        """What the coming Revise does to each agent's reused cases through the other agents'
+        outcomes (:mod:`d2cbrl.cbr.interference`); call before :meth:`end_episode`, with the
+        same ``distrusted``."""
         ...
 
     def state_dict(self) -> dict[str, Any]:
@@ -116,6 +137,15 @@ class NoCaseMemory:
         distrusted: Sequence[Collection[bytes]] = (),
     ) -> None:
         """Nothing to revise or retain."""
+
+    def interference(
+        self,
+        reused: Sequence[set[bytes]],
+        success: Sequence[bool],
+        distrusted: Sequence[Collection[bytes]] = (),
+    ) -> Interference:
+        """None: there are no cases."""
+        return no_interference(len(success))
 
     def state_dict(self) -> dict[str, Any]:
         """No state."""
@@ -179,6 +209,15 @@ class SharedCaseMemory:
             )
         self.case_base.retain(candidates)
 
+    def interference(
+        self,
+        reused: Sequence[set[bytes]],
+        success: Sequence[bool],
+        distrusted: Sequence[Collection[bytes]] = (),
+    ) -> Interference:
+        """Every agent's outcome revises the one base: interference on the reused case itself."""
+        return shared_base_interference(self.case_base, reused, success, distrusted)
+
     def state_dict(self) -> dict[str, Any]:
         """The shared base."""
         return {"shared": self.case_base.state_dict()}
@@ -239,6 +278,15 @@ class DistributedCaseMemory:
                     episode=episode,
                 )
             )
+
+    def interference(
+        self,
+        reused: Sequence[set[bytes]],
+        success: Sequence[bool],
+        distrusted: Sequence[Collection[bytes]] = (),
+    ) -> Interference:
+        """Each base is revised by its owner only: the events counted are on copies."""
+        return distributed_interference(self.case_bases, reused, success, distrusted)
 
     def state_dict(self) -> dict[str, Any]:
         """One entry per agent."""
