@@ -5,14 +5,17 @@ from __future__ import annotations
 
 import pytest
 
+from d2cbrl import metrics
 from d2cbrl.cbr import Case
 from d2cbrl.config import TrainConfig
 from d2cbrl.env import ShiftGrid, shift_grid_arguments
 from d2cbrl.env.core import Action
 from d2cbrl.env.layouts import Layout
+from d2cbrl.episodes import SCHEMAS, project_rows
 from d2cbrl.learners import Branch, Choice, Learner, make_learner, problem_size
 from d2cbrl.runs import run_streams
 from d2cbrl.training import run_episode
+from episode_rows import Row, make_row
 
 # Agent 0 walks right into the target in 4 steps; agent 1 walks right into the wall until the
 # step limit.
@@ -116,3 +119,45 @@ def test_idqn_has_no_interference_whatever_it_is_handed() -> None:
     rows = run_episode(env, learner, 0, reset_seed=0)
     assert [row["success"] for row in rows] == [1, 0]
     assert interference(rows) == [(0, 0, 0.0)] * 2
+
+
+# ---------------------------------------------------------------- the per-run metrics
+
+
+def hand_rows() -> list[Row]:
+    """Two agents, episodes 0–1 on layout 0 and 2–3 on layout 1."""
+    spec = {  # (agent, episode): cases_reused, opposed, decayed, trust, success
+        (0, 0): (2, 1, 0, 0.0, 1),
+        (0, 1): (1, 0, 0, 0.0, 1),
+        (0, 2): (1, 0, 0, 0.0, 1),
+        (0, 3): (1, 0, 2, 0.2, 0),
+        (1, 0): (1, 1, 0, 0.0, 0),
+        (1, 1): (0, 0, 0, 0.0, 0),
+        (1, 2): (1, 0, 1, 0.1, 1),
+        (1, 3): (1, 0, 0, 0.0, 1),
+    }
+    return [
+        make_row(e, a, layout=e // 2, cases_reused=r, cases_opposed=o, cases_decayed_in_use=d,
+                 trust_interference=t, success=s)
+        for (a, e), (r, o, d, t, s) in sorted(spec.items(), key=lambda kv: kv[0][::-1])
+    ]  # fmt: skip
+
+
+def test_interference_summary_of_hand_made_rows() -> None:
+    summary = metrics.interference_summary(hand_rows())
+    assert metrics.has_interference(hand_rows()).tolist() == [1, 1, 0, 0, 0, 1, 1, 0]
+    assert summary.reused == 7 / 8 and summary.interfered == 4 / 8
+    assert (summary.opposed, summary.decayed) == (2 / 8, 3 / 8)
+    assert summary.trust_removed == pytest.approx(0.3 / 8)
+    # Reused a case: with interference (0,0) ✓ (1,0) ✗ (1,2) ✓ (0,3) ✗; without ✓ ✓ ✓.
+    assert (summary.success_with, summary.success_without) == (0.5, 1.0)
+    # After a success with cases, the next episode on the same layout: (0,0) with → (0,1) ✓,
+    # (1,2) with → (1,3) ✓, (0,2) without → (0,3) ✗; (0,1) is followed by another layout.
+    assert (summary.next_success_with, summary.next_success_without) == (1.0, 0.0)
+    share, failure = metrics.interference_by_layout(hand_rows())
+    assert share.tolist() == [0.5, 0.5] and failure.tolist() == [0.5, 0.25]
+
+
+def test_interference_metrics_refuse_a_table_written_before_the_columns() -> None:
+    with pytest.raises(ValueError, match="no column 'cases_opposed'"):
+        metrics.interference_summary(project_rows(hand_rows(), SCHEMAS[3]))

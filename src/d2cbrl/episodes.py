@@ -70,14 +70,14 @@ __all__ = [
 #: before the episode's layout began (a stale case: the world it was made in has shifted) and
 #: ``n_case_received`` a case another agent produced; ``stale_cases_held`` and
 #: ``received_cases_held`` count those kinds among the cases the agent can retrieve from at the
-#: episode's end (its own base; for ``dqn_sh_cbr`` the shared one). ``cases_opposed``,
-#: ``cases_decayed_in_use`` and ``trust_interference`` measure what the episode's Revise (Eq. 6) does to the cases the agent
-#: reused through the *other* agents' outcomes (:mod:`d2cbrl.cbr.interference`,
-#: docs/design.md#interference): the reused problems another agent reused with the opposite
-#: outcome; those another agent's success decayed by δ⁰; the trust the others' Revise steps
-#: removed from them (after clipping, summed). For ``d2cbrl`` each base is revised by its owner
-#: only: the two counts are of copies of the problem in other agents' bases, the trust is 0;
-#: for ``idqn`` (and an episode that does not learn) all three are 0.
+#: episode's end (its own base; for ``dqn_sh_cbr`` the shared one).
+#: ``cases_opposed``, ``cases_decayed_in_use`` and ``trust_interference`` measure what the episode's
+#: Revise (Eq. 6) does to the cases the agent reused through the *other* agents' outcomes
+#: (:mod:`d2cbrl.cbr.interference`, docs/design.md#interference): the reused problems another agent
+#: reused with the opposite outcome; those another agent's success decayed by δ⁰; the trust the
+#: others' Revise steps removed from them (after clipping, summed). For ``d2cbrl`` each base is
+#: revised by its owner only: the two counts are of copies of the problem in other agents' bases,
+#: the trust is 0; for ``idqn`` (and an episode that does not learn) all three are 0.
 EPISODE_COLUMNS: tuple[str, ...] = (
     "episode",
     "agent",

@@ -89,3 +89,14 @@ def test_distributed_interference_counts_copies_and_moves_no_trust() -> None:
     # agent 1: agent 0 reused its A; agent 2: agent 0 holds no C.
     assert measured.cases_decayed_in_use.tolist() == [1, 0, 0]
     assert measured.trust_interference.tolist() == [0.0, 0.0, 0.0]
+
+
+def test_a_reused_problem_the_base_does_not_hold_is_skipped_as_revise_skips_it() -> None:
+    base = base_with(A)
+    # Agent 0 "reused" a 1-byte problem (as a scripted test hands it), agent 1 D, which agent
+    # 0's success would decay if the base held it; both agents also reused A with opposite
+    # outcomes, the only interference left.
+    measured = shared_base_interference(base, [{b"\x00", A}, {D, A}], [True, False])
+    assert measured.cases_opposed.tolist() == [1, 1]
+    assert measured.cases_decayed_in_use.tolist() == [0, 0]
+    assert measured.trust_interference.tolist() == [0.3, 0.0]

@@ -85,6 +85,9 @@ def synthetic_rows(
                 r["n_case_received"] = int(r["n_case"]) // 3
                 r["stale_cases_held"] = int(r["case_base_size"]) // 2
                 r["received_cases_held"] = int(r["case_base_size"]) // 3
+                r["cases_opposed"] = 1 - int(r["success"])
+                r["cases_decayed_in_use"] = int(r["layout"]) % 2
+                r["trust_interference"] = 0.1 * r["cases_opposed"]
     if team:
         rows = [{c: r[c] for c in episodes.EPISODE_COLUMNS} for r in rows]
     return rows

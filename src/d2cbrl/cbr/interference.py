@@ -158,7 +158,8 @@ def shared_base_interference(
     trust = {}
     for agent_reused in reused:
         for problem in agent_reused:
-            case = case_base.get(problem)
+            # As Revise, skip a problem the base does not hold (of any size).
+            case = case_base.get(problem) if problem in case_base else None
             if case is not None:
                 trust[problem] = case.trust
     c = case_base.config

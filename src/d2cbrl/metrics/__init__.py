@@ -37,8 +37,9 @@ Spearman's ρ).
 
 Modules: :mod:`.per_run` (the paper's per-run metrics), :mod:`.after_shift` (adaptation after
 each shift), :mod:`.benchmark` (POGEMA's), :mod:`.summary` (``summarize``: all of them, as
-``summary.json`` holds them) and :mod:`.over_seeds` (statistics over seeds and across
-settings); every name is importable from ``d2cbrl.metrics`` itself.
+``summary.json`` holds them), :mod:`.over_seeds` (statistics over seeds and across settings) and
+:mod:`.interference` (what other agents' outcomes do in Revise to the cases an agent reused;
+beyond the paper); every name is importable from ``d2cbrl.metrics`` itself.
 
 Every metric takes a table as rows, as columns or as validated :class:`~d2cbrl.episodes.Episodes`;
 it is validated once (:func:`~d2cbrl.episodes.check_table`), and :func:`summarize` hands the
@@ -78,6 +79,13 @@ from d2cbrl.metrics.benchmark import (
     makespan,
     sum_of_costs,
 )
+from d2cbrl.metrics.interference import (
+    INTERFERENCE_COLUMNS,
+    InterferenceSummary,
+    has_interference,
+    interference_by_layout,
+    interference_summary,
+)
 from d2cbrl.metrics.over_seeds import (
     SeedAggregate,
     SignTest,
@@ -113,6 +121,7 @@ from d2cbrl.metrics.summary import summarize
 
 __all__ = [
     "AUC_EPISODES",
+    "INTERFERENCE_COLUMNS",
     "POST_SHIFT_BINS",
     "POST_SHIFT_EPISODES",
     "RECOVERY_THRESHOLD",
@@ -122,6 +131,7 @@ __all__ = [
     "BenchmarkSummary",
     "Convergence",
     "ConvergenceSummary",
+    "InterferenceSummary",
     "PostShift",
     "PostShiftSummary",
     "Recovery",
@@ -145,6 +155,9 @@ __all__ = [
     "by_episode_after_shift",
     "conflicts_per_agent_episode",
     "csr",
+    "has_interference",
+    "interference_by_layout",
+    "interference_summary",
     "iqm",
     "isr",
     "makespan",

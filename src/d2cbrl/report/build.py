@@ -11,8 +11,10 @@ share from cases), the figure ``<name>_recovery`` of recovery per shift per cond
 (where a learner has cases) the after-shift tables of
 :data:`~d2cbrl.report.study_tables.AFTER_SHIFT_TABLES` — ``<name>_stale_cases`` (collisions on
 a case's action), ``<name>_stale_reuse`` (steps acted on a stale case) and ``<name>_stale_held``
-(stale cases held), by episode after each shift, each where its runs have the column;
-``<name>`` is the experiment's id as a file stem (``exp1_coords``).
+(stale cases held), by episode after each shift, each where its runs have the column; and
+(where such a learner's runs have the interference columns) ``<name>_interference``, how often
+other agents' outcomes move the trust of the cases an agent reused in Revise and whether that
+goes with failure; ``<name>`` is the experiment's id as a file stem (``exp1_coords``).
 
 Tables are written as ``.md``, ``.csv`` and ``.tex``, figures as ``.png`` and ``.pdf``, all
 flat in the output folder beside ``report.md``, and every file atomically. With Experiment 1
@@ -33,6 +35,7 @@ from d2cbrl.catalog.page import MAX_CURVES
 from d2cbrl.io import atomic_write_bytes
 from d2cbrl.report import figures, readme, timing
 from d2cbrl.report.conditions import ExperimentResults, load_results
+from d2cbrl.report.interference import interference_table
 from d2cbrl.report.page import generic_page, make_figures, make_tables, recovery_figure
 from d2cbrl.report.study_tables import AFTER_SHIFT_TABLES, adaptation_table, stale_case_table
 from d2cbrl.report.table import Table, render_csv, render_latex, render_markdown
@@ -213,10 +216,16 @@ def build_report(
             )
             for suffix, column, label, what in AFTER_SHIFT_TABLES
         ]
+        interference = interference_table(
+            e,
+            f"{slug}_interference",
+            f"Interference among agents in Revise ({e.name}; beyond the paper)",
+        )
         for table in [
             *make_tables(page, e, experiments),
             adaptation,
             *(t for t in after_shift if t.rows),
+            *([interference] if interference.rows else []),
         ]:
             sections += _write_table(table, out, written, "###")
             made[table.name] = table
