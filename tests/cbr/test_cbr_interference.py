@@ -100,3 +100,14 @@ def test_a_reused_problem_the_base_does_not_hold_is_skipped_as_revise_skips_it()
     assert measured.cases_opposed.tolist() == [1, 1]
     assert measured.cases_decayed_in_use.tolist() == [0, 0]
     assert measured.trust_interference.tolist() == [0.3, 0.0]
+
+
+def test_under_distrust_a_collided_case_is_judged_as_in_a_failure() -> None:
+    # cbr.on_collision = "distrust": both agents reused A and succeeded, but A's action ran
+    # agent 1 into an obstacle, so agent 1's Revise gives A −δ⁻ (not +δ⁺): opposed, and agent
+    # 0 loses δ⁻ = 0.3 to it; agent 1 loses nothing to agent 0's +δ⁺.
+    measured = shared_base_interference(base_with(A), [{A}, {A}], [True, True], [set(), {A}])
+    assert measured.cases_opposed.tolist() == [1, 1]
+    assert measured.trust_interference.tolist() == [0.3, 0.0]
+    keep = shared_base_interference(base_with(A), [{A}, {A}], [True, True])
+    assert keep.cases_opposed.tolist() == [0, 0] and keep.trust_interference.tolist() == [0, 0]
