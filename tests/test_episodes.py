@@ -272,13 +272,31 @@ def test_the_current_schema_puts_the_added_columns_beside_their_kin() -> None:
     assert (
         EPISODE_COLUMNS.index("team_case_base_size") == EPISODE_COLUMNS.index("case_base_size") + 1
     )
-    assert len(V1_COLUMNS) == 17 and len(EPISODE_COLUMNS) == 24
+    reused = EPISODE_COLUMNS.index("cases_reused")
+    assert EPISODE_COLUMNS[reused + 1 : reused + 4] == (
+        "cases_opposed",
+        "cases_decayed_in_use",
+        "trust_interference",
+    )
+    assert len(V1_COLUMNS) == 17 and len(EPISODE_COLUMNS) == 27
 
 
 def test_every_schema_is_the_first_plus_the_additions_up_to_one() -> None:
     assert SCHEMAS[0] == V1_COLUMNS and SCHEMAS[-1] == EPISODE_COLUMNS
-    assert [len(s) for s in SCHEMAS] == [17, 19, 20, 24]
+    assert [len(s) for s in SCHEMAS] == [17, 19, 20, 24, 27]
     assert "conflicts" not in SCHEMAS[1] and "case_collisions" in SCHEMAS[1]
+    assert "trust_interference" not in SCHEMAS[3] and "n_case_stale" in SCHEMAS[3]
+
+
+def test_trust_interference_is_written_as_a_real_number_the_counts_as_integers(
+    tmp_path: Path,
+) -> None:
+    rows = [make_row(0, 0, cases_opposed=2, cases_decayed_in_use=1, trust_interference=0.3),
+            make_row(0, 1)]  # fmt: skip
+    path = tmp_path / "episodes.csv"
+    write_episodes_csv(rows, path)
+    assert path.read_text().split("\n")[1].count(",2,1,0.3,") == 1
+    assert read_episodes_csv(path) == rows
 
 
 @pytest.mark.parametrize("schema", SCHEMAS, ids=[str(len(s)) for s in SCHEMAS])

@@ -69,7 +69,14 @@ __all__ = [
 #: before the episode's layout began (a stale case: the world it was made in has shifted) and
 #: ``n_case_received`` a case another agent produced; ``stale_cases_held`` and
 #: ``received_cases_held`` count those kinds among the cases the agent can retrieve from at the
-#: episode's end (its own base; for ``dqn_sh_cbr`` the shared one).
+#: episode's end (its own base; for ``dqn_sh_cbr`` the shared one). ``cases_opposed``,
+#: ``cases_decayed_in_use`` and ``trust_interference`` measure what the episode's Revise (Eq. 6) does to the cases the agent
+#: reused through the *other* agents' outcomes (:mod:`d2cbrl.cbr.interference`,
+#: docs/design.md#interference): the reused problems another agent reused with the opposite
+#: outcome; those another agent's success decayed by δ⁰; the trust the others' Revise steps
+#: removed from them (after clipping, summed). For ``d2cbrl`` each base is revised by its owner
+#: only: the two counts are of copies of the problem in other agents' bases, the trust is 0;
+#: for ``idqn`` (and an episode that does not learn) all three are 0.
 EPISODE_COLUMNS: tuple[str, ...] = (
     "episode",
     "agent",
@@ -85,6 +92,9 @@ EPISODE_COLUMNS: tuple[str, ...] = (
     "n_case_received",
     "n_dqn",
     "cases_reused",
+    "cases_opposed",
+    "cases_decayed_in_use",
+    "trust_interference",
     "case_base_size",
     "team_case_base_size",
     "stale_cases_held",
@@ -104,6 +114,7 @@ COLUMN_ADDITIONS: tuple[frozenset[str], ...] = (
     frozenset({"case_collisions", "team_case_base_size"}),
     frozenset({"conflicts"}),
     frozenset({"n_case_stale", "n_case_received", "stale_cases_held", "received_cases_held"}),
+    frozenset({"cases_opposed", "cases_decayed_in_use", "trust_interference"}),
 )
 
 #: Every added column (absent from older files).
@@ -123,7 +134,9 @@ _SCHEMAS = {frozenset(schema): schema for schema in SCHEMAS}
 
 #: Columns holding real numbers; written with ``repr`` so that a CSV round trip is exact.
 #: ``return`` is real so that reward shaping other than the paper's integers stays loggable.
-FLOAT_COLUMNS: frozenset[str] = frozenset({"return", "epsilon_case", "epsilon_dqn"})
+FLOAT_COLUMNS: frozenset[str] = frozenset(
+    {"return", "trust_interference", "epsilon_case", "epsilon_dqn"}
+)
 
 #: Columns holding integers (counts, indices, 0/1 flags).
 INT_COLUMNS: frozenset[str] = frozenset(EPISODE_COLUMNS) - FLOAT_COLUMNS

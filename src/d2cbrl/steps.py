@@ -4,8 +4,9 @@
 :class:`StepOutcome` is one environment step as the loop saw it (what the learner stores and
 observers are shown). :class:`EpisodeTally` adds up what each step did per agent (return,
 length, success, collisions, conflicts, which leaf of Fig. 2 chose each action) and, at the
-episode's end, joins them with what the learner holds (cases reused, case-base sizes,
-messages) into one row per agent with the columns of :data:`d2cbrl.episodes.EPISODE_COLUMNS`.
+episode's end, joins them with what the learner holds (cases reused, the interference its
+Revise measured, case-base sizes, messages) into one row per agent with the columns of
+:data:`d2cbrl.episodes.EPISODE_COLUMNS`.
 """
 
 from __future__ import annotations
@@ -138,6 +139,7 @@ class EpisodeTally:
         sent, received = learner.messages()
         uses_cases = learner.memory.uses_cases
         team_cases = learner.team_case_base_size()
+        interference = learner.interference
         rows: EpisodeRows = []
         for i in range(learner.n_agents):
             counts = self.branch_counts[i]
@@ -158,6 +160,9 @@ class EpisodeTally:
                     "n_case_received": int(self.received[i]),
                     "n_dqn": int(counts[Branch.DQN]),
                     "cases_reused": len(learner.reused[i]),
+                    "cases_opposed": int(interference.cases_opposed[i]),
+                    "cases_decayed_in_use": int(interference.cases_decayed_in_use[i]),
+                    "trust_interference": float(interference.trust_interference[i]),
                     "case_base_size": learner.case_base_size(i),
                     "team_case_base_size": team_cases,
                     "stale_cases_held": stale_held,

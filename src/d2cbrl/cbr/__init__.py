@@ -7,6 +7,12 @@ storage that applies them quickly.
 
 from d2cbrl.cbr.case import CASE_FIELD_BYTES, Case, case_bytes, make_problem, problem_bytes
 from d2cbrl.cbr.case_base import CaseBase
+from d2cbrl.cbr.interference import (
+    Interference,
+    distributed_interference,
+    no_interference,
+    shared_base_interference,
+)
 from d2cbrl.cbr.rules import (
     TRUST_DECIMALS,
     bounded_mask,
@@ -24,17 +30,21 @@ __all__ = [
     "TRUST_DECIMALS",
     "Case",
     "CaseBase",
+    "Interference",
     "OthersTCB",
     "OwnTCB",
     "bounded_mask",
     "case_bytes",
+    "distributed_interference",
     "exact_case_index",
     "loop_erased",
     "make_problem",
     "merge_temporary",
     "nearest_case_index",
+    "no_interference",
     "problem_bytes",
     "replaces_existing",
     "retained_mask",
     "revise_trust",
+    "shared_base_interference",
 ]

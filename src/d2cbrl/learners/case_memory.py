@@ -19,7 +19,17 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any, Protocol
 
-from d2cbrl.cbr import Case, CaseBase, OthersTCB, OwnTCB, merge_temporary
+from d2cbrl.cbr import (
+    Case,
+    CaseBase,
+    Interference,
+    OthersTCB,
+    OwnTCB,
+    distributed_interference,
+    merge_temporary,
+    no_interference,
+    shared_base_interference,
+)
 from d2cbrl.config import CBRConfig
 
 
@@ -54,6 +64,11 @@ class CaseMemory(Protocol):
         success: Sequence[bool],
     ) -> None:
         """Revise (Eq. 6) then Retain (Eq. 7), after each episode."""
+        ...
+
+    def interference(self, reused: Sequence[set[bytes]], success: Sequence[bool]) -> Interference:
+        """What the coming Revise does to each agent's reused cases through the other agents'
+        outcomes (:mod:`d2cbrl.cbr.interference`); call before :meth:`end_episode`."""
         ...
 
     def state_dict(self) -> dict[str, Any]:
@@ -103,6 +118,10 @@ class NoCaseMemory:
         success: Sequence[bool],
     ) -> None:
         """Nothing to revise or retain."""
+
+    def interference(self, reused: Sequence[set[bytes]], success: Sequence[bool]) -> Interference:
+        """None: there are no cases."""
+        return no_interference(len(success))
 
     def state_dict(self) -> dict[str, Any]:
         """No state."""
@@ -162,6 +181,10 @@ class SharedCaseMemory:
             )
         self.case_base.retain(candidates)
 
+    def interference(self, reused: Sequence[set[bytes]], success: Sequence[bool]) -> Interference:
+        """Every agent's outcome revises the one base: interference on the reused case itself."""
+        return shared_base_interference(self.case_base, reused, success)
+
     def state_dict(self) -> dict[str, Any]:
         """The shared base."""
         return {"shared": self.case_base.state_dict()}
@@ -218,6 +241,10 @@ class DistributedCaseMemory:
                     episode=episode,
                 )
             )
+
+    def interference(self, reused: Sequence[set[bytes]], success: Sequence[bool]) -> Interference:
+        """Each base is revised by its owner only: the events counted are on copies."""
+        return distributed_interference(self.case_bases, reused, success)
 
     def state_dict(self) -> dict[str, Any]:
         """One entry per agent."""

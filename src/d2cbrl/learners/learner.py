@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from d2cbrl.cbr import OthersTCB, OwnTCB
+from d2cbrl.cbr import OthersTCB, OwnTCB, no_interference
 from d2cbrl.comm import Channel
 from d2cbrl.config import TrainConfig
 from d2cbrl.env import EnvSpec, env_spec, make_env
@@ -145,6 +145,7 @@ class Learner:
             else:
                 self.sharing = CaseSharing(self.own_tcbs, self.others_tcbs)
         self.reused: list[set[bytes]] = [set() for _ in range(env.n_agents)]
+        self.interference = no_interference(env.n_agents)  # of the last Revise (the rows show it)
         # Without coordinates the agent knows "the same state" from its own displacement.
         self._erase_by_displacement = (
             spec.position_high is None and config.cbr.loop_erasure == "displacement"
@@ -161,6 +162,7 @@ class Learner:
         """Clear the temporary memories; ``cells`` (N, 2) are the agents' start cells."""
         self.episode = episode
         self._start_cells[:] = cells
+        self.interference = no_interference(self.n_agents)
         for own, others, reused in zip(self.own_tcbs, self.others_tcbs, self.reused, strict=True):
             own.clear()
             others.clear()
@@ -278,9 +280,11 @@ class Learner:
 
     def end_episode(self, success: list[bool]) -> None:
         """Messages still in flight arrive (or not, per the channel's config); Revise and
-        Retain (Eqs. 6–7); then decay ε1 and ε2."""
+        Retain (Eqs. 6–7), with the Revise's :attr:`interference` measured first; then decay
+        ε1 and ε2."""
         if self.channel is not None and self.sharing is not None:
             self.sharing.file(self.channel.flush())
+        self.interference = self.memory.interference(self.reused, success)  # read before Revise
         self.memory.end_episode(self.episode, self.own_tcbs, self.others_tcbs, self.reused, success)
         schedule = self.config.exploration
         self.epsilon_case = decay_epsilon(
