@@ -57,6 +57,9 @@ def test_load_reads_both_schemas_and_gz_files(tmp_path: Path) -> None:
     assert table[table.seed == 0].team_case_base_size.isna().all()
     team = table[table.seed == 1].team_case_base_size
     assert team.notna().all() and (team > 0).any()
+    trust = table.trust_interference  # a real-valued added column: nullable floats
+    assert str(trust.dtype) == "Float64" and trust[table.seed == 0].isna().all()
+    assert trust[table.seed == 1].notna().all()
     assert list(table.columns)[:4] == list(results.ID_COLUMNS)  # nothing else varies
     assert old.name in set(table.run_id)
 

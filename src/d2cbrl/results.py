@@ -32,6 +32,7 @@ from d2cbrl.config import TrainConfig
 from d2cbrl.episodes import (
     ADDED_COLUMNS,
     EPISODE_COLUMNS,
+    FLOAT_COLUMNS,
     Episodes,
     episodes_file,
     read_table,
@@ -212,9 +213,9 @@ def load(results_dir: str | Path) -> pd.DataFrame:
         ignore_index=True,
     )
     for name in sorted(ADDED_COLUMNS):  # absent from older files: NA, never invented
-        table[name] = (table[name] if name in table else pd.Series(pd.NA, table.index)).astype(
-            "Int64"
-        )
+        dtype = "Float64" if name in FLOAT_COLUMNS else "Int64"  # nullable: NA where absent
+        column = table[name] if name in table else pd.Series(pd.NA, table.index)
+        table[name] = column.astype(dtype)
     return table[[*ids[0], *EPISODE_COLUMNS]]
 
 
