@@ -162,6 +162,24 @@ class _Killed(Exception):
     pass
 
 
+def _cut_at_episode_5(config: TrainConfig, out: Path, monkeypatch) -> Path:
+    """Train ``config`` into ``out`` with a checkpoint every 2 episodes until episode 5 dies
+    (as a kill would); the run folder, left with its checkpoint and without summary.json."""
+    import d2cbrl.training as train_module
+
+    real = train_module.Episode
+
+    def dies_at_episode_5(env, learner, episode, **kwargs):
+        if episode == 5:
+            raise _Killed
+        return real(env, learner, episode, **kwargs)
+
+    monkeypatch.setattr(train_module, "Episode", dies_at_episode_5)
+    with pytest.raises(_Killed):
+        train(config, out_dir=out, checkpoint_every=2)
+    return out / config.run_id()
+
+
 @pytest.mark.parametrize(
     "config",
     [
@@ -175,22 +193,11 @@ class _Killed(Exception):
 def test_resume_in_process_matches_uninterrupted(
     tmp_path: Path, monkeypatch, config: TrainConfig
 ) -> None:
-    import d2cbrl.training as train_module
 
     full = train(config, out_dir=tmp_path / "full")
-    real = train_module.Episode
-
-    def dies_at_episode_5(env, learner, episode, **kwargs):
-        if episode == 5:
-            raise _Killed
-        return real(env, learner, episode, **kwargs)
-
-    monkeypatch.setattr(train_module, "Episode", dies_at_episode_5)
-    with pytest.raises(_Killed):
-        train(config, out_dir=tmp_path / "cut", checkpoint_every=2)
-    run_dir = tmp_path / "cut" / config.run_id()
+    run_dir = _cut_at_episode_5(config, tmp_path / "cut", monkeypatch)
     assert (run_dir / "checkpoint.pt").exists() and not (run_dir / "summary.json").exists()
-    monkeypatch.setattr(train_module, "Episode", real)
+    monkeypatch.undo()
     resumed = train(config, out_dir=tmp_path / "cut", checkpoint_every=2, resume=True)
     assert resumed.episodes == full.episodes and resumed.summary == full.summary
     for name in ("episodes.csv", "summary.json"):
@@ -205,23 +212,12 @@ def test_a_run_resumed_from_an_older_checkpoint_keeps_the_columns_it_began_with(
 ) -> None:
     """A checkpoint of format 2 (rows in the 19 columns before ``conflicts``) resumes under
     today's code: the run's table keeps those 19 columns, with the uninterrupted run's values."""
-    import d2cbrl.training as train_module
     from d2cbrl.checkpoint import load_checkpoint, save_checkpoint
     from d2cbrl.episodes import SCHEMAS, project_rows, write_episodes_csv
 
     config = tiny(algo="d2cbrl", episodes=8)
     full = train(config, out_dir=tmp_path / "full")
-    real = train_module.Episode
-
-    def dies_at_episode_5(env, learner, episode, **kwargs):
-        if episode == 5:
-            raise _Killed
-        return real(env, learner, episode, **kwargs)
-
-    monkeypatch.setattr(train_module, "Episode", dies_at_episode_5)
-    with pytest.raises(_Killed):
-        train(config, out_dir=tmp_path / "cut", checkpoint_every=2)
-    run_dir = tmp_path / "cut" / config.run_id()
+    run_dir = _cut_at_episode_5(config, tmp_path / "cut", monkeypatch)
     state = load_checkpoint(run_dir / "checkpoint.pt")
     old = SCHEMAS[1]
     columns = state.pop("columns")
@@ -229,7 +225,7 @@ def test_a_run_resumed_from_an_older_checkpoint_keeps_the_columns_it_began_with(
     state.update(format=2, rows=[[r[c] for c in old] for r in rows])
     save_checkpoint(run_dir / "checkpoint.pt", state)
     write_episodes_csv(project_rows(full.episodes[: 5 * 2], old), run_dir / "episodes.csv")
-    monkeypatch.setattr(train_module, "Episode", real)
+    monkeypatch.undo()
     resumed = train(config, out_dir=tmp_path / "cut", checkpoint_every=2, resume=True)
     assert resumed.episodes == project_rows(full.episodes, old)
     assert (run_dir / "episodes.csv").read_text().split("\n")[0] == ",".join(old)
