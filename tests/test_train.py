@@ -187,8 +187,9 @@ def _cut_at_episode_5(config: TrainConfig, out: Path, monkeypatch) -> Path:
         tiny("shared_replay", episodes=7),
         tiny("param_sharing", episodes=7, agent_id=True),
         tiny(episodes=7, **{"dqn.train_frequency": 3}),
+        tiny(episodes=7, **{"cbr.max_cases": 3}),
     ],
-    ids=["d2cbrl", "shared_replay", "param_sharing", "train_frequency"],
+    ids=["d2cbrl", "shared_replay", "param_sharing", "train_frequency", "bounded_memory"],
 )
 def test_resume_in_process_matches_uninterrupted(
     tmp_path: Path, monkeypatch, config: TrainConfig

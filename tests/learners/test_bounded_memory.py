@@ -1,8 +1,6 @@
 """Bounded memories (docs/design.md#bounded-memories): ``cbr.max_cases`` caps every case base of a
 learner, in a run."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -52,30 +50,3 @@ def test_case_bytes_is_the_problem_plus_five_8_byte_fields() -> None:
     view = np.zeros((4, 5, 5), dtype=np.uint8)
     assert case_bytes(4, 5, False) == len(make_problem(view)) + 40 == 140
     assert case_bytes(4, 5, True) == len(make_problem(view, np.array([1, 2]))) + 40 == 156
-
-
-class _Killed(Exception):
-    pass
-
-
-def test_resume_of_a_bounded_run_is_bit_identical(tmp_path: Path, monkeypatch) -> None:
-    import d2cbrl.training as train_module
-
-    config = tiny("d2cbrl", episodes=7, **{"cbr.max_cases": 3})
-    full = train(config, out_dir=tmp_path / "full")
-    real = train_module.Episode
-
-    def dies_at_episode_5(env, learner, episode, **kwargs):
-        if episode == 5:
-            raise _Killed
-        return real(env, learner, episode, **kwargs)
-
-    monkeypatch.setattr(train_module, "Episode", dies_at_episode_5)
-    with pytest.raises(_Killed):
-        train(config, out_dir=tmp_path / "cut", checkpoint_every=2)
-    monkeypatch.setattr(train_module, "Episode", real)
-    resumed = train(config, out_dir=tmp_path / "cut", checkpoint_every=2, resume=True)
-    run_dir = tmp_path / "cut" / config.run_id()
-    for name in ("episodes.csv", "summary.json"):
-        assert (run_dir / name).read_bytes() == (full.run_dir / name).read_bytes()
-    assert resumed.episodes == full.episodes
