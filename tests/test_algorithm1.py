@@ -3,6 +3,8 @@ the learner and when, on hand-drawn layouts with scripted or recorded decisions.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -349,3 +351,49 @@ def test_case_steps_count_as_stale_or_received_by_the_case_reused(
     # agent 1 (source 1 is its own): a case made by agent 0 is received, one of its own is not
     assert second["n_case_received"] == (0 if received else second["n_case"])
     assert (first["stale_cases_held"], first["received_cases_held"]) == (1, 2)
+
+
+@pytest.mark.parametrize("budget", [None, 2])
+def test_rows_say_what_retain_did_with_the_received_cases_and_their_trust(
+    budget: int | None,
+) -> None:
+    """Agent 0 walks 4 steps right to the target and broadcasts its path, steps to go 4 … 1
+    (under a budget of 2: the last two); agent 1 walks into the wall and fails. Episode 0: the
+    received cases enter agent 1's base as new problems. Episode 1 on the same layout brings
+    the same cases: not stored, their problems are stored with as few steps. Then agent 1's
+    copies are purged and planted again with 9 steps to go, so that episode 2's copies replace
+    them. Trust: received cases at t_init; agent 0's own cases decay by δ⁰ after each success
+    that reused none of them."""
+    env, learner = _hand_run(
+        TWO_ON_THE_FLOOR,
+        **{"channel.case_budget": budget, "cbr.t_init": 0.6, "cbr.delta_zero": 0.05},
+    )
+    _script(learner, Action.RIGHT)
+    delivered = 4 if budget is None else budget
+    first, second = run_episode(env, learner, 0, reset_seed=0)
+    assert (first["success"], second["success"]) == (1, 0)
+    assert (first["cases_received"], first["received_added"], first["received_replaced"]) == (
+        0,
+        0,
+        0,
+    )
+    assert (second["cases_received"], second["received_added"]) == (delivered, delivered)
+    assert second["received_replaced"] == 0 and second["received_cases_held"] == delivered
+    assert (first["own_cases_trust"], first["received_cases_trust"]) == (0.6, 0.0)
+    assert (second["own_cases_trust"], second["received_cases_trust"]) == (0.0, 0.6)  # no own case
+
+    first, second = run_episode(env, learner, 1, reset_seed=0)
+    assert (second["cases_received"], second["received_added"]) == (delivered, 0)
+    assert second["received_replaced"] == 0
+    assert first["own_cases_trust"] == pytest.approx(0.55)  # 0.6 − δ⁰
+
+    base = learner.memory.case_bases[1]  # type: ignore[attr-defined]
+    copies = base.cases()
+    for _ in range(20):  # failures without δ⁰ purge them below θ_min …
+        base.revise([c.problem for c in copies], False)
+    assert base.retain([]).tolist() == [] and len(base) == 0
+    base.retain([dataclasses.replace(c, steps_to_go=9) for c in copies])  # … back, 9 steps away
+    first, second = run_episode(env, learner, 2, reset_seed=0)
+    assert (second["cases_received"], second["received_added"]) == (delivered, 0)
+    assert second["received_replaced"] == delivered
+    assert second["received_cases_trust"] == 0.6  # a replaced case's trust restarts at t_init

@@ -280,14 +280,23 @@ def test_the_current_schema_puts_the_added_columns_beside_their_kin() -> None:
         "cases_decayed_in_use",
         "trust_interference",
     )
-    assert len(V1_COLUMNS) == 17 and len(EPISODE_COLUMNS) == 27
+    held = EPISODE_COLUMNS.index("received_cases_held")
+    assert EPISODE_COLUMNS[held + 1 : held + 6] == (
+        "cases_received",
+        "received_added",
+        "received_replaced",
+        "own_cases_trust",
+        "received_cases_trust",
+    )
+    assert len(V1_COLUMNS) == 17 and len(EPISODE_COLUMNS) == 32
 
 
 def test_every_schema_is_the_first_plus_the_additions_up_to_one() -> None:
     assert SCHEMAS[0] == V1_COLUMNS and SCHEMAS[-1] == EPISODE_COLUMNS
-    assert [len(s) for s in SCHEMAS] == [17, 19, 20, 24, 27]
+    assert [len(s) for s in SCHEMAS] == [17, 19, 20, 24, 27, 32]
     assert "conflicts" not in SCHEMAS[1] and "case_collisions" in SCHEMAS[1]
     assert "trust_interference" not in SCHEMAS[3] and "n_case_stale" in SCHEMAS[3]
+    assert "cases_received" not in SCHEMAS[4] and "trust_interference" in SCHEMAS[4]
 
 
 def test_trust_interference_is_written_as_a_real_number_the_counts_as_integers(

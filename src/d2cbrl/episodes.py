@@ -78,6 +78,13 @@ __all__ = [
 #: others' Revise steps removed from them (after clipping, summed). For ``d2cbrl`` each base is
 #: revised by its owner only: the two counts are of copies of the problem in other agents' bases,
 #: the trust is 0; for ``idqn`` (and an episode that does not learn) all three are 0.
+#: ``cases_received`` counts the cases delivered to the agent in the episode (its
+#: ``others_tcb``), ``received_added`` and ``received_replaced`` those of them that the
+#: episode's Retain added as a new problem or let replace the stored case of their problem
+#: (the rest were not stored: their problem was stored with as few steps to go);
+#: ``own_cases_trust`` and ``received_cases_trust`` are the mean trust, after Retain, of the
+#: cases the agent can retrieve from that it produced and that another agent produced (0.0
+#: where it holds none of that kind; ``received_cases_held`` says how many).
 EPISODE_COLUMNS: tuple[str, ...] = (
     "episode",
     "agent",
@@ -100,6 +107,11 @@ EPISODE_COLUMNS: tuple[str, ...] = (
     "team_case_base_size",
     "stale_cases_held",
     "received_cases_held",
+    "cases_received",
+    "received_added",
+    "received_replaced",
+    "own_cases_trust",
+    "received_cases_trust",
     "messages_sent",
     "messages_received",
     "epsilon_case",
@@ -117,6 +129,15 @@ COLUMN_ADDITIONS: tuple[frozenset[str], ...] = (
     frozenset({"conflicts"}),
     frozenset({"n_case_stale", "n_case_received", "stale_cases_held", "received_cases_held"}),
     frozenset({"cases_opposed", "cases_decayed_in_use", "trust_interference"}),
+    frozenset(
+        {
+            "cases_received",
+            "received_added",
+            "received_replaced",
+            "own_cases_trust",
+            "received_cases_trust",
+        }
+    ),
 )
 
 #: Every added column (absent from older files).
@@ -147,7 +168,14 @@ def is_schema(columns: Sequence[str]) -> bool:
 #: Columns holding real numbers; written with ``repr`` so that a CSV round trip is exact.
 #: ``return`` is real so that reward shaping other than the paper's integers stays loggable.
 FLOAT_COLUMNS: frozenset[str] = frozenset(
-    {"return", "trust_interference", "epsilon_case", "epsilon_dqn"}
+    {
+        "return",
+        "trust_interference",
+        "own_cases_trust",
+        "received_cases_trust",
+        "epsilon_case",
+        "epsilon_dqn",
+    }
 )
 
 #: Columns holding integers (counts, indices, 0/1 flags).

@@ -144,6 +144,8 @@ class EpisodeTally:
         for i in range(learner.n_agents):
             counts = self.branch_counts[i]
             stale_held, received_held = learner.cases_held(i, self.layout_start)
+            delivered, added, replaced = learner.memory.received(i)
+            own_trust, received_trust = learner.memory.mean_trust(i)
             rows.append(
                 {
                     "episode": episode,
@@ -167,6 +169,11 @@ class EpisodeTally:
                     "team_case_base_size": team_cases,
                     "stale_cases_held": stale_held,
                     "received_cases_held": received_held,
+                    "cases_received": delivered,
+                    "received_added": added,
+                    "received_replaced": replaced,
+                    "own_cases_trust": own_trust,
+                    "received_cases_trust": received_trust,
                     "messages_sent": int(sent[i]),
                     "messages_received": int(received[i]),
                     "epsilon_case": float(epsilons[0]) if uses_cases else 0.0,  # IDQN has no ε1

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from d2cbrl.cbr import Case, CaseBase, OwnTCB, merge_temporary
+from d2cbrl.cbr import ADDED, IGNORED, REPLACED, Case, CaseBase, OwnTCB, merge_temporary
 from d2cbrl.config import CBRConfig
 
 SIZE = 8  # bytes per hand-made problem
@@ -254,6 +254,36 @@ def test_retain_replaces_only_with_strictly_shorter_steps() -> None:
     base.retain([case(cells(0), action=3, steps=4, source=1, episode=2)])  # shorter: replaces
     assert base.get(cells(0)) == Case(cells(0), 3, 0.5, 4, 1, 2)  # trust reset to t_init
     assert [c.problem for c in base.cases()] == [cells(0), cells(1)]  # keeps its place
+
+
+def test_retain_says_what_it_did_with_each_candidate_in_order() -> None:
+    base = CaseBase(SIZE, exact=True)
+    assert base.retain([case(cells(0), steps=5), case(cells(1), steps=2)]).tolist() == [
+        ADDED,
+        ADDED,
+    ]
+    outcomes = base.retain(
+        [
+            case(cells(1), steps=2),  # equal steps: not stored
+            case(cells(0), steps=6),  # longer: not stored
+            case(cells(0), steps=4),  # shorter: replaces
+            case(cells(0), steps=4),  # now equal to the one just stored
+            case(cells(2), steps=9),  # a new problem
+        ]
+    )
+    assert outcomes.tolist() == [IGNORED, IGNORED, REPLACED, IGNORED, ADDED]
+    assert len({IGNORED, ADDED, REPLACED}) == 3 and base.retain([]).tolist() == []
+
+
+def test_mean_trust_splits_the_cases_by_who_produced_them() -> None:
+    config = CBRConfig(t_init=0.5, delta_plus=0.25, delta_zero=0.05)
+    base = CaseBase(SIZE, exact=True, config=config)
+    assert base.mean_trust(0) == (0.0, 0.0)  # an empty base
+    base.retain([case(cells(0), source=0), case(cells(1), source=1), case(cells(2), source=2)])
+    base.revise([cells(1)], True)  # agent 1's case: 0.5 → 0.75; the others decay to 0.45
+    assert base.mean_trust(0) == pytest.approx((0.45, 0.6))  # others: 0.75 and 0.45
+    assert base.mean_trust(1) == pytest.approx((0.75, 0.45))
+    assert base.mean_trust(3) == (0.0, pytest.approx(0.55))  # holds none of its own
 
 
 def test_retain_resolves_duplicates_in_candidate_order() -> None:

@@ -85,6 +85,33 @@ def test_distributed_bases_are_revised_and_retained_per_agent() -> None:
     assert memory.case_bases[1].get(problem(5)).source == 0
 
 
+@pytest.mark.parametrize("kind", ["shared", "distributed"])
+def test_received_counts_each_agents_own_received_cases_at_retain(kind: str) -> None:
+    """Agent 0 succeeds with its own problem 1 and receives problems 1 (4 steps: its own,
+    1 step, is stored first and stays), 5 (new) and 6 (3 steps: replaces the planted 6);
+    agent 1 fails and receives problems 7 (new) and 5 with 2 steps: new in its own base, and
+    in the shared base a replacement of the 3-step copy that agent 0's candidates just stored."""
+    memory = (
+        SharedCaseMemory(SIZE, exact=True, cbr=CBR)
+        if kind == "shared"
+        else DistributedCaseMemory(2, SIZE, exact=True, cbr=CBR)
+    )
+    for agent in (0, 1):
+        base = memory.case_base if kind == "shared" else memory.case_bases[agent]
+        base.retain([case(6, steps=8, source=agent)])
+    assert memory.received(0) == memory.received(1) == (0, 0, 0)  # before any end_episode
+    own, others = tcbs(2)
+    own[0].add(problem(1), 0)
+    others[0].receive([case(1, steps=4, source=1), case(5, source=1), case(6, source=1)])
+    others[1].receive([case(7, source=0), case(5, steps=2, source=0)])
+    memory.end_episode(0, own, others, reused=[set(), set()], success=[True, False])
+    if kind == "shared":  # agent 0's 1, 5, 6 first; agent 1's 5 has fewer steps: replaces
+        assert memory.received(0) == (3, 1, 1) and memory.received(1) == (2, 1, 1)
+    else:
+        assert memory.received(0) == (3, 1, 1) and memory.received(1) == (2, 2, 0)
+    assert NoCaseMemory().received(0) == (0, 0, 0)
+
+
 def test_state_round_trip_and_mismatch() -> None:
     memory = DistributedCaseMemory(2, SIZE, exact=False, cbr=CBR)
     memory.case_bases[1].retain([case(7)])

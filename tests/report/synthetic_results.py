@@ -88,6 +88,11 @@ def synthetic_rows(
                 r["cases_opposed"] = 1 - int(r["success"])
                 r["cases_decayed_in_use"] = int(r["layout"]) % 2
                 r["trust_interference"] = 0.1 * r["cases_opposed"]
+                r["cases_received"] = 3 * int(r["messages_received"])
+                r["received_added"] = int(r["messages_received"])
+                r["received_replaced"] = int(r["messages_received"]) // 2
+                r["own_cases_trust"] = 0.5 if r["case_base_size"] else 0.0
+                r["received_cases_trust"] = 0.4 if r["received_cases_held"] else 0.0
     if team:
         rows = [{c: r[c] for c in episodes.EPISODE_COLUMNS} for r in rows]
     return rows

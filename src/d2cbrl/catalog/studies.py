@@ -44,6 +44,8 @@ from d2cbrl.catalog.page import (
     MAX_CURVES,
     SUMMARY_METRICS,
     TABLE_METRICS,
+    ClaimSpec,
+    ClaimsTable,
     CurvesPerSetting,
     FaultFigure,
     ImprovementTable,
@@ -251,6 +253,33 @@ STUDIES["exp-comm"] = Experiment(
                     "transitions: two views (and positions) plus five 8-byte fields each, exact.",
                 ),
             ),
+            MetricsTable(
+                "exp_comm_received",
+                "`exp-comm`: what becomes of the cases D²CBRL-DQN receives, and the failures no "
+                "case took part in (beyond the paper)",
+                (
+                    "success_rate",
+                    "failures_without_cases",
+                    "cases_received",
+                    "received_added_share",
+                    "received_replaced_share",
+                    "received_step_share",
+                    "received_cases_trust",
+                    "own_cases_trust",
+                ),
+                where={"algo": "d2cbrl"},
+                notes=(
+                    "Per agent-episode (docs/design.md#metrics): the cases delivered to the "
+                    "agent; of them, those its Retain added as a new problem and those that "
+                    "replaced the stored case of their problem (the rest were not stored: the "
+                    "problem was stored with as few steps to go); of its steps on a case's "
+                    "action, those on a case another agent produced; the mean trust of the "
+                    "received and of its own cases it holds after Retain. Failures with no case "
+                    "step: of the failed agent-episodes, those in which no action came from a "
+                    "case. Runs written before the received-case columns have no value for "
+                    "them.",
+                ),
+            ),
         ),
         figures=(
             FaultFigure(
@@ -357,6 +386,53 @@ def _exp1_scale(profile: str, settings: tuple[Variant, ...]) -> Scale:
 
 
 _ON_COLLISION_PAGE = "exp_on_collision"
+
+
+def _on_collision(algo: str, rule: str) -> dict[str, Any]:
+    """The match of ``algo`` under ``rule``, without coordinates (both profiles have it)."""
+    return {"algo": algo, "cbr.on_collision": rule, "env.global_coords": False}
+
+
+_BEYOND = "— (beyond the paper)"
+_NAMES = {"dqn_sh_cbr": "DQN_Sh(CBR)", "d2cbrl": "D²CBRL-DQN"}
+# The remedy's questions, without coordinates, each paired over the seeds (the same layouts):
+# does distrust cut the post-shift collisions, does it raise success, and does it turn the
+# ordering of the two learners?
+_ON_COLLISION_CLAIMS = (
+    *(
+        ClaimSpec(
+            f"Distrust cuts {_NAMES[algo]}'s post-shift collisions",
+            "post_shift_collisions",
+            "reduction",
+            "%",
+            ours=_on_collision(algo, "distrust"),
+            baseline=_on_collision(algo, "keep"),
+            paper_text=_BEYOND,
+        )
+        for algo in ("dqn_sh_cbr", "d2cbrl")
+    ),
+    *(
+        ClaimSpec(
+            f"Distrust raises {_NAMES[algo]}'s success rate",
+            "success_rate",
+            "difference",
+            "pp",
+            ours=_on_collision(algo, "distrust"),
+            baseline=_on_collision(algo, "keep"),
+            paper_text=_BEYOND,
+        )
+        for algo in ("dqn_sh_cbr", "d2cbrl")
+    ),
+    ClaimSpec(
+        "Under distrust D²CBRL-DQN's success rate beats DQN_Sh(CBR)'s",
+        "success_rate",
+        "difference",
+        "pp",
+        ours=_on_collision("d2cbrl", "distrust"),
+        baseline=_on_collision("dqn_sh_cbr", "distrust"),
+        paper_text=_BEYOND,
+    ),
+)
 STUDIES["exp-on-collision"] = Experiment(
     name="exp-on-collision",
     description="a remedy for the stale-case loop: DQN_Sh(CBR) and D²CBRL-DQN with a case that "
@@ -398,6 +474,13 @@ STUDIES["exp-on-collision"] = Experiment(
                 ),
             ),
             ImprovementTable(f"{_ON_COLLISION_PAGE}_poi", IMPROVEMENT_TITLE),
+            ClaimsTable(
+                f"{_ON_COLLISION_PAGE}_claims",
+                "`exp-on-collision`: what distrust does, without coordinates (paired over seeds; "
+                "beyond the paper)",
+                _ON_COLLISION_CLAIMS,
+                paper_header="Paper",
+            ),
         ),
         figures=tuple(
             SettingPanels(

@@ -6,7 +6,7 @@ storage that applies them quickly.
 """
 
 from d2cbrl.cbr.case import CASE_FIELD_BYTES, Case, case_bytes, make_problem, problem_bytes
-from d2cbrl.cbr.case_base import CaseBase
+from d2cbrl.cbr.case_base import ADDED, IGNORED, REPLACED, CaseBase
 from d2cbrl.cbr.interference import (
     Interference,
     distributed_interference,
@@ -26,7 +26,10 @@ from d2cbrl.cbr.rules import (
 from d2cbrl.cbr.temporary import OthersTCB, OwnTCB, loop_erased
 
 __all__ = [
+    "ADDED",
     "CASE_FIELD_BYTES",
+    "IGNORED",
+    "REPLACED",
     "TRUST_DECIMALS",
     "Case",
     "CaseBase",

@@ -41,7 +41,12 @@ from d2cbrl.cbr.rules import (
 )
 from d2cbrl.config import CBRConfig
 
-__all__ = ["CaseBase"]
+__all__ = ["ADDED", "IGNORED", "REPLACED", "CaseBase"]
+
+#: What :meth:`CaseBase.retain` did with each candidate (before θ_min and the bound remove
+#: cases): not stored (its problem was stored with as few steps to go), added as a new
+#: problem, or replaced the stored case of its problem.
+IGNORED, ADDED, REPLACED = 0, 1, 2
 
 _INITIAL_CAPACITY = 64
 _STATE_VERSION = 2  # 2: + max_cases and last_used (bounded memories); a version 1 state still loads
@@ -268,8 +273,10 @@ class CaseBase:
                 delta_zero=c.delta_zero,
             )
 
-    def retain(self, candidates: Iterable[Case]) -> None:
-        """Retain: store candidates (one case per problem), then drop untrusted cases.
+    def retain(self, candidates: Iterable[Case]) -> npt.NDArray[np.int8]:
+        """Retain: store candidates (one case per problem), then drop untrusted cases; return
+        what happened to each candidate, in order (:data:`IGNORED`, :data:`ADDED` or
+        :data:`REPLACED`).
 
         Candidates are processed in order (build them with
         :func:`~d2cbrl.cbr.rules.merge_temporary`, Eq. 7). A new problem enters with
@@ -279,12 +286,17 @@ class CaseBase:
         Then every case with trust < θ_min is removed; finally, with ``max_cases`` set,
         cases are evicted down to ``max_cases`` (:func:`~d2cbrl.cbr.rules.bounded_mask`).
         """
+        outcomes: list[int] = []
         for candidate in candidates:
             row = self._rows.get(candidate.problem)
             if row is None:
                 self._append(candidate)
+                outcomes.append(ADDED)
             elif replaces_existing(candidate.steps_to_go, int(self._steps_to_go[row])):
                 self._write(row, candidate)
+                outcomes.append(REPLACED)
+            else:
+                outcomes.append(IGNORED)
         keep = retained_mask(self._trust[: self._n], self.theta_min)
         if not keep.all():
             self._keep_rows(keep)
@@ -292,6 +304,7 @@ class CaseBase:
             self._keep_rows(
                 bounded_mask(self._trust[: self._n], self._last_used[: self._n], self.max_cases)
             )
+        return np.array(outcomes, dtype=np.int8)
 
     # ------------------------------------------------------------------ inspection
 
@@ -314,6 +327,15 @@ class CaseBase:
     def produced_by_others(self, agent: int) -> int:
         """Stored cases produced by an agent other than ``agent`` (``Case.source``)."""
         return int(np.count_nonzero(self._source[: self._n] != agent))
+
+    def mean_trust(self, agent: int) -> tuple[float, float]:
+        """Mean trust of the stored cases ``agent`` produced and of those another agent
+        produced (``Case.source``); 0.0 for a kind the base holds none of."""
+        trust, own = self._trust[: self._n], self._source[: self._n] == agent
+        return (
+            float(trust[own].mean()) if own.any() else 0.0,
+            float(trust[~own].mean()) if (~own).any() else 0.0,
+        )
 
     def nbytes(self) -> int:
         """The stored cases' size in bytes (:func:`~d2cbrl.cbr.case.case_bytes`: problem plus

@@ -18,6 +18,12 @@ learner hands each agent's *distrusted* cases — reused ones whose action ran i
 obstacle this episode — to :meth:`CaseMemory.retrieve` (never returned to that agent again this
 episode) and to :meth:`CaseMemory.end_episode` (revised for that agent as reused in a failed
 episode). With the default ``"keep"`` both are empty.
+
+What Retain does with the cases an agent received (beyond the paper, docs/design.md#metrics):
+after each :meth:`CaseMemory.end_episode`, :meth:`CaseMemory.received` gives per agent the
+cases delivered to it that episode and how many of them Retain added as new problems or let
+replace a stored case; :meth:`CaseMemory.mean_trust` the mean trust of the cases it can
+retrieve from, its own and those another agent produced.
 """
 
 from __future__ import annotations
@@ -25,7 +31,12 @@ from __future__ import annotations
 from collections.abc import Collection, Sequence
 from typing import Any, Protocol
 
+import numpy as np
+import numpy.typing as npt
+
 from d2cbrl.cbr import (
+    ADDED,
+    REPLACED,
     Case,
     CaseBase,
     Interference,
@@ -61,6 +72,16 @@ class CaseMemory(Protocol):
     def held(self, agent: int, layout_start: int) -> tuple[int, int]:
         """Of the cases ``agent`` can retrieve from: (those produced before episode
         ``layout_start``, those another agent produced)."""
+        ...
+
+    def mean_trust(self, agent: int) -> tuple[float, float]:
+        """Mean trust of the cases ``agent`` can retrieve from: (those it produced, those
+        another agent produced); 0.0 for a kind it holds none of."""
+        ...
+
+    def received(self, agent: int) -> tuple[int, int, int]:
+        """Of the last :meth:`end_episode`: (cases delivered to ``agent``, those of them its
+        Retain added as new problems, those that replaced a stored case)."""
         ...
 
     def end_episode(
@@ -104,6 +125,13 @@ def retain_candidates(
     return merge_temporary(own_cases, others.cases())
 
 
+def received_counts(outcomes: npt.NDArray[np.int8], n_received: int) -> tuple[int, int, int]:
+    """(delivered, added, replaced) of the last ``n_received`` candidates — the received
+    cases, which :func:`retain_candidates` puts last — of a Retain's ``outcomes``."""
+    tail = outcomes[len(outcomes) - n_received :]
+    return n_received, int(np.count_nonzero(tail == ADDED)), int(np.count_nonzero(tail == REPLACED))
+
+
 class NoCaseMemory:
     """IDQN: the DQN alone."""
 
@@ -126,6 +154,14 @@ class NoCaseMemory:
     def held(self, agent: int, layout_start: int) -> tuple[int, int]:
         """No cases."""
         return 0, 0
+
+    def mean_trust(self, agent: int) -> tuple[float, float]:
+        """No cases."""
+        return 0.0, 0.0
+
+    def received(self, agent: int) -> tuple[int, int, int]:
+        """Nothing is received."""
+        return 0, 0, 0
 
     def end_episode(
         self,
@@ -164,6 +200,7 @@ class SharedCaseMemory:
 
     def __init__(self, problem_size: int, *, exact: bool, cbr: CBRConfig) -> None:
         self.case_base = CaseBase(problem_size, exact=exact, config=cbr)
+        self._received: dict[int, tuple[int, int, int]] = {}
 
     def retrieve(
         self, agent: int, problem: bytes, distrusted: Collection[bytes] = ()
@@ -184,6 +221,15 @@ class SharedCaseMemory:
         base = self.case_base
         return base.produced_before(layout_start), base.produced_by_others(agent)
 
+    def mean_trust(self, agent: int) -> tuple[float, float]:
+        """In the shared base: the cases ``agent`` produced, those of the other agents."""
+        return self.case_base.mean_trust(agent)
+
+    def received(self, agent: int) -> tuple[int, int, int]:
+        """Of the last Retain (DQN_Sh(CBR) has no channel: nothing, unless cases were put in
+        an agent's ``others_tcb`` by hand)."""
+        return self._received.get(agent, (0, 0, 0))
+
     def end_episode(
         self,
         episode: int,
@@ -199,6 +245,7 @@ class SharedCaseMemory:
             collided = distrusted[agent] if distrusted else ()
             self.case_base.revise(agent_reused, agent_success, episode=episode, collided=collided)
         candidates: list[Case] = []
+        ends: list[int] = []  # where each agent's candidates end
         for agent, (own, others) in enumerate(zip(own_tcbs, others_tcbs, strict=True)):
             candidates += retain_candidates(
                 own,
@@ -207,7 +254,12 @@ class SharedCaseMemory:
                 agent=agent,
                 episode=episode,
             )
-        self.case_base.retain(candidates)
+            ends.append(len(candidates))
+        outcomes = self.case_base.retain(candidates)
+        self._received = {
+            agent: received_counts(outcomes[:end], len(others))
+            for agent, (end, others) in enumerate(zip(ends, others_tcbs, strict=True))
+        }
 
     def interference(
         self,
@@ -236,6 +288,7 @@ class DistributedCaseMemory:
 
     def __init__(self, n_agents: int, problem_size: int, *, exact: bool, cbr: CBRConfig) -> None:
         self.case_bases = [CaseBase(problem_size, exact=exact, config=cbr) for _ in range(n_agents)]
+        self._received: dict[int, tuple[int, int, int]] = {}
 
     def retrieve(
         self, agent: int, problem: bytes, distrusted: Collection[bytes] = ()
@@ -256,6 +309,14 @@ class DistributedCaseMemory:
         base = self.case_bases[agent]
         return base.produced_before(layout_start), base.produced_by_others(agent)
 
+    def mean_trust(self, agent: int) -> tuple[float, float]:
+        """In the agent's own base: the cases it produced, those it received."""
+        return self.case_bases[agent].mean_trust(agent)
+
+    def received(self, agent: int) -> tuple[int, int, int]:
+        """Of the agent's last Retain."""
+        return self._received.get(agent, (0, 0, 0))
+
     def end_episode(
         self,
         episode: int,
@@ -269,7 +330,7 @@ class DistributedCaseMemory:
         for agent, case_base in enumerate(self.case_bases):
             collided = distrusted[agent] if distrusted else ()
             case_base.revise(reused[agent], success[agent], episode=episode, collided=collided)
-            case_base.retain(
+            outcomes = case_base.retain(
                 retain_candidates(
                     own_tcbs[agent],
                     others_tcbs[agent],
@@ -278,6 +339,7 @@ class DistributedCaseMemory:
                     episode=episode,
                 )
             )
+            self._received[agent] = received_counts(outcomes, len(others_tcbs[agent]))
 
     def interference(
         self,

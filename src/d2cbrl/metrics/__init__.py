@@ -39,7 +39,9 @@ Modules: :mod:`.per_run` (the paper's per-run metrics), :mod:`.after_shift` (ada
 each shift), :mod:`.benchmark` (POGEMA's), :mod:`.summary` (``summarize``: all of them, as
 ``summary.json`` holds them), :mod:`.over_seeds` (statistics over seeds and across settings) and
 :mod:`.interference` (what other agents' outcomes do in Revise to the cases an agent reused;
-beyond the paper); every name is importable from ``d2cbrl.metrics`` itself.
+beyond the paper) and :mod:`.received` (what becomes of the cases an agent receives, and the
+failures no case took part in; beyond the paper); every name is importable from
+``d2cbrl.metrics`` itself.
 
 Every metric takes a table as rows, as columns or as validated :class:`~d2cbrl.episodes.Episodes`;
 it is validated once (:func:`~d2cbrl.episodes.check_table`), and :func:`summarize` hands the
@@ -117,6 +119,12 @@ from d2cbrl.metrics.per_run import (
     success_rate,
     total_steps,
 )
+from d2cbrl.metrics.received import (
+    RECEIVED_COLUMNS,
+    ReceivedCases,
+    failures_without_cases,
+    received_cases,
+)
 from d2cbrl.metrics.summary import summarize
 
 __all__ = [
@@ -124,6 +132,7 @@ __all__ = [
     "INTERFERENCE_COLUMNS",
     "POST_SHIFT_BINS",
     "POST_SHIFT_EPISODES",
+    "RECEIVED_COLUMNS",
     "RECOVERY_THRESHOLD",
     "RECOVERY_WINDOW",
     "Adaptation",
@@ -134,6 +143,7 @@ __all__ = [
     "InterferenceSummary",
     "PostShift",
     "PostShiftSummary",
+    "ReceivedCases",
     "Recovery",
     "RecoverySummary",
     "SeedAggregate",
@@ -155,6 +165,7 @@ __all__ = [
     "by_episode_after_shift",
     "conflicts_per_agent_episode",
     "csr",
+    "failures_without_cases",
     "has_interference",
     "interference_by_layout",
     "interference_summary",
@@ -169,6 +180,7 @@ __all__ = [
     "probability_of_improvement",
     "probability_of_improvement_ci",
     "rank_trend",
+    "received_cases",
     "recovery_after_shift",
     "shift_means",
     "sign_test",

@@ -84,6 +84,31 @@ def _conflicts(run: Run) -> float | None:
     return metrics.conflicts_per_agent_episode(run.table)
 
 
+#: The learners with a case memory (those the case metrics are about).
+_CASE_ALGOS = ("dqn_sh_cbr", "d2cbrl")
+
+
+def _failures_without_cases(run: Run) -> float | None:
+    if run.config.algo not in _CASE_ALGOS:
+        return None
+    value = metrics.failures_without_cases(run.table)
+    return None if value is None else 100.0 * value
+
+
+def _received(field: str, scale: float = 1.0) -> Callable[[Run], float | None]:
+    """A field of the run's :func:`d2cbrl.metrics.received_cases` (None for a learner without
+    a case memory, or a run written before the received-case columns)."""
+
+    def value(run: Run) -> float | None:
+        if run.config.algo not in _CASE_ALGOS:
+            return None
+        summary = metrics.received_cases(run.table)
+        raw = None if summary is None else getattr(summary, field)
+        return None if raw is None else raw * scale
+
+    return value
+
+
 def _case_kib(run: Run) -> float:
     """KiB of one case of this run (:func:`d2cbrl.cbr.case_bytes`, with its environment's view
     channels)."""
@@ -186,6 +211,50 @@ METRICS: dict[str, Metric] = {
         Metric("sum_of_costs", "SoC (steps)", "steps", 1, _benchmark("sum_of_costs")),
         Metric("makespan", "Makespan (steps)", "steps", 1, _benchmark("makespan")),
         Metric("conflicts", "Conflicts / agent-episode", "conflicts", 2, _conflicts),
+        # What the case memory takes part in (d2cbrl.metrics.received; beyond the paper).
+        Metric(
+            "failures_without_cases",
+            "Failures with no Case Step (%)",
+            "%",
+            1,
+            _failures_without_cases,
+        ),
+        Metric(
+            "cases_received",
+            "Cases Received / agent-episode",
+            "cases",
+            2,
+            _received("received"),
+        ),
+        Metric(
+            "received_added_share",
+            "Received: Added (%)",
+            "%",
+            1,
+            _received("added_share", 100.0),
+        ),
+        Metric(
+            "received_replaced_share",
+            "Received: Replaced a Stored Case (%)",
+            "%",
+            1,
+            _received("replaced_share", 100.0),
+        ),
+        Metric(
+            "received_step_share",
+            "Case Steps on Received Cases (%)",
+            "%",
+            1,
+            _received("step_share", 100.0),
+        ),
+        Metric(
+            "received_cases_trust",
+            "Trust of Received Cases",
+            "trust",
+            3,
+            _received("received_trust"),
+        ),
+        Metric("own_cases_trust", "Trust of Own Cases", "trust", 3, _received("own_trust")),
     )
 }
 
