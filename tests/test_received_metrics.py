@@ -45,12 +45,16 @@ def test_received_cases_without_a_denominator_and_of_older_tables() -> None:
     assert metrics.received_cases([make_row(0, 0, schema=before)]) is None
 
 
-def test_failures_without_cases_counts_failed_agent_episodes_with_no_case_step() -> None:
-    # three failures: agent 1 used cases in both of its (8 and 2 steps), agent 0 none in its one
-    assert metrics.failures_without_cases(_rows()) == pytest.approx(1 / 3)
-    assert metrics.failures_without_cases([make_row(0, 0, success=1)]) is None
+def test_case_free_agent_episodes_their_success_and_share_of_failures() -> None:
+    # agent 0 used no case in both episodes (won one, lost one); agent 1 used cases and lost both
+    assert metrics.case_free(_rows()) == metrics.CaseFree(
+        share=2 / 4, success=1 / 2, of_failures=pytest.approx(1 / 3)
+    )
+    assert metrics.case_free([make_row(0, 0, success=1, n_case=2)]) == metrics.CaseFree(
+        0.0, None, None
+    )
     v1 = [
         make_row(0, 0, v1=True, success=0, n_case=0),
         make_row(0, 1, v1=True, success=0, n_case=3),
     ]
-    assert metrics.failures_without_cases(v1) == 0.5  # the first schema has what it needs
+    assert metrics.case_free(v1) == metrics.CaseFree(0.5, 0.0, 0.5)  # the first schema suffices

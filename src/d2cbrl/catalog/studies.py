@@ -259,6 +259,8 @@ STUDIES["exp-comm"] = Experiment(
                 "case took part in (beyond the paper)",
                 (
                     "success_rate",
+                    "case_free_share",
+                    "case_free_success",
                     "failures_without_cases",
                     "cases_received",
                     "received_added_share",
@@ -274,10 +276,10 @@ STUDIES["exp-comm"] = Experiment(
                     "replaced the stored case of their problem (the rest were not stored: the "
                     "problem was stored with as few steps to go); of its steps on a case's "
                     "action, those on a case another agent produced; the mean trust of the "
-                    "received and of its own cases it holds after Retain. Failures with no case "
-                    "step: of the failed agent-episodes, those in which no action came from a "
-                    "case. Runs written before the received-case columns have no value for "
-                    "them.",
+                    "received and of its own cases it holds after Retain. No case step: the "
+                    "agent-episodes in which no action came from a case — their share, their "
+                    "success rate, and their share of the failed agent-episodes. Runs written "
+                    "before the received-case columns have no value for the received-case rows.",
                 ),
             ),
         ),

@@ -40,7 +40,7 @@ each shift), :mod:`.benchmark` (POGEMA's), :mod:`.summary` (``summarize``: all o
 ``summary.json`` holds them), :mod:`.over_seeds` (statistics over seeds and across settings) and
 :mod:`.interference` (what other agents' outcomes do in Revise to the cases an agent reused;
 beyond the paper) and :mod:`.received` (what becomes of the cases an agent receives, and the
-failures no case took part in; beyond the paper); every name is importable from
+agent-episodes no case took part in; beyond the paper); every name is importable from
 ``d2cbrl.metrics`` itself.
 
 Every metric takes a table as rows, as columns or as validated :class:`~d2cbrl.episodes.Episodes`;
@@ -121,8 +121,9 @@ from d2cbrl.metrics.per_run import (
 )
 from d2cbrl.metrics.received import (
     RECEIVED_COLUMNS,
+    CaseFree,
     ReceivedCases,
-    failures_without_cases,
+    case_free,
     received_cases,
 )
 from d2cbrl.metrics.summary import summarize
@@ -138,6 +139,7 @@ __all__ = [
     "Adaptation",
     "AdaptationSummary",
     "BenchmarkSummary",
+    "CaseFree",
     "Convergence",
     "ConvergenceSummary",
     "InterferenceSummary",
@@ -163,9 +165,9 @@ __all__ = [
     "average_steps_to_convergence",
     "bootstrap_ci",
     "by_episode_after_shift",
+    "case_free",
     "conflicts_per_agent_episode",
     "csr",
-    "failures_without_cases",
     "has_interference",
     "interference_by_layout",
     "interference_summary",

@@ -22,9 +22,10 @@ field                        definition (one run, over its agent-episodes)
 A share without a denominator (nothing delivered, no case step, nothing held) is None, and so
 is every field of a table written before these columns existed (:func:`received_cases`).
 
-:func:`failures_without_cases`: of the agent-episodes that failed, the share with no step on
-a case's action — failures that the case memory took no part in (from the first schema's
-``success`` and ``n_case``: every run has it).
+:func:`case_free`: the agent-episodes with no step on a case's action — their share, their
+success rate (what the DQN and exploration achieve alone) and their share of the failures
+(failures the case memory took no part in); from the first schema's ``success`` and
+``n_case``, so every run has it.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ import numpy as np
 from d2cbrl.episodes import check_table
 from d2cbrl.metrics.per_run import Table
 
-__all__ = ["RECEIVED_COLUMNS", "ReceivedCases", "failures_without_cases", "received_cases"]
+__all__ = ["RECEIVED_COLUMNS", "CaseFree", "ReceivedCases", "case_free", "received_cases"]
 
 #: The episode-table columns :func:`received_cases` needs (one addition of the schema).
 RECEIVED_COLUMNS: tuple[str, ...] = (
@@ -86,11 +87,23 @@ def received_cases(table: Table) -> ReceivedCases | None:
     )
 
 
-def failures_without_cases(table: Table) -> float | None:
-    """Of the failed agent-episodes, the share with no step on a case's action; None when no
-    agent-episode failed."""
+class CaseFree(NamedTuple):
+    """One run's agent-episodes with no case step: their ``share`` of all agent-episodes,
+    their ``success`` rate (None: there are none) and their share of the failed agent-episodes
+    (``of_failures``; None: none failed)."""
+
+    share: float
+    success: float | None
+    of_failures: float | None
+
+
+def case_free(table: Table) -> CaseFree:
+    """:class:`CaseFree` of ``table``."""
     a = check_table(table)
-    failed = a["success"] == 0
-    if not failed.any():
-        return None
-    return float(np.count_nonzero(failed & (a["n_case"] == 0)) / np.count_nonzero(failed))
+    free, failed = a["n_case"] == 0, a["success"] == 0
+    n_free, n_failed = np.count_nonzero(free), np.count_nonzero(failed)
+    return CaseFree(
+        share=n_free / len(free),
+        success=float(np.count_nonzero(free & ~failed) / n_free) if n_free else None,
+        of_failures=float(np.count_nonzero(free & failed) / n_failed) if n_failed else None,
+    )

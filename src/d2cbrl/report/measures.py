@@ -88,11 +88,17 @@ def _conflicts(run: Run) -> float | None:
 _CASE_ALGOS = ("dqn_sh_cbr", "d2cbrl")
 
 
-def _failures_without_cases(run: Run) -> float | None:
-    if run.config.algo not in _CASE_ALGOS:
-        return None
-    value = metrics.failures_without_cases(run.table)
-    return None if value is None else 100.0 * value
+def _case_free(field: str) -> Callable[[Run], float | None]:
+    """A field of the run's :func:`d2cbrl.metrics.case_free`, in percent (None for a learner
+    without a case memory)."""
+
+    def value(run: Run) -> float | None:
+        if run.config.algo not in _CASE_ALGOS:
+            return None
+        raw = getattr(metrics.case_free(run.table), field)
+        return None if raw is None else 100.0 * raw
+
+    return value
 
 
 def _received(field: str, scale: float = 1.0) -> Callable[[Run], float | None]:
@@ -213,11 +219,25 @@ METRICS: dict[str, Metric] = {
         Metric("conflicts", "Conflicts / agent-episode", "conflicts", 2, _conflicts),
         # What the case memory takes part in (d2cbrl.metrics.received; beyond the paper).
         Metric(
+            "case_free_share",
+            "Agent-episodes with no Case Step (%)",
+            "%",
+            1,
+            _case_free("share"),
+        ),
+        Metric(
+            "case_free_success",
+            "Success with no Case Step (%)",
+            "%",
+            1,
+            _case_free("success"),
+        ),
+        Metric(
             "failures_without_cases",
             "Failures with no Case Step (%)",
             "%",
             1,
-            _failures_without_cases,
+            _case_free("of_failures"),
         ),
         Metric(
             "cases_received",
