@@ -41,6 +41,7 @@ from typing import Any
 
 from d2cbrl.catalog.grid import Axis, Experiment, Scale, Variant, Variants
 from d2cbrl.catalog.page import (
+    ALGO_LABELS,
     MAX_CURVES,
     SUMMARY_METRICS,
     TABLE_METRICS,
@@ -396,32 +397,23 @@ def _on_collision(algo: str, rule: str) -> dict[str, Any]:
 
 
 _BEYOND = "— (beyond the paper)"
-_NAMES = {"dqn_sh_cbr": "DQN_Sh(CBR)", "d2cbrl": "D²CBRL-DQN"}
 # The remedy's questions, without coordinates, each paired over the seeds (the same layouts):
 # does distrust cut the post-shift collisions, does it raise success, and does it turn the
 # ordering of the two learners?
 _ON_COLLISION_CLAIMS = (
     *(
         ClaimSpec(
-            f"Distrust cuts {_NAMES[algo]}'s post-shift collisions",
-            "post_shift_collisions",
-            "reduction",
-            "%",
+            f"Distrust {verb} {ALGO_LABELS[algo]}'s {what}",
+            metric,
+            statistic,
+            unit,
             ours=_on_collision(algo, "distrust"),
             baseline=_on_collision(algo, "keep"),
             paper_text=_BEYOND,
         )
-        for algo in ("dqn_sh_cbr", "d2cbrl")
-    ),
-    *(
-        ClaimSpec(
-            f"Distrust raises {_NAMES[algo]}'s success rate",
-            "success_rate",
-            "difference",
-            "pp",
-            ours=_on_collision(algo, "distrust"),
-            baseline=_on_collision(algo, "keep"),
-            paper_text=_BEYOND,
+        for verb, what, metric, statistic, unit in (
+            ("cuts", "post-shift collisions", "post_shift_collisions", "reduction", "%"),
+            ("raises", "success rate", "success_rate", "difference", "pp"),
         )
         for algo in ("dqn_sh_cbr", "d2cbrl")
     ),
