@@ -25,6 +25,9 @@ from typing import Any, Literal, get_args, get_origin, get_type_hints
 # (transitions, parameters); the report sorts conditions in this order.
 ALGORITHMS = ("idqn", "dqn_sh_cbr", "d2cbrl", "shared_replay", "param_sharing")
 Algorithm = Literal["idqn", "dqn_sh_cbr", "d2cbrl", "shared_replay", "param_sharing"]
+#: The learners with a case memory, in the paper's order: DQN_Sh(CBR)'s one shared case base,
+#: D²CBRL-DQN's one per agent (:func:`d2cbrl.learners.make_case_memory`); the others have none.
+CASE_LEARNERS: tuple[Algorithm, ...] = ("dqn_sh_cbr", "d2cbrl")
 #: What a shift changes (:data:`d2cbrl.env.layouts.SHIFT_SCHEDULES` builds each).
 SHIFT_SCHEDULES = ("full_resample", "target_only", "obstacles_only", "drift_obstacles")
 #: The environments a run can train on (``env.kind``): the paper's ShiftGrid, or POGEMA's maps.

@@ -19,7 +19,7 @@ from d2cbrl.catalog.page import (
     PaperCell,
     learner,
 )
-from d2cbrl.catalog.profiles import QUICK_EXP12, SMOKE_EXP12
+from d2cbrl.catalog.profiles import CASE_LEARNER_AXIS, QUICK_EXP12, SMOKE_EXP12
 
 __all__ = ["EXP2"]
 
@@ -162,7 +162,7 @@ EXP2 = Experiment(
     description="the decay rule: δ⁰ ∈ {0, 0.3} for DQN_Sh(CBR) and D²CBRL-DQN, 2 agents, "
     "no coordinates, 500 episodes",
     axes=(
-        Axis("algo", "algo", ("dqn_sh_cbr", "d2cbrl")),
+        CASE_LEARNER_AXIS,
         Axis("delta_zero", "cbr.delta_zero", (0.0, 0.3)),
     ),
     profiles={

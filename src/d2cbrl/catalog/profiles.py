@@ -1,4 +1,4 @@
-"""The profiles the paper's experiments share, and the paper's three learners as an axis.
+"""The profiles the paper's experiments share, and the paper's learners as axes.
 
 Read a profile as: ``d2cbrl sweep EXP --profile P`` runs ``seeds`` seeds (0 … k−1) of
 ``TrainConfig()`` with these overrides, over the experiment's axes (with ``axis_values`` where
@@ -11,8 +11,9 @@ horizon, the paper's obstacle density.
 from __future__ import annotations
 
 from d2cbrl.catalog.grid import Axis
+from d2cbrl.config import CASE_LEARNERS
 
-__all__ = ["PAPER_LEARNERS", "QUICK_EXP12", "SMOKE_EXP12", "SMOKE_NETWORK"]
+__all__ = ["CASE_LEARNER_AXIS", "PAPER_LEARNERS", "QUICK_EXP12", "SMOKE_EXP12", "SMOKE_NETWORK"]
 
 # The smoke profile's tiny network workload: a 5×5 view and a small replay.
 SMOKE_NETWORK = {
@@ -44,3 +45,5 @@ SMOKE_EXP12 = {
 }
 
 PAPER_LEARNERS = Axis("algo", "algo", ("idqn", "dqn_sh_cbr", "d2cbrl"))
+#: The two learners with a case memory: DQN_Sh(CBR) and D²CBRL-DQN.
+CASE_LEARNER_AXIS = Axis("algo", "algo", CASE_LEARNERS)

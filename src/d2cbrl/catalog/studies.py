@@ -56,8 +56,14 @@ from d2cbrl.catalog.page import (
     SettingPanels,
 )
 from d2cbrl.catalog.paper_experiments import PAPER_EXPERIMENTS
-from d2cbrl.catalog.profiles import PAPER_LEARNERS, QUICK_EXP12, SMOKE_EXP12, SMOKE_NETWORK
-from d2cbrl.config import SHIFT_SCHEDULES
+from d2cbrl.catalog.profiles import (
+    CASE_LEARNER_AXIS,
+    PAPER_LEARNERS,
+    QUICK_EXP12,
+    SMOKE_EXP12,
+    SMOKE_NETWORK,
+)
+from d2cbrl.config import CASE_LEARNERS, SHIFT_SCHEDULES
 
 __all__ = ["IMPROVEMENT_TITLE", "STUDIES"]
 
@@ -85,7 +91,7 @@ STUDIES["readings-nocoords-cbr"] = Experiment(
     description="Experiment 1 without coordinates: the two case-based learners under both "
     "collision rules and ε_d ∈ {0.5 (exact match), 1.5, 2.5}",
     axes=(
-        Axis("algo", "algo", ("dqn_sh_cbr", "d2cbrl")),
+        CASE_LEARNER_AXIS,
         _COLLISION,
         Axis("epsilon_d", "cbr.epsilon_d", (0.5, 1.5, 2.5)),
     ),
@@ -315,7 +321,7 @@ STUDIES["exp-memory"] = Experiment(
     "base, K ∈ {unbounded, 100, 50, 20}, beside Experiment 2's decay rule δ⁰ ∈ {0, 0.3}; no "
     "coordinates",
     axes=(
-        Axis("algo", "algo", ("dqn_sh_cbr", "d2cbrl")),
+        CASE_LEARNER_AXIS,
         Variants("memory", _memory_variants((100, 50, 20))),
     ),
     # The smoke runs' bases hold tens of cases: smaller caps, so that eviction runs there.
@@ -415,7 +421,7 @@ _ON_COLLISION_CLAIMS = (
             ("cuts", "post-shift collisions", "post_shift_collisions", "reduction", "%"),
             ("raises", "success rate", "success_rate", "difference", "pp"),
         )
-        for algo in ("dqn_sh_cbr", "d2cbrl")
+        for algo in CASE_LEARNERS
     ),
     ClaimSpec(
         "Under distrust D²CBRL-DQN's success rate beats DQN_Sh(CBR)'s",
@@ -434,7 +440,7 @@ STUDIES["exp-on-collision"] = Experiment(
     "the rest of the episode, revised as failed); Experiment 1 with and without coordinates "
     "(paper profile: without)",
     axes=(
-        Axis("algo", "algo", ("dqn_sh_cbr", "d2cbrl")),
+        CASE_LEARNER_AXIS,
         Axis("on_collision", "cbr.on_collision", ("keep", "distrust")),
         Variants("setting", _exp1_settings("paper")),
     ),

@@ -35,7 +35,7 @@ import torch
 
 from d2cbrl.cbr import OthersTCB, OwnTCB, no_interference, problem_bytes
 from d2cbrl.comm import Channel
-from d2cbrl.config import TrainConfig
+from d2cbrl.config import CASE_LEARNERS, TrainConfig
 from d2cbrl.env import EnvSpec, env_spec, make_env
 from d2cbrl.learners.case_memory import (
     CaseMemory,
@@ -66,7 +66,7 @@ def make_case_memory(config: TrainConfig, spec: EnvSpec) -> CaseMemory:
     """The case memory of ``config.algo``; exact retrieval (Eq. 4) iff global coordinates."""
     size = problem_size(spec)
     exact = spec.position_high is not None
-    if config.algo in ("idqn", "shared_replay", "param_sharing"):
+    if config.algo not in CASE_LEARNERS:
         return NoCaseMemory()
     if config.algo == "dqn_sh_cbr":
         return SharedCaseMemory(size, exact=exact, cbr=config.cbr)

@@ -9,9 +9,9 @@ import math
 import numpy as np
 
 from d2cbrl import metrics
+from d2cbrl.config import CASE_LEARNERS
 from d2cbrl.report.cells import DASH, num
 from d2cbrl.report.conditions import ExperimentResults
-from d2cbrl.report.paper_tables import CASE_LEARNERS
 from d2cbrl.report.table import Cell, Table
 
 __all__ = ["interference_table"]

@@ -16,6 +16,7 @@ import numpy as np
 
 from d2cbrl import metrics
 from d2cbrl.cbr import case_bytes, problem_bytes
+from d2cbrl.config import CASE_LEARNERS
 from d2cbrl.env.factory import view_channels
 from d2cbrl.results import RunFolder as Run
 
@@ -84,16 +85,12 @@ def _conflicts(run: Run) -> float | None:
     return metrics.conflicts_per_agent_episode(run.table)
 
 
-#: The learners with a case memory (those the case metrics are about).
-_CASE_ALGOS = ("dqn_sh_cbr", "d2cbrl")
-
-
 def _case_free(field: str) -> Callable[[Run], float | None]:
     """A field of the run's :func:`d2cbrl.metrics.case_free`, in percent (None for a learner
     without a case memory)."""
 
     def value(run: Run) -> float | None:
-        if run.config.algo not in _CASE_ALGOS:
+        if run.config.algo not in CASE_LEARNERS:
             return None
         raw = getattr(metrics.case_free(run.table), field)
         return None if raw is None else 100.0 * raw
@@ -106,7 +103,7 @@ def _received(field: str, scale: float = 1.0) -> Callable[[Run], float | None]:
     a case memory, or a run written before the received-case columns)."""
 
     def value(run: Run) -> float | None:
-        if run.config.algo not in _CASE_ALGOS:
+        if run.config.algo not in CASE_LEARNERS:
             return None
         summary = metrics.received_cases(run.table)
         raw = None if summary is None else getattr(summary, field)

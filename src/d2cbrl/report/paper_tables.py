@@ -11,6 +11,7 @@ import numpy as np
 
 from d2cbrl import metrics
 from d2cbrl.catalog.page import MIN_FOR_VERDICT, DecayLevelsTable, Fig6Table
+from d2cbrl.config import CASE_LEARNERS
 from d2cbrl.report.cells import CSV_COLUMNS, DASH, data_row, mean_std_text, num, seed_count
 from d2cbrl.report.conditions import Condition, ExperimentResults, algo_label, paper_order
 from d2cbrl.report.measures import METRICS
@@ -18,10 +19,7 @@ from d2cbrl.report.metric_tables import metrics_table
 from d2cbrl.report.stats import BOOTSTRAP_RESAMPLES, aggregate, bootstrap_rng
 from d2cbrl.report.table import Cell, Table
 
-__all__ = ["CASE_LEARNERS", "decay_levels_table", "fig6_table", "sharing_gain_text"]
-
-#: The learners with a case memory.
-CASE_LEARNERS = ("dqn_sh_cbr", "d2cbrl")
+__all__ = ["decay_levels_table", "fig6_table", "sharing_gain_text"]
 
 
 def _without_delta_zero(condition: Condition) -> str:

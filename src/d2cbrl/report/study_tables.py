@@ -14,10 +14,10 @@ import numpy as np
 
 from d2cbrl import metrics
 from d2cbrl.catalog.page import Match
+from d2cbrl.config import CASE_LEARNERS
 from d2cbrl.report.cells import CSV_COLUMNS, DASH, data_row, mean_std_text, num, seed_count
 from d2cbrl.report.conditions import Condition, ExperimentResults, algo_label, matches
 from d2cbrl.report.measures import ADAPTATION_METRICS, IMPROVEMENT_METRICS, METRICS, Metric
-from d2cbrl.report.paper_tables import CASE_LEARNERS
 from d2cbrl.report.stats import BOOTSTRAP_RESAMPLES, aggregate, bootstrap_rng
 from d2cbrl.report.table import Cell, Table
 
