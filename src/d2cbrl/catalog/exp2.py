@@ -131,9 +131,9 @@ _EXP2_PAGE = Page(
             ),
             notes=(
                 "Each condition's runs as its own experiment reports them (same numbers and "
-                "CIs); the experiment in brackets. Experiment 1 without coordinates is "
-                "Experiment 2's setting at the default δ⁰ = 0.1 (the paper's parameter list), with "
-                "the same seeds and so the same layouts.",
+                "CIs); in brackets the experiments that hold those runs. Experiment 1 without "
+                "coordinates is Experiment 2's setting at the default δ⁰ = 0.1 (the paper's "
+                "parameter list), with the same seeds and so the same layouts.",
             ),
         ),
     ),

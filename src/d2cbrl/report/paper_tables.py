@@ -11,6 +11,7 @@ import numpy as np
 
 from d2cbrl import metrics
 from d2cbrl.catalog.page import MIN_FOR_VERDICT, DecayLevelsTable, Fig6Table
+from d2cbrl.catalog.paper_experiments import PAPER_EXPERIMENTS
 from d2cbrl.config import CASE_LEARNERS
 from d2cbrl.report.cells import CSV_COLUMNS, DASH, data_row, mean_std_text, num, seed_count
 from d2cbrl.report.conditions import Condition, ExperimentResults, algo_label, paper_order
@@ -28,33 +29,55 @@ def _without_delta_zero(condition: Condition) -> str:
     return json.dumps(data, sort_keys=True)
 
 
+def _paper_first(name: str) -> tuple[bool, str]:
+    """Sort key of experiment names: the paper's experiments, then the studies beyond it."""
+    return name not in PAPER_EXPERIMENTS, name
+
+
+def _levels(
+    experiment: ExperimentResults, others: Sequence[ExperimentResults]
+) -> list[tuple[Condition, list[str]]]:
+    """``experiment``'s conditions and the case learners' conditions of ``others`` in its
+    settings but for δ⁰, each with the names of the experiments that hold its runs: one entry
+    per distinct set of runs, less those of ``others`` whose runs another entry holds in full
+    (a study holding some seeds of Experiment 1's runs adds no row)."""
+    settings = {_without_delta_zero(c) for c in experiment.conditions}
+    held: dict[tuple[str, frozenset[str]], tuple[Condition, list[str]]] = {}
+    for source in (experiment, *(o for o in others if o.name != experiment.name)):
+        for c in source.conditions:
+            if source is experiment or (
+                c.algo in CASE_LEARNERS and _without_delta_zero(c) in settings
+            ):
+                key = (c.uid, frozenset(run.run_id for run in c.runs))
+                held.setdefault(key, (c, []))[1].append(source.name)
+    return [
+        (c, sorted(names, key=_paper_first))
+        for (uid, runs), (c, names) in held.items()
+        if experiment.name in names or not any(u == uid and runs < more for u, more in held)
+    ]
+
+
 def decay_levels_table(
     entry: DecayLevelsTable, experiment: ExperimentResults, others: Sequence[ExperimentResults]
 ) -> Table | None:
     """Experiment 2's δ⁰ levels beside those of the same setting in ``others``: a condition of
     another experiment joins when its config differs from one of ``experiment``'s only in
     ``cbr.delta_zero`` (Experiment 1 without coordinates runs exp2's setting at the default
-    δ⁰ = 0.1, with the same seeds and so the same layouts). Rows per learner in δ⁰ order; None
-    when no other experiment holds such a condition (the table would repeat Fig. 5's)."""
-    settings = {_without_delta_zero(c) for c in experiment.conditions}
-    levels = [(c, experiment.name) for c in experiment.conditions]
-    for other in others:
-        if other.name == experiment.name:
-            continue
-        levels += [
-            (c, other.name)
-            for c in other.conditions
-            if c.algo in CASE_LEARNERS and _without_delta_zero(c) in settings
-        ]
+    δ⁰ = 0.1, with the same seeds and so the same layouts). A condition that several
+    experiments hold with the same runs (a study that copies Experiment 1's runs) is one row
+    naming them all (:func:`_levels`). Rows per learner in δ⁰ order; None when no other
+    experiment holds such a condition (the table would repeat Fig. 5's)."""
+    levels = _levels(experiment, others)
     if len(levels) == len(experiment.conditions):
         return None
     levels.sort(key=lambda item: (paper_order(item[0].config), item[1]))
     conditions = [
         dataclasses.replace(
             c,
-            label=f"{algo_label(c.algo, c.sharing)}, δ⁰={c.value('cbr.delta_zero'):g} ({name})",
+            label=f"{algo_label(c.algo, c.sharing)}, δ⁰={c.value('cbr.delta_zero'):g} "
+            f"({', '.join(names)})",
         )
-        for c, name in levels
+        for c, names in levels
     ]
     return metrics_table(entry.name, entry.title, conditions, entry.metrics, notes=entry.notes)
 
