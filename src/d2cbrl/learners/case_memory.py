@@ -28,6 +28,7 @@ retrieve from, its own and those another agent produced.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Collection, Sequence
 from typing import Any, Protocol
 
@@ -193,42 +194,60 @@ class NoCaseMemory:
             raise ValueError("IDQN checkpoint has unexpected case-memory state")
 
 
-class SharedCaseMemory:
-    """DQN_Sh(CBR): one case base shared by every agent."""
+class _CaseBaseMemory(ABC):
+    """What the two case memories share: every question about an agent's cases is asked of
+    the case base it retrieves from (:meth:`base`) — DQN_Sh(CBR)'s one shared base,
+    D²CBRL-DQN's own."""
 
     uses_cases = True
 
-    def __init__(self, problem_size: int, *, exact: bool, cbr: CBRConfig) -> None:
-        self.case_base = CaseBase(problem_size, exact=exact, config=cbr)
+    def __init__(self) -> None:
         self._received: dict[int, tuple[int, int, int]] = {}
+
+    @abstractmethod
+    def base(self, agent: int) -> CaseBase:
+        """The case base ``agent`` retrieves from."""
 
     def retrieve(
         self, agent: int, problem: bytes, distrusted: Collection[bytes] = ()
     ) -> Case | None:
-        """Every agent retrieves from the one shared base."""
-        return self.case_base.retrieve(problem, distrusted)
+        """Eq. 4 in the agent's base, never one of the ``distrusted`` problems."""
+        return self.base(agent).retrieve(problem, distrusted)
 
     def size(self, agent: int) -> int:
-        """Size of the shared base."""
-        return len(self.case_base)
+        """Size of the agent's base."""
+        return len(self.base(agent))
+
+    def held(self, agent: int, layout_start: int) -> tuple[int, int]:
+        """Counted in the agent's base: the stale cases (produced before ``layout_start``),
+        and those another agent produced (D²CBRL-DQN: those it received)."""
+        base = self.base(agent)
+        return base.produced_before(layout_start), base.produced_by_others(agent)
+
+    def mean_trust(self, agent: int) -> tuple[float, float]:
+        """In the agent's base: the mean trust of the cases it produced, of the others'."""
+        return self.base(agent).mean_trust(agent)
+
+    def received(self, agent: int) -> tuple[int, int, int]:
+        """Of the agent's part of the last Retain (DQN_Sh(CBR) has no channel: nothing,
+        unless cases were put in an agent's ``others_tcb`` by hand)."""
+        return self._received.get(agent, (0, 0, 0))
+
+
+class SharedCaseMemory(_CaseBaseMemory):
+    """DQN_Sh(CBR): one case base shared by every agent."""
+
+    def __init__(self, problem_size: int, *, exact: bool, cbr: CBRConfig) -> None:
+        super().__init__()
+        self.case_base = CaseBase(problem_size, exact=exact, config=cbr)
+
+    def base(self, agent: int) -> CaseBase:
+        """The one shared base, whoever asks."""
+        return self.case_base
 
     def team_size(self) -> int:
         """Size of the one shared base (not N times it)."""
         return len(self.case_base)
-
-    def held(self, agent: int, layout_start: int) -> tuple[int, int]:
-        """Counted in the shared base: stale cases, and those of the other agents."""
-        base = self.case_base
-        return base.produced_before(layout_start), base.produced_by_others(agent)
-
-    def mean_trust(self, agent: int) -> tuple[float, float]:
-        """In the shared base: the cases ``agent`` produced, those of the other agents."""
-        return self.case_base.mean_trust(agent)
-
-    def received(self, agent: int) -> tuple[int, int, int]:
-        """Of the last Retain (DQN_Sh(CBR) has no channel: nothing, unless cases were put in
-        an agent's ``others_tcb`` by hand)."""
-        return self._received.get(agent, (0, 0, 0))
 
     def end_episode(
         self,
@@ -281,41 +300,20 @@ class SharedCaseMemory:
         self.case_base.load_state_dict(state["shared"])
 
 
-class DistributedCaseMemory:
+class DistributedCaseMemory(_CaseBaseMemory):
     """D²CBRL-DQN: one case base per agent (Multi-agent/Multi-case-base)."""
 
-    uses_cases = True
-
     def __init__(self, n_agents: int, problem_size: int, *, exact: bool, cbr: CBRConfig) -> None:
+        super().__init__()
         self.case_bases = [CaseBase(problem_size, exact=exact, config=cbr) for _ in range(n_agents)]
-        self._received: dict[int, tuple[int, int, int]] = {}
 
-    def retrieve(
-        self, agent: int, problem: bytes, distrusted: Collection[bytes] = ()
-    ) -> Case | None:
-        """Each agent retrieves from its own base only."""
-        return self.case_bases[agent].retrieve(problem, distrusted)
-
-    def size(self, agent: int) -> int:
-        """Size of the agent's own base."""
-        return len(self.case_bases[agent])
+    def base(self, agent: int) -> CaseBase:
+        """The agent's own base."""
+        return self.case_bases[agent]
 
     def team_size(self) -> int:
         """Sum of the N own bases (a case held by two agents counts twice)."""
         return sum(len(case_base) for case_base in self.case_bases)
-
-    def held(self, agent: int, layout_start: int) -> tuple[int, int]:
-        """Counted in the agent's own base: stale cases, and those it received."""
-        base = self.case_bases[agent]
-        return base.produced_before(layout_start), base.produced_by_others(agent)
-
-    def mean_trust(self, agent: int) -> tuple[float, float]:
-        """In the agent's own base: the cases it produced, those it received."""
-        return self.case_bases[agent].mean_trust(agent)
-
-    def received(self, agent: int) -> tuple[int, int, int]:
-        """Of the agent's last Retain."""
-        return self._received.get(agent, (0, 0, 0))
 
     def end_episode(
         self,
