@@ -47,6 +47,28 @@ def test_a_missing_row_or_column_is_an_error_naming_it() -> None:
         ReportTable.parse("t", "### title only\n")
 
 
+def test_a_column_is_every_cell_of_it_in_row_order() -> None:
+    table = ReportTable.parse("grouped", GROUPED)
+    assert table.column("Ours") == ("-80.1", "-40.2", "40.0", "65.5")
+    assert table.column("Metric") == ("Reward", "Reward", "Success", "Success")  # blanks filled
+    with pytest.raises(PageError, match="no column 'Paper'"):
+        table.column("Paper")
+
+
+@pytest.mark.parametrize(
+    ("cell", "value"),
+    [("+2.92 (1 seed)", 2.92), ("36.8 ± 8.5", 36.8), ("-80.1", -80.1), (" 13 of 16", 13.0)],
+)
+def test_number_is_what_a_cell_starts_with(cell: str, value: float) -> None:
+    assert pages.number(cell) == value
+
+
+@pytest.mark.parametrize("cell", ["—", "n/a (< 3 seeds)", "", "ρ = +0.63"])
+def test_a_cell_without_a_leading_number_is_an_error(cell: str) -> None:
+    with pytest.raises(PageError, match="does not start with a number"):
+        pages.number(cell)
+
+
 def test_a_table_prints_its_title_rows_and_notes_but_not_what_follows() -> None:
     table = ReportTable.parse("t", GROUPED)
     text = str(table)
@@ -124,6 +146,30 @@ def test_a_template_asking_for_what_the_report_lacks_is_an_error(
     with pytest.raises(PageError, match=message):
         pages.write_pages(folder, tmp_path, tmp_path / "out", "smoke")
     assert not (tmp_path / "out").exists()  # nothing written when one page fails
+
+
+@pytest.mark.parametrize("holds", [True, False])
+def test_prose_guarded_by_expect_is_written_only_while_its_reading_holds(
+    report: tuple[Path, Path], tmp_path: Path, holds: bool
+) -> None:
+    _, folder = report
+    claims = ReportTable.parse("c", (folder / "table1_claims.md").read_text(encoding="utf-8"))
+    gain = claims.cell("Success rate gain, D²CBRL-DQN − IDQN", "Ours")
+    expected = gain if holds else f"not {gain}"
+    _template(
+        tmp_path,
+        "exp1.md",
+        '{% set t = table("table1_claims") %}\n'
+        f'{{{{ expect(t.cell("Success rate gain, D²CBRL-DQN − IDQN", "Ours") == "{expected}", '
+        '"the gain is what it was") }}The gain is what it was.\n',
+    )
+    if holds:
+        (page,) = pages.write_pages(folder, tmp_path, tmp_path / "out", "smoke")
+        assert page.read_text(encoding="utf-8").endswith("\nThe gain is what it was.\n")
+    else:
+        with pytest.raises(PageError, match=r"exp1\.md: its prose says 'the gain is what it was'"):
+            pages.write_pages(folder, tmp_path, tmp_path / "out", "smoke")
+        assert not (tmp_path / "out").exists()
 
 
 def test_the_profile_comes_from_the_experiments_sweep_json(

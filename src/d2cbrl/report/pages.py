@@ -18,9 +18,20 @@ each number from a table it names:
     report's grouped tables), ``column`` a header.
 ``t.id(row)``
     the claim id of that row (a table made with ``ids``).
+``t.column(column)``
+    every cell of a column, in row order.
+``number(cell)``
+    the number a cell starts with (``"+2.92 (1 seed)"`` → 2.92, ``"36.8 ± 8.5"`` → 36.8), for
+    comparing cells; a cell that starts with none is an error.
 ``figure("fig3a", "alt text")``
     the report's ``fig3a.png``, linked as ``<profile>/fig3a.png`` beside the page (the docs
     site serves ``results/<profile>/report/*.png`` there).
+
+``expect(condition, reading)``
+    nothing, while ``condition`` holds; else an error quoting ``reading``. Prose that states
+    what the numbers say ("sharing has the higher success rate in every cell") guards itself
+    with the comparison of cells it rests on, so that new runs which change the reading stop
+    the page from being written instead of leaving it wrong.
 
 Any name, row or column that is not found is an error naming it, so a page can never show a
 number the report did not make.
@@ -29,6 +40,7 @@ number the report did not make.
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,7 +49,7 @@ import jinja2
 
 from d2cbrl.report import readme
 
-__all__ = ["PageError", "ReportTable", "profile_of", "render_page", "write_pages"]
+__all__ = ["PageError", "ReportTable", "number", "profile_of", "render_page", "write_pages"]
 
 #: The first line of every generated page.
 HEADER = (
@@ -119,6 +131,13 @@ class ReportTable:
             raise PageError(f"{self.name}: no column {column!r}; columns: {list(self.header)}")
         return self._filled()[self._index(row)][self.header.index(column)]
 
+    def column(self, column: str) -> tuple[str, ...]:
+        """Every cell of ``column``, in row order."""
+        if column not in self.header:
+            raise PageError(f"{self.name}: no column {column!r}; columns: {list(self.header)}")
+        index = self.header.index(column)
+        return tuple(cells[index] for cells in self._filled())
+
     def id(self, row: str | Sequence[str]) -> str:
         """The claim id of a row: ``<ids>-<its number>``."""
         if self.ids is None:
@@ -139,6 +158,17 @@ class ReportTable:
     def __str__(self) -> str:
         """The table as Markdown with its title, its notes and (if asked) an id column."""
         return "\n".join([*self.before, *self._lines(), *self.after])
+
+
+_NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?")
+
+
+def number(cell: str) -> float:
+    """The number ``cell`` starts with (``"+2.92 (1 seed)"`` → 2.92); PageError if none."""
+    found = _NUMBER.match(cell.strip())
+    if found is None:
+        raise PageError(f"cell {cell!r} does not start with a number")
+    return float(found.group())
 
 
 def _row(cells: Sequence[str]) -> str:
@@ -182,6 +212,14 @@ def render_page(template: Path, report: Path, profile: str) -> str:
             raise PageError(f"{template.name}: readme_tables.md has no block {full!r}")
         return ReportTable.parse(full, readme_blocks[full], ids)
 
+    def expect(condition: bool, reading: str) -> str:
+        if not condition:
+            raise PageError(
+                f"{template.name}: its prose says {reading!r}, which the report's numbers no "
+                "longer show: rewrite it for the runs now committed"
+            )
+        return ""
+
     def figure(name: str, alt: str) -> str:
         if not (report / f"{name}.png").is_file():
             raise PageError(f"{template.name}: the report has no {name}.png (built with figures?)")
@@ -196,7 +234,12 @@ def render_page(template: Path, report: Path, profile: str) -> str:
     source = template.read_text(encoding="utf-8")
     try:
         page = env.from_string(source).render(
-            table=table, block=block, figure=figure, profile=profile
+            table=table,
+            block=block,
+            figure=figure,
+            expect=expect,
+            number=number,
+            profile=profile,
         )
     except jinja2.TemplateError as error:
         raise PageError(f"{template}: {error}") from error
