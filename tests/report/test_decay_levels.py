@@ -46,23 +46,36 @@ def test_exp1_nocoords_case_learners_join_as_delta_zero_0_1(results_dir: Path) -
     assert row[3] == f"{np.mean(success):.2f} ± {np.std(success, ddof=1):.1f}"
 
 
-def _copy_as_study(source: Path, folder: Path) -> None:
-    """A study that holds copies of ``source``'s runs, named by its folder (no sweep.json)."""
-    shutil.copytree(source, folder)
-    (folder / "sweep.json").unlink(missing_ok=True)
+def _with_a_study(results_dir: Path, tmp_path: Path) -> Path:
+    """Experiments 1 (no coordinates) and 2 in ``tmp_path``, and a study ``exp-copy`` that
+    holds copies of Experiment 1's runs (named by its folder: no sweep.json); its folder."""
+    for name in ("exp2", "exp1-nocoords"):
+        shutil.copytree(results_dir / name, tmp_path / name)
+    study = tmp_path / "exp-copy"
+    shutil.copytree(results_dir / "exp1-nocoords", study)
+    (study / "sweep.json").unlink(missing_ok=True)
+    return study
+
+
+def _levels(results: Path) -> Table:
+    found = load_results(results)
+    exp2 = next(e for e in found if e.name == "exp2")
+    table = page.table(exp2, "fig5_levels", found)
+    assert table is not None
+    return table
+
+
+def _d2cbrl_runs(experiment: Path) -> list[Path]:
+    d2 = next(c for c in load_experiment(experiment).conditions if c.algo == "d2cbrl")
+    assert len(d2.runs) > 1
+    return [run.path for run in d2.runs]
 
 
 def test_a_condition_held_by_two_experiments_is_one_row_naming_both(
     results_dir: Path, tmp_path: Path
 ) -> None:
-    for name in ("exp2", "exp1-nocoords"):
-        shutil.copytree(results_dir / name, tmp_path / name)
-    _copy_as_study(results_dir / "exp1-nocoords", tmp_path / "exp-copy")
-    found = load_results(tmp_path)
-    exp2 = next(e for e in found if e.name == "exp2")
-    table = page.table(exp2, "fig5_levels", found)
-    assert table is not None
-    labels = list(_by_label(table))
+    _with_a_study(results_dir, tmp_path)
+    labels = list(_by_label(_levels(tmp_path)))
     assert labels == [
         "DQN_Sh(CBR), δ⁰=0 (exp2)",
         "DQN_Sh(CBR), δ⁰=0.1 (exp1-nocoords, exp-copy)",  # the paper's experiment first
@@ -76,19 +89,10 @@ def test_a_condition_held_by_two_experiments_is_one_row_naming_both(
 def test_a_study_holding_some_of_a_conditions_runs_adds_no_row(
     results_dir: Path, tmp_path: Path
 ) -> None:
-    for name in ("exp2", "exp1-nocoords"):
-        shutil.copytree(results_dir / name, tmp_path / name)
-    copy = tmp_path / "exp-copy"
-    _copy_as_study(results_dir / "exp1-nocoords", copy)
-    d2 = next(c for c in load_experiment(copy).conditions if c.algo == "d2cbrl")
-    assert len(d2.runs) > 1
-    for run in d2.runs[1:]:  # the same setting, fewer seeds: a subset of Experiment 1's runs
-        shutil.rmtree(run.path)
-    found = load_results(tmp_path)
-    exp2 = next(e for e in found if e.name == "exp2")
-    table = page.table(exp2, "fig5_levels", found)
-    assert table is not None
-    labels = list(_by_label(table))
+    study = _with_a_study(results_dir, tmp_path)
+    for run in _d2cbrl_runs(study)[1:]:  # the same setting, fewer seeds: a subset of Exp. 1's
+        shutil.rmtree(run)
+    labels = list(_by_label(_levels(tmp_path)))
     assert "D²CBRL-DQN, δ⁰=0.1 (exp1-nocoords)" in labels  # all its seeds, in one row
     assert not any("D²CBRL-DQN" in label and "exp-copy" in label for label in labels)
     assert "DQN_Sh(CBR), δ⁰=0.1 (exp1-nocoords, exp-copy)" in labels
@@ -97,18 +101,11 @@ def test_a_study_holding_some_of_a_conditions_runs_adds_no_row(
 def test_a_study_with_more_runs_of_a_condition_has_its_own_row(
     results_dir: Path, tmp_path: Path
 ) -> None:
-    for name in ("exp2", "exp1-nocoords"):
-        shutil.copytree(results_dir / name, tmp_path / name)
-    _copy_as_study(results_dir / "exp1-nocoords", tmp_path / "exp-copy")
-    nocoords = load_experiment(tmp_path / "exp1-nocoords")
-    d2 = next(c for c in nocoords.conditions if c.algo == "d2cbrl")
-    shutil.rmtree(d2.runs[0].path)  # Experiment 1 lacks a seed the study holds
-    found = load_results(tmp_path)
-    exp2 = next(e for e in found if e.name == "exp2")
-    table = page.table(exp2, "fig5_levels", found)
-    assert table is not None
-    rows = _by_label(table)
-    assert rows["D²CBRL-DQN, δ⁰=0.1 (exp-copy)"][2] == str(len(d2.runs))
+    _with_a_study(results_dir, tmp_path)
+    runs = _d2cbrl_runs(tmp_path / "exp1-nocoords")
+    shutil.rmtree(runs[0])  # Experiment 1 lacks a seed the study holds
+    rows = _by_label(_levels(tmp_path))
+    assert rows["D²CBRL-DQN, δ⁰=0.1 (exp-copy)"][2] == str(len(runs))
     assert "D²CBRL-DQN, δ⁰=0.1 (exp1-nocoords)" not in rows  # a subset of the study's runs
 
 
