@@ -118,6 +118,33 @@ class ClaimRow(NamedTuple):
     over: str  # "seeds" or "cells"
     holds: str
 
+    @classmethod
+    def of(
+        cls,
+        spec: ClaimSpec,
+        ours: float | int | None,
+        low: float | None,
+        high: float | None,
+        p: float | None,
+        evidence: Evidence,
+        holds: str,
+    ) -> ClaimRow:
+        """The row of ``spec``: the paper's side from the spec, n and over from ``evidence``."""
+        return cls(
+            claim=spec.text,
+            unit=spec.unit,
+            statistic=spec.statistic,
+            paper_text=spec.paper_text,
+            paper_derived=spec.paper_derived,
+            ours=ours,
+            ci_low=low,
+            ci_high=high,
+            p_value=p,
+            n=evidence.n,
+            over=evidence.over,
+            holds=holds,
+        )
+
 
 def _paired_statistic(kind: str) -> Callable[[np.ndarray, np.ndarray], float]:
     """A claim's number from two conditions' per-seed values ``x`` (baseline) and ``y``
@@ -179,26 +206,14 @@ def _over_seeds(spec: ClaimSpec, conditions: Sequence[Condition]) -> ClaimRow:
     else:
         ours = _of_means(spec.statistic, base_c, ours_c, spec.metric)
     claimed = spec.paper_text if isinstance(spec.paper_text, float | int) else spec.paper_derived
+    evidence = Evidence(len(seeds), "seeds", low, high)
     holds = verdict(
-        Evidence(len(seeds), "seeds", low, high),
+        evidence,
         claimed=None if claimed is None else float(claimed),
         null=_NULL[spec.statistic],
         direction=spec.direction,
     )
-    return ClaimRow(
-        claim=spec.text,
-        unit=spec.unit,
-        statistic=spec.statistic,
-        paper_text=spec.paper_text,
-        paper_derived=spec.paper_derived,
-        ours=ours,
-        ci_low=low,
-        ci_high=high,
-        p_value=None,
-        n=len(seeds),
-        over="seeds",
-        holds=holds,
-    )
+    return ClaimRow.of(spec, ours, low, high, None, evidence, holds)
 
 
 def cell_gains(
@@ -260,20 +275,7 @@ def _across_cells(spec: ClaimSpec, conditions: Sequence[Condition]) -> ClaimRow 
                     n, "cells", p_claimed=trend.p_increasing, p_opposite=trend.p_decreasing
                 )
     holds = verdict(evidence, claimed=None, null=_NULL[spec.statistic], direction=spec.direction)
-    return ClaimRow(
-        claim=spec.text,
-        unit=spec.unit,
-        statistic=spec.statistic,
-        paper_text=spec.paper_text,
-        paper_derived=spec.paper_derived,
-        ours=ours,
-        ci_low=low,
-        ci_high=high,
-        p_value=p,
-        n=n,
-        over="cells",
-        holds=holds,
-    )
+    return ClaimRow.of(spec, ours, low, high, p, evidence, holds)
 
 
 def evaluate(spec: ClaimSpec, conditions: Sequence[Condition]) -> ClaimRow | None:
