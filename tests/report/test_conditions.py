@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from d2cbrl.report.conditions import load_experiment, load_results
+from d2cbrl.report.conditions import load_experiment, load_results, paired
 from report.synthetic_results import SEEDS, base_config, write_run
 
 
@@ -178,3 +178,23 @@ def test_a_condition_uid_holds_the_published_fields_only(tmp_path: Path) -> None
     write_run(tmp_path / "other", changed)
     (other,) = load_experiment(tmp_path / "other").conditions
     assert json.loads(other.uid)["dqn"]["train_frequency"] == 4  # away from its default: in it
+
+
+def test_paired_gives_the_seeds_both_conditions_hold_in_order_with_their_values(
+    tmp_path: Path,
+) -> None:
+    for seed in (2, 0, 1):
+        write_run(tmp_path / "exp", base_config(algo="idqn", seed=seed))
+    for seed in (3, 1, 2):
+        write_run(tmp_path / "exp", base_config(algo="d2cbrl", seed=seed))
+    idqn, d2 = (
+        next(c for c in load_experiment(tmp_path / "exp").conditions if c.algo == algo)
+        for algo in ("idqn", "d2cbrl")
+    )
+    seeds, x, y = paired(idqn, d2, "success_rate")
+    assert seeds == [1, 2]  # seed 0 only IDQN has, seed 3 only D²CBRL-DQN
+    assert x.tolist() == [idqn.per_seed("success_rate")[s] for s in (1, 2)]
+    assert y.tolist() == [d2.per_seed("success_rate")[s] for s in (1, 2)]
+    assert x.tolist() != y.tolist()  # the sides are not swapped
+    none_seeds, none_x, none_y = paired(None, d2, "success_rate")
+    assert none_seeds == [] and none_x.size == none_y.size == 0

@@ -21,7 +21,7 @@ import numpy as np
 from d2cbrl import metrics
 from d2cbrl.catalog.page import MIN_FOR_VERDICT, ClaimSpec, ClaimsTable
 from d2cbrl.report.cells import DASH, num
-from d2cbrl.report.conditions import Condition, find, matches
+from d2cbrl.report.conditions import Condition, find, matches, paired
 from d2cbrl.report.stats import BOOTSTRAP_RESAMPLES, bootstrap_rng
 from d2cbrl.report.table import Table
 
@@ -183,14 +183,8 @@ def _over_seeds(spec: ClaimSpec, conditions: Sequence[Condition]) -> ClaimRow:
     it lies in its CI while some condition misses seeds; over each one's own seeds when none
     is paired)."""
     ours_c, base_c = find(conditions, spec.ours), find(conditions, spec.baseline)
-    y_seeds = {} if ours_c is None else ours_c.per_seed(spec.metric)
-    x_seeds = (
-        y_seeds if spec.statistic == "value" else base_c.per_seed(spec.metric) if base_c else {}
-    )
-    seeds = sorted(set(x_seeds) & set(y_seeds))
+    seeds, x, y = paired(ours_c if spec.statistic == "value" else base_c, ours_c, spec.metric)
     statistic = _paired_statistic(spec.statistic)
-    x = np.array([x_seeds[s] for s in seeds])
-    y = np.array([y_seeds[s] for s in seeds])
     low = high = None
     ours: float | None = None
     divides_by_zero = (
@@ -232,11 +226,9 @@ def cell_gains(
     gains = []
     for key in sorted(sides):
         on, off = sides[key].get(True), sides[key].get(False)
-        on_seeds = {} if on is None else on.per_seed(spec.metric)
-        off_seeds = {} if off is None else off.per_seed(spec.metric)
-        seeds = sorted(set(on_seeds) & set(off_seeds))
+        seeds, x, y = paired(off, on, spec.metric)
         if seeds:
-            gains.append((key, float(np.mean([on_seeds[s] - off_seeds[s] for s in seeds]))))
+            gains.append((key, float(np.mean(y - x))))
     return gains
 
 

@@ -34,6 +34,8 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
 import pandas as pd
 
 from d2cbrl.catalog import get_experiment
@@ -56,6 +58,7 @@ __all__ = [
     "load_experiment",
     "load_results",
     "matches",
+    "paired",
     "paper_order",
 ]
 
@@ -140,6 +143,22 @@ class Condition:
     def per_seed(self, metric: str) -> dict[int, float]:
         """Seed → ``metric`` of that seed's run, for the runs that have a value."""
         return dict(self.measured.get(metric, ()))
+
+
+def paired(
+    baseline: Condition | None, ours: Condition | None, metric: str
+) -> tuple[list[int], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """The seeds both conditions have a value of ``metric`` for, ascending, and those values:
+    (seeds, the baseline's, ours) — paired, since a seed's runs meet the same layouts. A
+    missing condition pairs no seed."""
+    x_seeds = {} if baseline is None else baseline.per_seed(metric)
+    y_seeds = {} if ours is None else ours.per_seed(metric)
+    seeds = sorted(set(x_seeds) & set(y_seeds))
+    return (
+        seeds,
+        np.array([x_seeds[s] for s in seeds], dtype=np.float64),
+        np.array([y_seeds[s] for s in seeds], dtype=np.float64),
+    )
 
 
 def matches(condition: Condition, match: Match) -> bool:

@@ -14,7 +14,13 @@ from d2cbrl.catalog.page import MIN_FOR_VERDICT, DecayLevelsTable, Fig6Table
 from d2cbrl.catalog.paper_experiments import PAPER_EXPERIMENTS
 from d2cbrl.config import CASE_LEARNERS
 from d2cbrl.report.cells import CSV_COLUMNS, DASH, data_row, mean_std_text, num, seed_count
-from d2cbrl.report.conditions import Condition, ExperimentResults, algo_label, paper_order
+from d2cbrl.report.conditions import (
+    Condition,
+    ExperimentResults,
+    algo_label,
+    paired,
+    paper_order,
+)
 from d2cbrl.report.measures import METRICS
 from d2cbrl.report.metric_tables import metrics_table
 from d2cbrl.report.stats import BOOTSTRAP_RESAMPLES, aggregate, bootstrap_rng
@@ -96,13 +102,9 @@ def sharing_gain_text(on: Condition | None, off: Condition | None, metric: str, 
     no sharing (they meet the same layouts), with its paired percentile-bootstrap 95 % CI from
     :data:`~d2cbrl.catalog.page.MIN_FOR_VERDICT` seeds on; with fewer, the gain alone and the
     number of seeds; a dash when no seed is paired."""
-    on_seeds = {} if on is None else on.per_seed(metric)
-    off_seeds = {} if off is None else off.per_seed(metric)
-    seeds = sorted(set(on_seeds) & set(off_seeds))
+    seeds, x, y = paired(off, on, metric)
     if not seeds:
         return DASH
-    x = np.array([off_seeds[s] for s in seeds])
-    y = np.array([on_seeds[s] for s in seeds])
     gain = float(np.mean(y - x))
     sign = "+" if gain > 0 else ""
     if len(seeds) < MIN_FOR_VERDICT:
