@@ -26,7 +26,6 @@ each number from a table it names:
 ``figure("fig3a", "alt text")``
     the report's ``fig3a.png``, linked as ``<profile>/fig3a.png`` beside the page (the docs
     site serves ``results/<profile>/report/*.png`` there).
-
 ``expect(condition, reading)``
     nothing, while ``condition`` holds; else an error quoting ``reading``. Prose that states
     what the numbers say ("sharing has the higher success rate in every cell") guards itself
@@ -125,17 +124,18 @@ class ReportTable:
             )
         return found[0]
 
-    def cell(self, row: str | Sequence[str], column: str) -> str:
-        """The cell of ``column`` in the row whose first cells are ``row``."""
+    def _column(self, column: str) -> int:
         if column not in self.header:
             raise PageError(f"{self.name}: no column {column!r}; columns: {list(self.header)}")
-        return self._filled()[self._index(row)][self.header.index(column)]
+        return self.header.index(column)
+
+    def cell(self, row: str | Sequence[str], column: str) -> str:
+        """The cell of ``column`` in the row whose first cells are ``row``."""
+        return self._filled()[self._index(row)][self._column(column)]
 
     def column(self, column: str) -> tuple[str, ...]:
         """Every cell of ``column``, in row order."""
-        if column not in self.header:
-            raise PageError(f"{self.name}: no column {column!r}; columns: {list(self.header)}")
-        index = self.header.index(column)
+        index = self._column(column)
         return tuple(cells[index] for cells in self._filled())
 
     def id(self, row: str | Sequence[str]) -> str:
