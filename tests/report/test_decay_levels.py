@@ -24,28 +24,6 @@ def _by_label(table: Table) -> dict[str, list[str]]:
     return rows
 
 
-def test_exp1_nocoords_case_learners_join_as_delta_zero_0_1(results_dir: Path) -> None:
-    found = load_results(results_dir)
-    exp2 = next(e for e in found if e.name == "exp2")
-    table = page.table(exp2, "fig5_levels", found)
-    assert table is not None
-    labels = list(_by_label(table))
-    assert labels == [
-        "DQN_Sh(CBR), δ⁰=0 (exp2)",
-        "DQN_Sh(CBR), δ⁰=0.1 (exp1-nocoords)",
-        "DQN_Sh(CBR), δ⁰=0.3 (exp2)",
-        "D²CBRL-DQN, δ⁰=0 (exp2)",
-        "D²CBRL-DQN, δ⁰=0.1 (exp1-nocoords)",
-        "D²CBRL-DQN, δ⁰=0.3 (exp2)",
-    ]  # no IDQN (no case memory), nothing of exp1-coords (another setting), nor of exp3
-    nocoords = load_experiment(results_dir / "exp1-nocoords")
-    d2 = next(c for c in nocoords.conditions if c.algo == "d2cbrl")
-    success = [100 * run.summary["success_rate"] for run in d2.runs]
-    row = _by_label(table)["D²CBRL-DQN, δ⁰=0.1 (exp1-nocoords)"]
-    assert row[2] == str(len(d2.runs))
-    assert row[3] == f"{np.mean(success):.2f} ± {np.std(success, ddof=1):.1f}"
-
-
 def _with_a_study(results_dir: Path, tmp_path: Path) -> Path:
     """Experiments 1 (no coordinates) and 2 in ``tmp_path``, and a study ``exp-copy`` that
     holds copies of Experiment 1's runs (named by its folder: no sweep.json); its folder."""
@@ -69,6 +47,25 @@ def _d2cbrl_runs(experiment: Path) -> list[Path]:
     d2 = next(c for c in load_experiment(experiment).conditions if c.algo == "d2cbrl")
     assert len(d2.runs) > 1
     return [run.path for run in d2.runs]
+
+
+def test_exp1_nocoords_case_learners_join_as_delta_zero_0_1(results_dir: Path) -> None:
+    table = _levels(results_dir)
+    labels = list(_by_label(table))
+    assert labels == [
+        "DQN_Sh(CBR), δ⁰=0 (exp2)",
+        "DQN_Sh(CBR), δ⁰=0.1 (exp1-nocoords)",
+        "DQN_Sh(CBR), δ⁰=0.3 (exp2)",
+        "D²CBRL-DQN, δ⁰=0 (exp2)",
+        "D²CBRL-DQN, δ⁰=0.1 (exp1-nocoords)",
+        "D²CBRL-DQN, δ⁰=0.3 (exp2)",
+    ]  # no IDQN (no case memory), nothing of exp1-coords (another setting), nor of exp3
+    nocoords = load_experiment(results_dir / "exp1-nocoords")
+    d2 = next(c for c in nocoords.conditions if c.algo == "d2cbrl")
+    success = [100 * run.summary["success_rate"] for run in d2.runs]
+    row = _by_label(table)["D²CBRL-DQN, δ⁰=0.1 (exp1-nocoords)"]
+    assert row[2] == str(len(d2.runs))
+    assert row[3] == f"{np.mean(success):.2f} ± {np.std(success, ddof=1):.1f}"
 
 
 def test_a_condition_held_by_two_experiments_is_one_row_naming_both(

@@ -120,16 +120,10 @@ class ClaimRow(NamedTuple):
 
     @classmethod
     def of(
-        cls,
-        spec: ClaimSpec,
-        ours: float | int | None,
-        low: float | None,
-        high: float | None,
-        p: float | None,
-        evidence: Evidence,
-        holds: str,
+        cls, spec: ClaimSpec, ours: float | int | None, evidence: Evidence, holds: str
     ) -> ClaimRow:
-        """The row of ``spec``: the paper's side from the spec, n and over from ``evidence``."""
+        """The row of ``spec``: the paper's side from the spec; n, over, the CI and the
+        claimed direction's p-value from the ``evidence`` the verdict rested on."""
         return cls(
             claim=spec.text,
             unit=spec.unit,
@@ -137,9 +131,9 @@ class ClaimRow(NamedTuple):
             paper_text=spec.paper_text,
             paper_derived=spec.paper_derived,
             ours=ours,
-            ci_low=low,
-            ci_high=high,
-            p_value=p,
+            ci_low=evidence.low,
+            ci_high=evidence.high,
+            p_value=evidence.p_claimed,
             n=evidence.n,
             over=evidence.over,
             holds=holds,
@@ -207,7 +201,7 @@ def _over_seeds(spec: ClaimSpec, conditions: Sequence[Condition]) -> ClaimRow:
         null=_NULL[spec.statistic],
         direction=spec.direction,
     )
-    return ClaimRow.of(spec, ours, low, high, None, evidence, holds)
+    return ClaimRow.of(spec, ours, evidence, holds)
 
 
 def cell_gains(
@@ -239,7 +233,6 @@ def _across_cells(spec: ClaimSpec, conditions: Sequence[Condition]) -> ClaimRow 
         return None
     values = np.array([gain for _, gain in gains])
     n = len(gains)
-    low = high = p = None
     ours: float | int | None = None
     evidence = Evidence(n, "cells")
     if spec.statistic == "mean":
@@ -249,7 +242,7 @@ def _across_cells(spec: ClaimSpec, conditions: Sequence[Condition]) -> ClaimRow 
         evidence = Evidence(n, "cells", low, high)
     elif spec.statistic == "positive":
         sign = metrics.sign_test(values)
-        ours, p = sign.positive, sign.p_greater
+        ours = sign.positive
         evidence = Evidence(n, "cells", p_claimed=sign.p_greater, p_opposite=sign.p_less)
     else:  # "spearman_rho"
         along = np.array([key[spec.cells.index(spec.along)] for key, _ in gains], dtype=float)
@@ -262,12 +255,12 @@ def _across_cells(spec: ClaimSpec, conditions: Sequence[Condition]) -> ClaimRow 
             if math.isnan(trend.rho):
                 evidence = Evidence(n, "cells", missing="no variation")
             else:
-                ours, p = trend.rho, trend.p_increasing
+                ours = trend.rho
                 evidence = Evidence(
                     n, "cells", p_claimed=trend.p_increasing, p_opposite=trend.p_decreasing
                 )
     holds = verdict(evidence, claimed=None, null=_NULL[spec.statistic], direction=spec.direction)
-    return ClaimRow.of(spec, ours, low, high, p, evidence, holds)
+    return ClaimRow.of(spec, ours, evidence, holds)
 
 
 def evaluate(spec: ClaimSpec, conditions: Sequence[Condition]) -> ClaimRow | None:
