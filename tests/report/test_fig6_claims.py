@@ -159,6 +159,7 @@ def test_from_three_seeds_each_cell_gets_its_paired_gain_with_a_ci(tmp_path: Pat
     gain, ci = row[8].split(" [")
     low, high = (float(v) for v in ci.rstrip("]").split(", "))
     assert gain == "+4.00" and 3.0 <= low < 4.0 < high <= 5.0
+    assert ci.startswith("+"), "a positive bound is signed, as the gain is"
     from d2cbrl.report.paper_tables import sharing_gain_text
 
     some = experiment.conditions[0]

@@ -106,15 +106,18 @@ def sharing_gain_text(on: Condition | None, off: Condition | None, metric: str, 
     if not seeds:
         return DASH
     gain = float(np.mean(y - x))
-    sign = "+" if gain > 0 else ""
+
+    def signed(value: float) -> str:
+        return ("+" if value > 0 else "") + num(value, digits)
+
     if len(seeds) < MIN_FOR_VERDICT:
-        return f"{sign}{num(gain, digits)} ({len(seeds)} seed{'s' if len(seeds) > 1 else ''})"
+        return f"{signed(gain)} ({len(seeds)} seed{'s' if len(seeds) > 1 else ''})"
     assert on is not None
     rng = bootstrap_rng(f"fig6-cell:{metric}", on.uid)
     low, high = metrics.paired_bootstrap_ci(
         x, y, lambda a, b: float(np.mean(b - a)), rng, BOOTSTRAP_RESAMPLES
     )
-    return f"{sign}{num(gain, digits)} [{num(low, digits)}, {num(high, digits)}]"
+    return f"{signed(gain)} [{signed(low)}, {signed(high)}]"
 
 
 def fig6_table(entry: Fig6Table, experiment: ExperimentResults) -> Table:
