@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from d2cbrl.report.pages import PageError, render_page
+from report.table_edits import edit_row
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATE = ROOT / "docs" / "templates" / "results" / "paper" / "exp3.md"
@@ -31,19 +32,19 @@ def _report(tmp_path: Path) -> Path:
         shutil.copy(REPORT / name, folder / name)
     for n in ("2", "4", "6", "8"):
         for g in ("10", "15", "20", "25"):
-            _edit_row(folder, "fig6_table.md", f"{n} | {g}", "Seeds (with / without)", "1 / 1")
+            edit_row(folder, "fig6_table.md", f"{n} | {g}", "Seeds (with / without)", "1 / 1")
             _success_gain(folder, n, g, "+0.50 (1 seed)" if n == "2" else "+3.00 (1 seed)")
-            _edit_row(
+            edit_row(
                 folder, "fig6_table.md", f"{n} | {g}", "Reward gain [95 % CI]", "+10.00 (1 seed)"
             )
             for label, recovery in (
                 (f"D²CBRL-DQN, N={n}, G={g}", 20 if n == "2" else 10),
                 (f"D²CBRL-DQN (no sharing), N={n}, G={g}", 15),
             ):
-                _edit_row(
+                edit_row(
                     folder, "exp3_adaptation.md", label, "Recovery (episodes)", f"{recovery}.0"
                 )
-                _edit_row(
+                edit_row(
                     folder,
                     "exp3_adaptation.md",
                     label,
@@ -53,46 +54,24 @@ def _report(tmp_path: Path) -> Path:
     return folder
 
 
-def _edit_row(folder: Path, name: str, row: str, column: str, value: str) -> None:
-    """Set one cell of the first table of ``folder/name``: the row whose leading cells are
-    ``row`` (a ``|``-joined key such as ``"4 | 10"``)."""
-    path = folder / name
-    lines = path.read_text(encoding="utf-8").split("\n")
-    start = next(i for i, line in enumerate(lines) if line.startswith("|"))
-    header = [cell.strip() for cell in lines[start].strip("|").split("|")]
-    index = header.index(column)
-    key = [part.strip() for part in row.split("|")]
-    hits = 0
-    for i in range(start + 2, len(lines)):
-        if not lines[i].startswith("|"):
-            break
-        cells = [cell.strip() for cell in lines[i].strip().strip("|").split("|")]
-        if cells[: len(key)] == key:
-            cells[index] = value
-            lines[i] = "| " + " | ".join(cells) + " |"
-            hits += 1
-    assert hits == 1, f"{name}: {hits} rows {key}"
-    path.write_text("\n".join(lines), encoding="utf-8")
-
-
 def _render(folder: Path) -> str:
     return re.sub(r"\s+", " ", render_page(TEMPLATE, folder, "paper"))
 
 
 def _success_gain(folder: Path, n: str, g: str, value: str) -> None:
-    _edit_row(folder, "fig6_table.md", f"{n} | {g}", "Success gain (pp) [95 % CI]", value)
+    edit_row(folder, "fig6_table.md", f"{n} | {g}", "Success gain (pp) [95 % CI]", value)
 
 
 def test_a_cell_that_turns_is_named_instead_of_stopping_the_page(tmp_path: Path) -> None:
     folder = _report(tmp_path)
     before = _render(folder)
     _success_gain(folder, "4", "10", "-1.92 [-3.00, +1.00]")
-    _edit_row(folder, "fig6_table.md", "4 | 10", "Reward gain [95 % CI]", "+31.20 [+5.00, +50.00]")
-    _edit_row(folder, "fig6_table.md", "4 | 10", "Seeds (with / without)", "3 / 3")
-    _edit_row(folder, "fig6_table.md", "8 | 20", "Seeds (with / without)", "2 / 2")
+    edit_row(folder, "fig6_table.md", "4 | 10", "Reward gain [95 % CI]", "+31.20 [+5.00, +50.00]")
+    edit_row(folder, "fig6_table.md", "4 | 10", "Seeds (with / without)", "3 / 3")
+    edit_row(folder, "fig6_table.md", "8 | 20", "Seeds (with / without)", "2 / 2")
     after = _render(folder)
-    assert "higher mean success rate in all twelve cells" in before
-    assert "higher mean success rate in 11 of the twelve cells (not N = 4 on 10 × 10)" in after
+    assert "success gain is positive in all twelve cells" in before
+    assert "success gain is positive in 11 of the twelve cells (not N = 4 on 10 × 10)" in after
     assert "One seed each" in before and "One seed each" not in after
     assert "The cells hold 1 to 3 seeds each" in after
     # the one cell with three seeds: its success CI straddles zero, its reward CI does not
@@ -100,10 +79,24 @@ def test_a_cell_that_turns_is_named_instead_of_stopping_the_page(tmp_path: Path)
     assert "above zero for the success rate in 0 of 1 and for reward in 1 of 1" in after
 
 
+def test_a_reward_exception_is_named_with_its_paired_gain(tmp_path: Path) -> None:
+    # sharing's mean reward is higher over its two seeds, but lower on the one seed both share
+    folder = _report(tmp_path)
+    assert "and the reward gain in 12 of them." in _render(folder)
+    edit_row(folder, "fig6_table.md", "6 | 10", "Seeds (with / without)", "2 / 1")
+    edit_row(folder, "fig6_table.md", "6 | 10", "Avg Reward, sharing", "-56.52 ± 19.1")
+    edit_row(folder, "fig6_table.md", "6 | 10", "Avg Reward, no sharing", "-64.03")
+    edit_row(folder, "fig6_table.md", "6 | 10", "Reward gain [95 % CI]", "-6.02 (1 seed)")
+    page = _render(folder)
+    assert (
+        "the reward gain in 11 of them; the exception is N = 6 on 10 × 10 (-6.02 (1 seed))." in page
+    )
+
+
 def test_collisions_on_a_case_below_25_by_25_are_counted_and_named(tmp_path: Path) -> None:
     folder = _report(tmp_path)
     before = _render(folder)
-    _edit_row(
+    edit_row(
         folder, "exp3_adaptation.md", "D²CBRL-DQN (no sharing), N=6, G=15", "From cases (%)", "12.0"
     )
     after = _render(folder)
