@@ -164,3 +164,24 @@ def test_from_three_seeds_each_cell_gets_its_paired_gain_with_a_ci(tmp_path: Pat
 
     some = experiment.conditions[0]
     assert sharing_gain_text(None, some, "success_rate", 2) == "—"  # no seed paired
+
+
+def test_the_table_counts_cells_by_paired_gain_not_by_unpaired_means(tmp_path: Path) -> None:
+    """Sharing's seed 1 is poor and has no seed 1 without sharing to pair with: its mean over
+    both seeds is below no sharing's, but on the seed both hold sharing is better — the cell
+    counts as a gain, as the claims' sign test counts it."""
+    values = {(True, 0): (0.50, -90.0), (True, 1): (0.20, -200.0), (False, 0): (0.45, -95.0)}
+    for (sharing, seed), (success, reward) in values.items():
+        config = base_config(
+            algo="d2cbrl", sharing=sharing, seed=seed, **{"env.n_agents": 2, "env.grid_size": 10}
+        )
+        run = write_run(tmp_path / "exp3", config)
+        summary = json.loads((run / "summary.json").read_text())
+        summary["success_rate"], summary["average_reward"] = success, reward
+        (run / "summary.json").write_text(json.dumps(summary))
+    table = page.table(load_experiment(tmp_path / "exp3"), "fig6_table")
+    assert table is not None
+    (row,) = table.rows
+    assert row[-2:] == ("+5.00 (1 seed)", "+5.00 (1 seed)")  # reward, then success (pp)
+    (note,) = [n for n in table.notes if n.startswith("Gain positive")]
+    assert "reward in 1/1 (N, G) cells, success rate in 1/1" in note

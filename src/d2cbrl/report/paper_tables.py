@@ -128,7 +128,7 @@ def fig6_table(entry: Fig6Table, experiment: ExperimentResults) -> Table:
     reward, success = METRICS["average_reward"], METRICS["success_rate"]
     rows: list[tuple[str, ...]] = []
     data: list[tuple[Cell, ...]] = []
-    wins = {"average_reward": [0, 0], "success_rate": [0, 0]}  # [sharing better, compared]
+    wins = {"average_reward": [0, 0], "success_rate": [0, 0]}  # [gain positive, paired cells]
     for n, g in sorted({(n, g) for n, g, _ in cells}):
         on, off = cells.get((n, g, True)), cells.get((n, g, False))
         aggs = {
@@ -137,9 +137,9 @@ def fig6_table(entry: Fig6Table, experiment: ExperimentResults) -> Table:
             for sharing, c in ((True, on), (False, off))
         }
         for m in (reward, success):
-            a, b = aggs[(m.id, True)], aggs[(m.id, False)]
-            if a is not None and b is not None:
-                wins[m.id][0] += a.mean > b.mean
+            seeds, x, y = paired(off, on, m.id)
+            if seeds:  # the cell's paired gain, as the claims' sign test counts it
+                wins[m.id][0] += float(np.mean(y - x)) > 0
                 wins[m.id][1] += 1
         seeds = " / ".join(seed_count([aggs[("average_reward", s)]]) for s in (True, False))
         rows.append(
@@ -166,7 +166,7 @@ def fig6_table(entry: Fig6Table, experiment: ExperimentResults) -> Table:
         "Gain: sharing − no sharing, the mean over the seeds both hold (they meet the same "
         f"layouts), with its paired percentile-bootstrap 95 % CI from {MIN_FOR_VERDICT} seeds "
         "on (fewer: the gain alone, and its number of seeds).",
-        "Sharing better than no sharing (mean): "
+        "Gain positive: "
         f"reward in {wins['average_reward'][0]}/{wins['average_reward'][1]} (N, G) cells, "
         f"success rate in {wins['success_rate'][0]}/{wins['success_rate'][1]} "
         "(the paper: “consistent performance gains in both metrics”).",
