@@ -76,7 +76,30 @@ def test_a_cell_that_turns_is_named_instead_of_stopping_the_page(tmp_path: Path)
     assert "The cells hold 1 to 3 seeds each" in after
     # the one cell with three seeds: its success CI straddles zero, its reward CI does not
     assert "the one cell with three seeds or more also has its own paired CI" in after
-    assert "above zero for the success rate in 0 of 1 and for reward in 1 of 1" in after
+    assert (
+        "above zero for the success rate in 0 of 1 and for reward in 1 of 1 (N = 4 on 10 × 10);"
+        " the other CIs span zero." in after
+    )
+
+
+def test_a_cell_whose_gain_ci_lies_below_zero_is_named_as_sharing_worse(tmp_path: Path) -> None:
+    folder = _report(tmp_path)
+    for n, g in (("2", "15"), ("6", "15")):
+        edit_row(folder, "fig6_table.md", f"{n} | {g}", "Seeds (with / without)", "3 / 3")
+    _success_gain(folder, "2", "15", "-0.83 [-1.50, -0.33]")
+    edit_row(folder, "fig6_table.md", "2 | 15", "Reward gain [95 % CI]", "-1.51 [-7.06, +5.97]")
+    _success_gain(folder, "6", "15", "+4.54 [+2.39, +8.50]")
+    edit_row(folder, "fig6_table.md", "6 | 15", "Reward gain [95 % CI]", "-9.00 [-20.00, -1.00]")
+    page = _render(folder)
+    assert (
+        "above zero for the success rate in 1 of 2 (N = 6 on 15 × 15) and for reward in 0 of 2;"
+        " below zero — sharing worse — for the success rate in N = 2 on 15 × 15"
+        " (-0.83 [-1.50, -0.33] pp) and for reward in N = 6 on 15 × 15 (-9.00 [-20.00, -1.00]);"
+        " the other CIs span zero." in page
+    )
+    # every CI decided: nothing is left to span zero
+    edit_row(folder, "fig6_table.md", "2 | 15", "Reward gain [95 % CI]", "+3.00 [+1.00, +5.00]")
+    assert "the other CIs span zero" not in _render(folder)
 
 
 def test_a_reward_exception_is_named_with_its_paired_gain(tmp_path: Path) -> None:
