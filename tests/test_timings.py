@@ -172,3 +172,18 @@ def test_the_source_commit_is_read_once_per_process(monkeypatch: pytest.MonkeyPa
         assert len(calls) == 2  # rev-parse and status, once
     finally:
         provenance.source_commit.cache_clear()
+
+
+def test_the_machine_names_the_first_processors_model_family_and_number(tmp_path: Path) -> None:
+    """Two generations of one model name tell apart by their family and model numbers; only
+    the first processor's block counts."""
+    cpuinfo = tmp_path / "cpuinfo"
+    cpuinfo.write_text(
+        "processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 23\nmodel\t\t: 1\n"
+        "model name\t: AMD EPYC\nstepping\t: 2\n\n"
+        "processor\t: 1\ncpu family\t: 25\nmodel\t\t: 17\nmodel name\t: AMD EPYC 9B14\n"
+    )
+    assert timings.machine_name(cpuinfo) == "AMD EPYC (family 23, model 1)"
+    cpuinfo.write_text("processor\t: 0\nmodel name\t: Some CPU\nmodel\t\t: 85\n")
+    assert timings.machine_name(cpuinfo) == "Some CPU"  # no family: the bare name
+    assert timings.machine_name(tmp_path / "absent")  # no file: platform's name, never empty

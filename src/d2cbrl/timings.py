@@ -11,10 +11,10 @@ was not recorded).
 
 ``wall_s`` is the run's own wall-clock time, ``cpu_s`` the CPU time of the process that
 trained it (one torch thread); ``workers`` how many runs the sweep trained at once (empty on
-Ray, whose cluster has no fixed number), and ``machine`` the CPU model — the two facts that a
-time means nothing without. The file is rewritten atomically with each new row, so a crash
-loses no row. :func:`read_timings` reads it back with pandas and names the file and the problem
-when it is not a timings file.
+Ray, whose cluster has no fixed number), and ``machine`` the CPU model with its family and
+model numbers — the two facts that a time means nothing without. The file is rewritten
+atomically with each new row, so a crash loses no row. :func:`read_timings` reads it back
+with pandas and names the file and the problem when it is not a timings file.
 """
 
 from __future__ import annotations
@@ -58,16 +58,25 @@ TIMING_COLUMNS = (
 _NUMERIC = ("seed", "first_episode", "episodes", "wall_s", "cpu_s")
 
 
-def machine_name() -> str:
-    """The CPU model (``/proc/cpuinfo``'s first ``model name``; else ``platform.processor()``)."""
+def machine_name(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+    """The CPU model: the first processor's ``model name`` in ``cpuinfo``, with its ``cpu
+    family`` and ``model`` numbers where given (``AMD EPYC (family 23, model 1)``: a virtual
+    machine's model name can hide which generation it is, and so why one run took three times
+    another's); else ``platform.processor()``."""
+    fields: dict[str, str] = {}
     try:
-        for line in Path("/proc/cpuinfo").read_text(errors="replace").splitlines():
+        for line in cpuinfo.read_text(errors="replace").splitlines():
+            if not line.strip() and fields:
+                break  # the first processor's block ends
             key, _, value = line.partition(":")
-            if key.strip() == "model name" and value.strip():
-                return value.strip()
+            fields.setdefault(key.strip(), value.strip())
     except OSError:
         pass
-    return platform.processor() or platform.machine() or "unknown"
+    name = fields.get("model name")
+    if not name:
+        return platform.processor() or platform.machine() or "unknown"
+    family, model = fields.get("cpu family"), fields.get("model")
+    return f"{name} (family {family}, model {model})" if family and model else name
 
 
 def _check_row(row: Mapping[str, Any]) -> None:
