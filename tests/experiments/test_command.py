@@ -79,6 +79,10 @@ def test_list_shows_runs_per_profile_and_paper_artefacts(capsys: pytest.CaptureF
             "--where env.n_agents=4: no run of these experiments matches (env.n_agents ∈ {2})",
         ),
         (
+            ["exp2", "--where", "env.n_agents=two"],
+            "--where env.n_agents=two: no run of these experiments matches (env.n_agents ∈ {2})",
+        ),
+        (
             ["exp3", "--where", "sharing=True", "--where", "sharing=False"],
             "no run of these experiments matches (sharing ∈ {False, True})",
         ),
@@ -203,10 +207,15 @@ def test_where_sweeps_and_lists_only_its_slice_of_the_grid(
     listing = capsys.readouterr().out
     assert "exp3 (smoke profile, 16 runs, seeds 0)" in listing
     assert listing.count(" finished ") == 1
-    # A float field matches as --list prints it.
+    # A boolean matches in any case; a float as --list prints it and by value.
+    assert main([*argv, "--where", "sharing=false", "--list"]) == 0
+    assert capsys.readouterr().out == listing
     exp2 = ["sweep", "exp2", "--profile", "smoke", "--out", str(tmp_path), "--list"]
     assert main([*exp2, "--where", "cbr.delta_zero=0.3"]) == 0
-    assert "exp2 (smoke profile, 2 runs, seeds 0)" in capsys.readouterr().out
+    by_list = capsys.readouterr().out
+    assert "exp2 (smoke profile, 2 runs, seeds 0)" in by_list
+    assert main([*exp2, "--where", "cbr.delta_zero=0.30"]) == 0
+    assert capsys.readouterr().out == by_list
 
 
 def test_the_command_that_continues_a_slice_keeps_its_where() -> None:

@@ -462,11 +462,24 @@ def _show(value: Any) -> str:
     return repr(round(value, 6)) if isinstance(value, float) else str(value)
 
 
+def _matches(value: Any, asked: str) -> bool:
+    """Whether a config value is the ``--where`` value asked for: as ``--list`` prints it, a
+    boolean in any case (``sharing=true``) and a number by value (``cbr.delta_zero=0.30``)."""
+    if isinstance(value, bool):
+        return asked.strip().lower() == str(value).lower()
+    if isinstance(value, int | float):
+        try:
+            return float(asked) == round(float(value), 6)
+        except ValueError:
+            return False
+    return _show(value) == asked
+
+
 def _runs_where(
     runs: Sequence[RunSpec], where: Sequence[tuple[str, str]], parser: argparse.ArgumentParser
 ) -> list[RunSpec]:
-    """The runs whose every ``--where`` field shows (as ``--list`` prints it) the given value;
-    an unknown field, or a slice with no run, is an error naming it."""
+    """The runs whose every ``--where`` field has the given value (:func:`_matches`); an
+    unknown field, or a slice with no run, is an error naming it."""
     known = _flat(TrainConfig())
     for field, _ in where:
         if field not in known:
@@ -478,7 +491,7 @@ def _runs_where(
     kept = [
         run
         for run, flat in zip(runs, flats, strict=True)
-        if all(_show(flat[field]) == value for field, value in where)
+        if all(_matches(flat[field], value) for field, value in where)
     ]
     if not kept:
         asked = " ".join(f"{field}={value}" for field, value in where)
