@@ -137,8 +137,8 @@ def fig6_table(entry: Fig6Table, experiment: ExperimentResults) -> Table:
             for sharing, c in ((True, on), (False, off))
         }
         for m in (reward, success):
-            seeds, x, y = paired(off, on, m.id)
-            if seeds:  # the cell's paired gain, as the claims' sign test counts it
+            both, x, y = paired(off, on, m.id)
+            if both:  # the cell's paired gain, as the claims' sign test counts it
                 wins[m.id][0] += float(np.mean(y - x)) > 0
                 wins[m.id][1] += 1
         seeds = " / ".join(seed_count([aggs[("average_reward", s)]]) for s in (True, False))
