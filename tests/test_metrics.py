@@ -19,6 +19,7 @@ from d2cbrl.metrics import (
     bootstrap_ci,
     iqm,
     mean_std,
+    paired_bootstrap_ci,
     per_agent_average_reward,
     per_agent_success_rate,
     recovery_after_shift,
@@ -525,6 +526,28 @@ def test_bootstrap_ci_is_the_percentile_bootstrap_of_these_draws() -> None:
     draws = np.random.default_rng(5).integers(0, values.size, size=(2000, values.size))
     expected = np.quantile([iqm(values[d]) for d in draws], [0.025, 0.975])
     assert bootstrap_ci(values, iqm, np.random.default_rng(5)) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("n", [3, 9, 15])
+def test_a_vectorised_paired_statistic_gives_the_per_resample_numbers(n: int) -> None:
+    """One call over every resample (``axis=-1``) gives the CI of calling the statistic once per
+    resample, to the bit; a statistic that ignored the axis would give one number instead."""
+    rng = np.random.default_rng(n)
+    a, b = rng.normal(size=n) * 100, rng.normal(size=n) * 100
+
+    def reduction(x: np.ndarray, y: np.ndarray, axis: int = -1) -> Any:
+        return 100.0 * (np.mean(x, axis=axis) - np.mean(y, axis=axis)) / np.mean(x, axis=axis)
+
+    one_by_one = paired_bootstrap_ci(a, b, lambda x, y: float(reduction(x, y)), _rng(4))
+    at_once = paired_bootstrap_ci(a, b, reduction, _rng(4), vectorized=True)
+    assert at_once == one_by_one
+    draws = _rng(4).integers(0, n, size=(2000, n))
+    expected = np.quantile([reduction(a[d], b[d]) for d in draws], [0.025, 0.975])
+    assert at_once == pytest.approx(expected)  # the pairs are resampled together
+
+
+def _rng(seed: int) -> np.random.Generator:
+    return np.random.default_rng(seed)
 
 
 def test_bootstrap_ci_rejects_bad_arguments() -> None:

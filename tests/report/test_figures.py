@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -91,3 +92,39 @@ def test_the_team_curve_uses_only_runs_that_have_the_team_column(tmp_path: Path)
     assert figures.condition_curve(c, "team_case_base_size") is None
     texts = [t.get_text() for t in paper_figures.fig5a_figure([c], "t").axes[1].texts]
     assert any("predate team_case_base_size" in t for t in texts)
+
+
+def test_a_figure_is_laid_out_once_and_both_files_keep_that_layout(tmp_path: Path) -> None:
+    """write_figure runs the constrained layout once, not once per file: the PNG is still the
+    bytes of a plain constrained ``savefig``, and the PDF is written from the same layout."""
+    import io
+
+    import matplotlib as mpl
+    from matplotlib.figure import Figure
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
+
+    runs = []
+
+    class Counted(ConstrainedLayoutEngine):
+        def execute(self, fig: Any) -> Any:
+            runs.append(fig)
+            return super().execute(fig)
+
+    def make(layout: Any) -> Figure:
+        fig = Figure(figsize=(4.0, 3.0), layout=layout)
+        ax = fig.add_subplot()
+        ax.plot([0, 1, 2], [3, 1, 2])
+        ax.set_title("A long title that the layout has to make room for")
+        ax.set_ylabel("y label")
+        return fig
+
+    png, pdf = figures.write_figure(lambda: make(Counted()), tmp_path, "f")
+    assert len(runs) == 1
+    assert (png.name, pdf.name) == ("f.png", "f.pdf")
+    assert pdf.read_bytes().startswith(b"%PDF")
+    with mpl.rc_context(figures._STYLE):
+        plain = make("constrained")
+        buffer = io.BytesIO()
+        plain.savefig(buffer, format="png", dpi=figures.DPI, metadata={"Software": None})
+    assert png.read_bytes() == buffer.getvalue()
+    assert plain.axes[0].get_position().bounds != make(None).axes[0].get_position().bounds

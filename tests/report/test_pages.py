@@ -8,9 +8,8 @@ from pathlib import Path
 import pytest
 
 from d2cbrl.cli import main
-from d2cbrl.report import build_report, pages
+from d2cbrl.report import pages
 from d2cbrl.report.pages import PageError, ReportTable
-from report.synthetic_results import make_results
 
 GROUPED = """### A grouped table
 
@@ -88,13 +87,11 @@ def test_claim_ids_number_the_rows_and_name_a_row() -> None:
         ReportTable.parse("t", GROUPED).id("Reward")
 
 
-@pytest.fixture(scope="module")
-def report(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    """A synthetic results folder (profile ``smoke``) and its report, with figures."""
-    root = tmp_path_factory.mktemp("pages")
-    results = make_results(root / "results")
-    build_report(results, root / "report")
-    return results, root / "report"
+@pytest.fixture
+def report(results_dir: Path, built: tuple[Path, list[Path]]) -> tuple[Path, Path]:
+    """The synthetic results folder (profile ``smoke``) and its report, with figures: the
+    session's (tests/report/conftest.py), which these tests only read."""
+    return results_dir, built[0]
 
 
 def _template(folder: Path, name: str, text: str) -> Path:

@@ -126,14 +126,18 @@ def bootstrap_ci(
 def paired_bootstrap_ci(
     a: npt.ArrayLike,
     b: npt.ArrayLike,
-    statistic: Callable[[FloatArray, FloatArray], float],
+    statistic: Callable[..., float | FloatArray],
     rng: np.random.Generator,
     n_resamples: int = 2000,
     confidence: float = 0.95,
+    vectorized: bool = False,
 ) -> tuple[float, float]:
     """Percentile-bootstrap CI of ``statistic(a, b)`` over paired samples: ``a[i]`` and
     ``b[i]`` are one seed's values of two settings (the same layouts), and a resample draws
-    seeds, keeping each pair together (``scipy.stats.bootstrap(paired=True)``)."""
+    seeds, keeping each pair together (``scipy.stats.bootstrap(paired=True)``).
+
+    ``vectorized``: ``statistic(a_resamples, b_resamples, axis=-1)`` computes every
+    resample's value at once (as in :func:`bootstrap_ci`: same resamples, same numbers)."""
     x, y = _as_values(a), _as_values(b)
     if x.size != y.size:
         raise ValueError(f"paired samples must have one length, got {x.size} and {y.size}")
@@ -147,7 +151,7 @@ def paired_bootstrap_ci(
         confidence_level=confidence,
         method="percentile",
         paired=True,
-        vectorized=False,
+        vectorized=vectorized,
         rng=rng,
     )
     return float(result.confidence_interval.low), float(result.confidence_interval.high)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -140,16 +140,19 @@ class ClaimRow(NamedTuple):
         )
 
 
-def _paired_statistic(kind: str) -> Callable[[np.ndarray, np.ndarray], float]:
+def _paired_statistic(kind: str) -> Callable[..., Any]:
     """A claim's number from two conditions' per-seed values ``x`` (baseline) and ``y``
-    (ours)."""
+    (ours): ``statistic(x, y, axis=-1)``, the mean over the last axis, so that one call takes
+    every bootstrap resample (vectorised) and a 1-D call gives the claim's own number."""
     if kind == "reduction":
-        return lambda x, y: 100.0 * (np.mean(x) - np.mean(y)) / np.mean(x)
+        return lambda x, y, axis=-1: (
+            100.0 * (np.mean(x, axis=axis) - np.mean(y, axis=axis)) / np.mean(x, axis=axis)
+        )
     if kind == "difference":
-        return lambda x, y: float(np.mean(y) - np.mean(x))
+        return lambda x, y, axis=-1: np.mean(y, axis=axis) - np.mean(x, axis=axis)
     if kind == "ratio":
-        return lambda x, y: float(np.mean(x) / np.mean(y))
-    return lambda x, y: float(np.mean(y))  # "value": y alone
+        return lambda x, y, axis=-1: np.mean(x, axis=axis) / np.mean(y, axis=axis)
+    return lambda x, y, axis=-1: np.mean(y, axis=axis)  # "value": y alone
 
 
 def _of_means(
@@ -189,7 +192,9 @@ def _over_seeds(spec: ClaimSpec, conditions: Sequence[Condition]) -> ClaimRow:
     if seeds and not divides_by_zero:
         key = spec.bootstrap_key or f"claim:{spec.text}:{spec.metric}"
         rng = bootstrap_rng(key, "" if ours_c is None else ours_c.uid)
-        low, high = metrics.paired_bootstrap_ci(x, y, statistic, rng, BOOTSTRAP_RESAMPLES)
+        low, high = metrics.paired_bootstrap_ci(
+            x, y, statistic, rng, BOOTSTRAP_RESAMPLES, vectorized=True
+        )
         ours = float(statistic(x, y))
     else:
         ours = _of_means(spec.statistic, base_c, ours_c, spec.metric)

@@ -519,10 +519,18 @@ def recovery_panels_figure(panels: Mapping[str, Sequence[Condition]], title: str
 
 def write_figure(make: Callable[[], Figure], out_dir: Path, name: str) -> list[Path]:
     """Draw ``make()`` in the report style and write ``<name>.png`` (DPI) and ``<name>.pdf``
-    atomically; PDF metadata carry no creation date, so the same data give the same bytes."""
+    atomically; PDF metadata carry no creation date, so the same data give the same bytes.
+
+    The constrained layout is computed once, at the PNG's DPI, and both files keep it: with
+    the layout engine on, each ``savefig`` would lay the figure out again in a draw of its own
+    (half of a report's time went to figures)."""
     paths = []
     with mpl.rc_context(_STYLE):
         fig = make()
+        fig.set_dpi(DPI)
+        fig.draw_without_rendering()  # runs the layout engine
+        with mpl.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+            fig.set_layout_engine(None)  # no engine (not "none"'s placeholder): no second layout
         for fmt, metadata in (("png", {"Software": None}), ("pdf", {"CreationDate": None})):
             buffer = io.BytesIO()
             fig.savefig(buffer, format=fmt, dpi=DPI, metadata=metadata)

@@ -115,7 +115,12 @@ def sharing_gain_text(on: Condition | None, off: Condition | None, metric: str, 
     assert on is not None
     rng = bootstrap_rng(f"fig6-cell:{metric}", on.uid)
     low, high = metrics.paired_bootstrap_ci(
-        x, y, lambda a, b: float(np.mean(b - a)), rng, BOOTSTRAP_RESAMPLES
+        x,
+        y,
+        lambda a, b, axis=-1: np.mean(b - a, axis=axis),
+        rng,
+        BOOTSTRAP_RESAMPLES,
+        vectorized=True,
     )
     return f"{signed(gain)} [{signed(low)}, {signed(high)}]"
 
