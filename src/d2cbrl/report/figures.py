@@ -522,8 +522,8 @@ def write_figure(make: Callable[[], Figure], out_dir: Path, name: str) -> list[P
     atomically; PDF metadata carry no creation date, so the same data give the same bytes.
 
     The constrained layout is computed once, at the PNG's DPI, and both files keep it: with
-    the layout engine on, each ``savefig`` would lay the figure out again in a draw of its own
-    (half of a report's time went to figures)."""
+    the layout engine on, each ``savefig`` would lay the figure out again, in a draw of its
+    own before the one that renders."""
     paths = []
     with mpl.rc_context(_STYLE):
         fig = make()
