@@ -8,8 +8,10 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
+import d2cbrl.episodes as episodes_module
 from d2cbrl.episodes import (
     COLUMN_ADDITIONS,
     EPISODE_COLUMNS,
@@ -249,6 +251,95 @@ def test_a_truncated_file_is_named_and_refused(tmp_path: Path) -> None:
     packed.write_bytes(packed.read_bytes()[:-12])
     with pytest.raises(ValueError, match=re.escape(f"{packed} cannot be read")):
         read_episodes(packed)
+
+
+def _general_read(path: Path, monkeypatch: pytest.MonkeyPatch) -> pd.DataFrame:
+    """``read_episodes`` with the plain-form reader declining every file."""
+    with monkeypatch.context() as patch:
+        patch.setattr(episodes_module, "_read_plain_rows", lambda body, schema: None)
+        return read_episodes(path)
+
+
+def _same_frames(a: pd.DataFrame, b: pd.DataFrame) -> bool:
+    """Same columns, dtypes, index and values to the bit (-0.0 is not 0.0)."""
+    return (
+        list(a.columns) == list(b.columns)
+        and a.index.equals(b.index)
+        and all(
+            a[c].dtype == b[c].dtype
+            and np.array_equal(a[c].to_numpy().view(np.int64), b[c].to_numpy().view(np.int64))
+            for c in a.columns
+        )
+    )
+
+
+def _v1_line(ret: str, length: str, eps_case: str, eps_dqn: str) -> str:
+    return f"0,1,{ret},{length},1,0,0,0,5,0,0,0,0,{eps_case},{eps_dqn},0,5\n"
+
+
+def test_the_plain_form_is_read_fast_to_the_same_values_as_the_general_path(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every file the writer makes has the plain form: one regex and ``int``/``float`` per
+    cell read it, and give what the general (pandas, cell-checking) path gives, to the bit."""
+    header = ",".join(V1_COLUMNS) + "\n"
+    lines = [
+        _v1_line("0.1", "+7", "-0.0", "1e-320"),  # a subnormal
+        _v1_line("2.2250738585072011e-308", "007", "1.7976931348623157e308", "1E+5"),
+        _v1_line(".5", "-0", "5.", "5"),
+        _v1_line("1e999", "123456789012345678", "-850.0", "0.8122499999999999"),  # inf
+    ]
+    path = write_text(tmp_path, header + "".join(lines))
+    body = path.read_bytes().partition(b"\n")[2]
+    plain = episodes_module._read_plain_rows(body, tuple(V1_COLUMNS))
+    assert plain is not None, "the plain reader declined a file in the writer's form"
+    assert _same_frames(read_episodes(path), _general_read(path, monkeypatch))
+    assert read_episodes(path)["length"].tolist() == [7, 7, 0, 123456789012345678]
+    assert math.copysign(1.0, read_episodes(path)["epsilon_case"][0]) == -1.0
+    assert read_episodes(path)["return"][3] == math.inf
+    header_only = write_text(tmp_path, header)
+    assert _same_frames(read_episodes(header_only), _general_read(header_only, monkeypatch))
+    assert read_episodes(header_only)["length"].dtype == np.int64
+    written = tmp_path / "written.csv"
+    write_episodes_csv(csv_rows(), written)
+    assert (
+        episodes_module._read_plain_rows(
+            written.read_bytes().partition(b"\n")[2], tuple(EPISODE_COLUMNS)
+        )
+        is not None
+    )
+
+
+@pytest.mark.parametrize(
+    ("ret", "length", "why"),
+    [
+        (" 1.5", "5", "a space float() ignores"),
+        ("1_0.5", "5", "an underscore float() accepts"),
+        ('"1.5"', "5", "a quoted cell"),
+        ("1.5", "\u0663", "a non-ASCII digit int() accepts"),
+        ("inf", "5", "a word float() accepts"),
+    ],
+)
+def test_what_is_not_plain_goes_the_general_way_and_reads_as_before(
+    ret: str, length: str, why: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A cell outside the plain form is declined by the fast reader and read (or refused,
+    naming the file, line and column) by the general path exactly as before it existed."""
+    header = ",".join(V1_COLUMNS) + "\n"
+    path = tmp_path / "episodes.csv"
+    path.write_text(header + _v1_line(ret, length, "0.5", "0.25"), encoding="utf-8")
+    body = path.read_bytes().partition(b"\n")[2]
+    assert episodes_module._read_plain_rows(body, tuple(V1_COLUMNS)) is None, why
+    assert _same_frames(read_episodes(path), _general_read(path, monkeypatch))
+    crlf = tmp_path / "crlf.csv"
+    crlf.write_bytes(path.read_bytes().replace(b"\n", b"\r\n"))
+    assert (
+        episodes_module._read_plain_rows(crlf.read_bytes().partition(b"\n")[2], tuple(V1_COLUMNS))
+        is None
+    )
+    path.write_text(header + _v1_line(ret, "5.0", "0.5", "0.25"), encoding="utf-8")
+    with pytest.raises(ValueError, match=re.escape(f"{path}: line 2: column 'length'")):
+        read_episodes(path)
 
 
 # --------------------------------------------------------------------------------------------

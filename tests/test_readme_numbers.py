@@ -19,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib.figure import Figure
 
-from d2cbrl.report import build_report, page, pages, readme
+from d2cbrl.report import build_report, figures, page, pages, readme
 from d2cbrl.report.conditions import load_experiment
 from d2cbrl.report.readme_tables import readme_exp1_table
 from d2cbrl.report.table import render_markdown
@@ -45,11 +46,24 @@ def test_the_readme_marks_its_results_tables() -> None:
     assert README_BLOCKS["exp-pogema-poi-per-agent-quick"].startswith("| Setting")
 
 
+def _undrawn_figure(make: Callable[[], Figure], out_dir: Path, name: str) -> list[Path]:
+    """:func:`figures.write_figure` without the drawing (most of a report's time): ``make()``
+    still runs on the committed results, and empty files take the figure's names, which is
+    all these tests compare (a figure's bytes depend on matplotlib's version; drawing is
+    tested on synthetic results in tests/report)."""
+    make()
+    paths = [Path(out_dir) / f"{name}.{suffix}" for suffix in ("png", "pdf")]
+    for path in paths:
+        path.write_bytes(b"")
+    return paths
+
+
 @pytest.fixture(scope="module")
 def built(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], Path]:
     """``built(profile)``: the folder of ``d2cbrl report results/<profile>`` run from the
     repository's root (so that ``report.md`` names ``results/<profile>`` as a committed report
-    does), built once per profile for every test of this module."""
+    does), its figures made but not drawn, built once per profile for every test of this
+    module."""
     done: dict[str, Path] = {}
 
     def get(profile: str) -> Path:
@@ -58,7 +72,9 @@ def built(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], Path]:
             here = os.getcwd()
             os.chdir(ROOT)
             try:
-                build_report(Path("results") / profile, out)
+                with pytest.MonkeyPatch.context() as patch:
+                    patch.setattr(figures, "write_figure", _undrawn_figure)
+                    build_report(Path("results") / profile, out)
             finally:
                 os.chdir(here)
             done[profile] = out

@@ -12,6 +12,7 @@ docs/design.md#learners).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -51,10 +52,18 @@ def _section(cls: type) -> Any:
     return field(default_factory=cls, metadata={"added": True})
 
 
+@functools.cache
+def _field_types(cls: type) -> dict[str, Any]:
+    """``typing.get_type_hints`` of a config class, evaluated once per class (reading a results
+    folder builds hundreds of configs; evaluating their string annotations dominated it).
+    The dict is shared: read it, never change it."""
+    return get_type_hints(cls)
+
+
 def _id_data(cls: type, data: dict[str, Any]) -> dict[str, Any]:
     """``data`` (a :meth:`TrainConfig.to_dict` tree of ``cls``) without the ``added`` fields
     and sections that hold their default: what the run id hashes."""
-    hints = get_type_hints(cls)
+    hints = _field_types(cls)
     out: dict[str, Any] = {}
     for f in dataclasses.fields(cls):
         value = data[f.name]
@@ -80,7 +89,8 @@ class _Validated:
     """Mixin: type-check every field against its annotation, then run ``_check``."""
 
     def __post_init__(self) -> None:
-        hints = get_type_hints(type(self))
+        cls: type = type(self)
+        hints = _field_types(cls)
         for f in dataclasses.fields(self):  # type: ignore[arg-type]  # mixin used on dataclasses only
             value = getattr(self, f.name)
             _check_type(self._path(f.name), value, hints[f.name])
@@ -512,7 +522,7 @@ def section_type(dotted: str) -> type:
     """The dataclass of the config section ``dotted`` (``""`` the root, ``"env.pogema"``)."""
     cls: type = TrainConfig
     for name in filter(None, dotted.split(".")):
-        cls = get_type_hints(cls)[name]
+        cls = _field_types(cls)[name]
     return cls
 
 
@@ -527,7 +537,7 @@ def _replace_checked(obj: Any, values: dict[str, Any], prefix: str) -> Any:
 def _from_dict(cls: type, data: Any, prefix: str) -> Any:
     if not isinstance(data, dict):
         raise ValueError(f"config {prefix or 'root'} must be a mapping, got {type(data).__name__}")
-    hints = get_type_hints(cls)
+    hints = _field_types(cls)
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - names)
     if unknown:
@@ -543,7 +553,7 @@ def _from_dict(cls: type, data: Any, prefix: str) -> Any:
 
 def leaf_fields(cls: type = TrainConfig, prefix: str = "") -> list[tuple[str, dataclasses.Field]]:
     """All leaf fields of the tree as (dotted name, field), in declaration order (for the CLI)."""
-    hints = get_type_hints(cls)
+    hints = _field_types(cls)
     out: list[tuple[str, dataclasses.Field]] = []
     for f in dataclasses.fields(cls):
         if dataclasses.is_dataclass(hints[f.name]):

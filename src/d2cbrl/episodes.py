@@ -11,13 +11,16 @@ A table is validated once, where it enters — :func:`check_table` on rows or co
 accepts without checking it again.
 
 ``episodes.csv`` is written with the ``csv`` module (ints as ints, floats as ``repr``: the same
-rows always give the same bytes, and reading gives them back exactly) and read with pandas.
+rows always give the same bytes, and reading gives them back exactly). A file in that plain
+form is read with one regex and ``int``/``float`` per cell; anything else goes through pandas,
+cell by cell, which names the file, line and column of what it refuses.
 A path ending in ``.gz`` is gzip-compressed (without a timestamp, so the bytes are stable).
 """
 
 from __future__ import annotations
 
 import csv
+import functools
 import gzip
 import io
 import numbers
@@ -494,8 +497,11 @@ def read_episodes(path: str | os.PathLike[str]) -> pd.DataFrame:
         raise ValueError(f"{source}: file is empty, expected the header {list(EPISODE_COLUMNS)}")
     if not data.endswith(b"\n"):
         raise ValueError(f"{source}: ends in a partial line (truncated?)")
-    first_line = data.partition(b"\n")[0].decode("utf-8", errors="replace")
-    schema = _check_header(next(csv.reader([first_line])), source)
+    first_line, _, body = data.partition(b"\n")
+    schema = _check_header(next(csv.reader([first_line.decode("utf-8", errors="replace")])), source)
+    plain = _read_plain_rows(body, schema)
+    if plain is not None:
+        return plain
     try:
         text = pd.read_csv(io.BytesIO(data), dtype=str, skip_blank_lines=False)
     except pd.errors.ParserError as error:  # a row with too many fields
@@ -525,6 +531,40 @@ def read_episodes(path: str | os.PathLike[str]) -> pd.DataFrame:
             i = int(np.flatnonzero(~ok.to_numpy(dtype=bool))[0])
             raise _bad_cell(source, i + 2, name, cells.iloc[i])
         columns[name] = cells.astype(np.float64 if name in FLOAT_COLUMNS else np.int64)
+    return pd.DataFrame(columns)
+
+
+#: A cell of the plain form that :func:`write_episodes_csv` writes: ASCII digits, no quotes or
+#: spaces; an int fits in int64 (at most 18 digits), a float is a decimal with an optional
+#: exponent (``repr`` of a finite float). Anything else is read by the general path.
+_PLAIN_CELL = {
+    int: r"[+-]?[0-9]{1,18}",
+    float: r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?",
+}
+
+
+@functools.cache
+def _plain_body(schema: tuple[str, ...]) -> re.Pattern[str]:
+    """Zero or more complete lines of plain cells, one per column of ``schema``."""
+    row = ",".join(_PLAIN_CELL[float if name in FLOAT_COLUMNS else int] for name in schema)
+    return re.compile(f"(?:{row}\n)*")
+
+
+def _read_plain_rows(body: bytes, schema: tuple[str, ...]) -> pd.DataFrame | None:
+    """The rows after the header when every cell has the plain form (one regex over the
+    whole text, then ``int``/``float`` per cell: the same values as the general path, several
+    times faster); None otherwise, for the general path to read (and name what is wrong)."""
+    if not body.isascii():
+        return None
+    text = body.decode("ascii")
+    if _plain_body(schema).fullmatch(text) is None:
+        return None
+    cells = text.replace("\n", ",").split(",")[:-1]  # the last line end leaves one empty
+    width = len(schema)
+    columns: dict[str, Any] = {}
+    for j, name in enumerate(schema):
+        kind, dtype = (float, np.float64) if name in FLOAT_COLUMNS else (int, np.int64)
+        columns[name] = np.array(list(map(kind, cells[j::width])), dtype=dtype)
     return pd.DataFrame(columns)
 
 

@@ -521,20 +521,23 @@ def write_figure(make: Callable[[], Figure], out_dir: Path, name: str) -> list[P
     """Draw ``make()`` in the report style and write ``<name>.png`` (DPI) and ``<name>.pdf``
     atomically; PDF metadata carry no creation date, so the same data give the same bytes.
 
-    The constrained layout is computed once, at the PNG's DPI, and both files keep it: with
-    the layout engine on, each ``savefig`` would lay the figure out again, in a draw of its
-    own before the one that renders."""
-    paths = []
+    The constrained layout is computed once, in the PNG's draw (at its DPI), and the PDF keeps
+    it: two draws in all, where a ``savefig`` per file with the layout engine on would lay the
+    figure out twice."""
+    out = Path(out_dir)
     with mpl.rc_context(_STYLE):
         fig = make()
         fig.set_dpi(DPI)
-        fig.draw_without_rendering()  # runs the layout engine
+        png = _save(fig, out / f"{name}.png", {"Software": None})  # its draw lays the figure out
         with mpl.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
             fig.set_layout_engine(None)  # no engine (not "none"'s placeholder): no second layout
-        for fmt, metadata in (("png", {"Software": None}), ("pdf", {"CreationDate": None})):
-            buffer = io.BytesIO()
-            fig.savefig(buffer, format=fmt, dpi=DPI, metadata=metadata)
-            path = Path(out_dir) / f"{name}.{fmt}"
-            atomic_write_bytes(path, buffer.getvalue())
-            paths.append(path)
-    return paths
+        pdf = _save(fig, out / f"{name}.pdf", {"CreationDate": None})
+    return [png, pdf]
+
+
+def _save(fig: Figure, path: Path, metadata: dict[str, Any]) -> Path:
+    """``fig`` written to ``path`` atomically, in the format its suffix names, at DPI."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=path.suffix[1:], dpi=DPI, metadata=metadata)
+    atomic_write_bytes(path, buffer.getvalue())
+    return path
