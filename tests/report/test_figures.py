@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import Any
 
+import matplotlib as mpl
 import numpy as np
 import pytest
+from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 
 from d2cbrl import episodes
 from d2cbrl.report import figures, paper_figures
@@ -97,12 +101,6 @@ def test_the_team_curve_uses_only_runs_that_have_the_team_column(tmp_path: Path)
 def test_a_figure_is_laid_out_once_and_both_files_keep_that_layout(tmp_path: Path) -> None:
     """write_figure runs the constrained layout once, not once per file: the PNG is still the
     bytes of a plain constrained ``savefig``, and the PDF is written from the same layout."""
-    import io
-
-    import matplotlib as mpl
-    from matplotlib.figure import Figure
-    from matplotlib.layout_engine import ConstrainedLayoutEngine
-
     runs = []
 
     class Counted(ConstrainedLayoutEngine):
